@@ -1,0 +1,70 @@
+"""Spectral multiscale coverage (Mathew & Mezic 2011): the ergodic feedback law (SPEC 5).
+
+C_k(t) = sum_i int_0^t f_k(x_i) dtau, accumulated from the robots' actual positions (trapezoid rule
+at the control tick); S_k = C_k - N t mu_k (eq. cost_function, S_k = N t s_k), or optionally
+C_k - N int_0^t mu_k dtau; B_i = sum_k Lambda_k S_k grad f_k(x_i); u_i = -u_max B_i / |B_i|
+(eq. feedback_law). Coefficients are (K, K) arrays; targets are stacked (M, K, K).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .basis import CosineBasis
+
+
+class SMC:
+    """Coverage state and feedback law for a team of N robots sharing one C_k."""
+
+    def __init__(self, basis: CosineBasis, n_robots: int, u_max: float, s_k: str = "paper",
+                 boundary: str = "reflect"):
+        self.basis, self.N, self.u_max, self.s_k = basis, n_robots, u_max, s_k
+        self.boundary = boundary
+        self.size = np.array([basis.grid.Lx, basis.grid.Ly])
+        K = basis.K
+        self.C_k = np.zeros((K, K))
+        self.t = 0.0
+        self._f_prev: np.ndarray | None = None  # sum_i f_k(x_i) at the last tick
+        self._mu_int: np.ndarray | None = None  # int_0^t mu_k dtau, for s_k = "integral"
+
+    def accumulate(self, x: np.ndarray, t: float, mu_k: np.ndarray) -> None:
+        """Advance C_k (and int mu_k) to time t with the robots at x (N, 2)."""
+        f = self.basis.values(x).sum(axis=0)
+        if self._f_prev is None:
+            self._mu_int = np.zeros_like(mu_k)
+        else:
+            dt = t - self.t
+            self.C_k += 0.5 * dt * (self._f_prev + f)
+            self._mu_int = self._mu_int + dt * mu_k  # mu_k is held over the tick
+        self._f_prev, self.t = f, t
+
+    def S_k(self, mu_k: np.ndarray) -> np.ndarray:
+        """S_k for each target (M, K, K)."""
+        if self.s_k == "integral":
+            return self.C_k - self.N * self._mu_int
+        return self.C_k - self.N * self.t * mu_k
+
+    def command(self, x: np.ndarray, mu_k: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        """u_i = -u_max B_i / |B_i| (eq. feedback_law) for positions x (N, 2) -> (N, 2).
+
+        Robot i steers toward target owner[i]; u_i = 0 where B_i = 0. The law is equivariant
+        under the basis' even extension, so a robot that crosses a wall would go on covering the
+        mirror image of A from outside it; `reflect` turns the outward component of u back
+        inward for a robot outside A, which keeps |u_i| = u_max and never clips positions.
+        """
+        W = self.basis.Lambda_k * self.S_k(mu_k)  # (M, K, K)
+        B = self.basis.feedback(x, W[owner])
+        norm = np.linalg.norm(B, axis=1, keepdims=True)
+        u = np.where(norm > 0, -self.u_max * B / np.where(norm > 0, norm, 1.0), 0.0)
+        if self.boundary == "reflect":
+            out = ((x < 0) & (u < 0)) | ((x > self.size) & (u > 0))
+            u = np.where(out, -u, u)
+        return u
+
+    def metric(self, mu_k: np.ndarray) -> np.ndarray:
+        """Ergodic metric eps^2 = sum_k Lambda_k (c_k - mu_k)^2, c_k = C_k / (N t).
+
+        mu_k: (..., K, K) -> (...).
+        """
+        c_k = self.C_k / (self.N * self.t)
+        return (self.basis.Lambda_k * (c_k - mu_k) ** 2).sum(axis=(-2, -1))

@@ -1,0 +1,404 @@
+"""Scenarios: frozen, validated configuration built once from YAML (SPEC sections 1-8).
+
+Every parameter has SPEC's default; a YAML file overrides any subset. Validation happens here, at
+the edge: an unknown key, a wrong type or an out-of-range value raises `ScenarioError`, whose
+message names the file, the key path and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+METHODS = ("adaptive", "uniform")
+
+
+class ScenarioError(ValueError):
+    """Bad scenario input: `file: key: expected ..., got ...`."""
+
+    def __init__(self, source: str, key: str, expected: str, got: Any = dataclasses.MISSING):
+        self.source, self.key, self.expected = source, key, expected
+        msg = f"{source}: {key or '<top>'}: expected {expected}"
+        if got is not dataclasses.MISSING:
+            msg += f", got {_show(got)}"
+        super().__init__(msg)
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+# Range checks, attached to fields as metadata; each is (predicate, description).
+def _positive(v: float) -> bool:
+    return v > 0 and math.isfinite(v)
+
+
+POSITIVE = (_positive, "a positive finite number")
+NONNEG = (lambda v: v >= 0 and math.isfinite(v), "a non-negative finite number")
+AT_LEAST_1 = (lambda v: v >= 1, "an integer >= 1")
+AT_LEAST_2 = (lambda v: v >= 2, "an integer >= 2")
+UNIT_OPEN_CLOSED = (lambda v: 0 < v <= 1, "a number in (0, 1]")
+UNIT_CLOSED_OPEN = (lambda v: 0 <= v < 1, "a number in [0, 1)")
+TAU_FORGET = (lambda v: v > 0, "a positive number of seconds, or .inf for no forgetting")
+MULTIPLE_16 = (lambda v: v >= 16 and v % 16 == 0, "a multiple of 16 (H.264 macroblocks)")
+PAIR_POSITIVE = (lambda v: all(_positive(x) for x in v), "two positive numbers [Lx, Ly]")
+
+
+def _opt(check):
+    pred, text = check
+    return (lambda v: v is None or pred(v), f"{text} or null")
+
+
+def _f(default: Any, check=None, doc: str = ""):
+    meta = {"doc": doc}
+    if check is not None:
+        meta["check"] = check
+    if isinstance(default, list | dict):
+        return field(default_factory=lambda: default, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Domain:
+    size: tuple[float, float] = _f((20.0, 20.0), PAIR_POSITIVE, "[Lx, Ly] in m")
+    grid: int = _f(100, AT_LEAST_2, "G: cells per axis of the cell-centred evaluation grid")
+
+
+@dataclass(frozen=True)
+class Team:
+    n_robots: int = _f(4, AT_LEAST_1, "N")
+    u_max: float = _f(1.0, POSITIVE, "speed limit |u_i| in m/s")
+    initial_positions: tuple[tuple[float, float], ...] | None = _f(
+        None, None, "explicit [[x, y], ...] in m, or null for seeded uniform random starts"
+    )
+    clearance: float = _f(
+        0.03, (lambda v: 0 <= v < 0.25, "a number in [0, 0.25)"),
+        "random starts keep this fraction of L away from the symmetry lines",
+    )
+
+
+@dataclass(frozen=True)
+class Rates:
+    physics_dt: float = _f(0.002, POSITIVE, "MuJoCo step h in s")
+    control_dt: float = _f(0.1, POSITIVE, "high-level control period in s (zero-order hold)")
+    sample_rate: float = _f(2.0, POSITIVE, "f_s: measurement + model update rate in Hz")
+
+
+@dataclass(frozen=True)
+class Bump:
+    center: tuple[float, float] = _f((10.0, 10.0), None, "centre at t = 0 in m")
+    sigma: float = _f(2.0, POSITIVE, "standard deviation in m")
+    amplitude: float = _f(1.0, POSITIVE, "peak value A_j")
+    end: tuple[float, float] | None = _f(None, None, "centre at t = T (moving), or null (static)")
+
+
+@dataclass(frozen=True)
+class Field:
+    bumps: tuple[Bump, ...] = _f(
+        (Bump((15.0, 6.0), 2.0), Bump((8.0, 14.0), 2.2)), None, "the Gaussian bumps of phi"
+    )
+    profile: Literal["scurve", "speed"] = _f("scurve", None, "reading of the s-curve (SPEC 2)")
+    gamma: float = _f(0.2, UNIT_OPEN_CLOSED, "s-curve exponent")
+    noise_std: float = _f(0.0, NONNEG, "sigma_n of additive measurement noise")
+
+
+@dataclass(frozen=True)
+class Model:
+    n_basis: int = _f(10, AT_LEAST_2, "n_b: RBF centres per axis (m = n_b^2)")
+    width: float = _f(1.0, POSITIVE, "w_b: RBF width as a multiple of the centre spacing")
+    alpha: float = _f(1.0, POSITIVE, "adaptation gain")
+    tau_forget: float = _f(math.inf, TAU_FORGET, "tau_f: forgetting time constant in s")
+    sharing: Literal["pooled", "per_robot"] = _f("pooled", None, "who shares Gamma, lambda")
+    integrator: Literal["exact", "backward_euler"] = _f("exact", None, "a_hat ODE integrator")
+
+
+@dataclass(frozen=True)
+class Target:
+    floor: float = _f(0.01, UNIT_CLOSED_OPEN, "eps: mu >= eps * max(phi_hat) before normalising")
+
+
+@dataclass(frozen=True)
+class Ergodic:
+    n_coeffs: int = _f(10, AT_LEAST_1, "K: cosine wave numbers per axis")
+    s_k: Literal["paper", "integral"] = _f("paper", None, "S_k = C_k - N t mu_k | - N int mu_k")
+    boundary: Literal["reflect", "none"] = _f("reflect", None, "outward u of a robot outside A")
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    backend: Literal["mujoco", "ideal"] = _f("mujoco", None, "robot dynamics")
+    tau: float = _f(0.05, POSITIVE, "servo time constant m / kv in s")
+    mass: float = _f(1.0, POSITIVE, "robot mass in kg")
+    radius: float = _f(0.25, POSITIVE, "robot radius in m")
+    force_limit: float | None = _f(None, _opt(POSITIVE), "actuator force bound per axis in N")
+    contact: bool = _f(True, None, "robot-robot contact")
+    wall_margin: float = _f(0.5, NONNEG, "slide-joint range beyond the domain in m")
+
+
+@dataclass(frozen=True)
+class Video:
+    enabled: bool = _f(True, None, "write video_<method>.mp4")
+    width: int = _f(640, MULTIPLE_16, "pixels")
+    height: int = _f(480, MULTIPLE_16, "pixels")
+    fps: float = _f(15.0, POSITIVE, "video frames per second")
+    speed: float = _f(15.0, POSITIVE, "simulated seconds per video second")
+    shadows: bool = _f(False, None, "shadows (slow on a CPU)")
+    floor: Literal["model", "target", "truth"] = _f("model", None, "what the floor shows")
+    trail: float = _f(30.0, NONNEG, "trail and sample-marker length in s")
+    texture: int = _f(256, AT_LEAST_2, "heat-map texture size in texels")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = _f("scenario", None, "run name")
+    duration: float = _f(300.0, POSITIVE, "T in s")
+    seed: int = _f(0, None, "seed of the initial positions and of the noise")
+    methods: tuple[Literal["adaptive", "uniform"], ...] = _f(METHODS, None, "methods to compare")
+    domain: Domain = _f(Domain())
+    team: Team = _f(Team())
+    rates: Rates = _f(Rates())
+    field: Field = _f(Field())
+    model: Model = _f(Model())
+    target: Target = _f(Target())
+    ergodic: Ergodic = _f(Ergodic())
+    dynamics: Dynamics = _f(Dynamics())
+    video: Video = _f(Video())
+
+    # Derived counts; validation guarantees they are exact integers.
+    @property
+    def substeps(self) -> int:
+        return round(self.rates.control_dt / self.rates.physics_dt)
+
+    @property
+    def ticks_per_sample(self) -> int:
+        return round(1.0 / (self.rates.sample_rate * self.rates.control_dt))
+
+    @property
+    def n_ticks(self) -> int:
+        return round(self.duration / self.rates.control_dt)
+
+    def to_dict(self) -> dict:
+        """The resolved configuration as plain data (inf as the string 'inf')."""
+        return _plain(dataclasses.asdict(self))
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if isinstance(x, float) and math.isinf(x):
+        return "inf"
+    return x
+
+
+# --- building and validation -------------------------------------------------------------
+
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return " or ".join(_type_name(a) for a in args) + " or null"
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"a list of ({_type_name(args[0])})"
+        return f"a list of {len(args)} numbers"
+    if dataclasses.is_dataclass(tp):
+        return "a mapping"
+    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}[tp]
+
+
+def _coerce(tp: Any, value: Any, key: str, source: str) -> Any:
+    """Convert YAML data to the annotated type, or raise ScenarioError naming `key`."""
+    origin = typing.get_origin(tp)
+    bad = ScenarioError(source, key, _type_name(tp), value)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(args[0], value, key, source)
+    if origin is Literal:
+        if value not in typing.get_args(tp):
+            raise bad
+        return value
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list | tuple):
+            raise bad
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(args[0], v, f"{key}[{i}]", source) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise bad
+        return tuple(_coerce(a, v, f"{key}[{i}]", source)
+                     for i, (a, v) in enumerate(zip(args, value)))
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise bad
+        return _build(tp, value, key, source)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise bad
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+            raise bad
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise bad
+        return value
+    raise TypeError(f"unsupported annotation {tp!r}")
+
+
+def _build(cls: type, data: dict, prefix: str, source: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            where = f"{prefix}.{key}" if prefix else str(key)
+            raise ScenarioError(source, where, "one of the keys " + ", ".join(fields))
+    kwargs = {}
+    for name, value in data.items():
+        key = f"{prefix}.{name}" if prefix else name
+        v = _coerce(hints[name], value, key, source)
+        check = fields[name].metadata.get("check")
+        if check is not None and not check[0](v):
+            raise ScenarioError(source, key, check[1], value)
+        kwargs[name] = v
+    return cls(**kwargs)
+
+
+def _is_multiple(a: float, b: float) -> bool:
+    n = round(a / b)
+    return n >= 1 and abs(n * b - a) <= 1e-9 * max(a, 1.0)
+
+
+def _check(s: Scenario, source: str) -> None:
+    """Cross-field checks: what one key alone cannot say."""
+    r = s.rates
+    if not _is_multiple(r.control_dt, r.physics_dt):
+        raise ScenarioError(source, "rates.control_dt",
+                            f"a whole multiple of rates.physics_dt = {r.physics_dt}", r.control_dt)
+    if r.sample_rate * r.control_dt > 1 + 1e-9:
+        raise ScenarioError(source, "rates.sample_rate",
+                            f"at most the control rate 1/control_dt = {1 / r.control_dt:g} Hz",
+                            r.sample_rate)
+    if not _is_multiple(1.0 / r.sample_rate, r.control_dt):
+        raise ScenarioError(source, "rates.sample_rate",
+                            "a rate whose period is a whole number of control periods",
+                            r.sample_rate)
+    if not _is_multiple(s.duration, r.control_dt):
+        raise ScenarioError(source, "duration", "a whole number of control periods", s.duration)
+    if not s.methods or len(set(s.methods)) != len(s.methods):
+        raise ScenarioError(source, "methods", "a non-empty list of distinct methods "
+                            + ", ".join(METHODS), list(s.methods))
+    if not s.field.bumps:
+        raise ScenarioError(source, "field.bumps", "at least one bump", [])
+    pos = s.team.initial_positions
+    Lx, Ly = s.domain.size
+    if pos is not None:
+        if len(pos) != s.team.n_robots:
+            raise ScenarioError(source, "team.initial_positions",
+                                f"{s.team.n_robots} positions (team.n_robots)", len(pos))
+        for i, (x, y) in enumerate(pos):
+            if not (0 <= x <= Lx and 0 <= y <= Ly):
+                raise ScenarioError(source, f"team.initial_positions[{i}]",
+                                    f"a point inside [0, {Lx}] x [0, {Ly}]", [x, y])
+
+
+def _read_yaml(path: Path) -> dict:
+    source = str(path)
+    if not path.is_file():
+        raise ScenarioError(source, "", "an existing scenario file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark else "file"
+        raise ScenarioError(source, where, "valid YAML") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ScenarioError(source, "", "a mapping of keys at the top level", data)
+    return data
+
+
+def _set_key(data: dict, dotted: str, value: Any) -> None:
+    """Put `value` at `a.b.c` in nested dicts, checking the path against the schema."""
+    parts = dotted.split(".")
+    cls: Any = Scenario
+    node = data
+    for i, part in enumerate(parts):
+        names = [f.name for f in dataclasses.fields(cls)] if dataclasses.is_dataclass(cls) else []
+        if part not in names:
+            raise ScenarioError("--set", ".".join(parts[: i + 1]),
+                                "one of the keys " + ", ".join(names) if names else "no sub-key")
+        if i == len(parts) - 1:
+            node[part] = value
+            return
+        cls = typing.get_type_hints(cls)[part]
+        child = node.get(part)
+        if not isinstance(child, dict):
+            child = {}
+            node[part] = child
+        node = child
+
+
+def parse_overrides(items: list[str]) -> list[tuple[str, Any]]:
+    """`key.path=value` strings to (key, YAML-parsed value) pairs."""
+    out = []
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ScenarioError("--set", item, "key.path=value")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ScenarioError("--set", key, "a YAML value", text) from None
+        out.append((key.strip(), value))
+    return out
+
+
+def from_dict(data: dict, source: str = "<dict>") -> Scenario:
+    """Build and validate a Scenario from plain data."""
+    scenario = _build(Scenario, data, "", source)
+    _check(scenario, source)
+    return scenario
+
+
+def load_scenario(
+    path: str | Path, overrides: list[tuple[str, Any]] | None = None, seed: int | None = None
+) -> Scenario:
+    """Read a scenario YAML file, apply `--set` style overrides and a seed, and validate."""
+    path = Path(path)
+    data = _read_yaml(path)
+    data.setdefault("name", path.stem)
+    for key, value in overrides or []:
+        _set_key(data, key, value)
+    if seed is not None:
+        data["seed"] = seed
+    return from_dict(data, str(path))
+
+
+def replace(scenario: Scenario, **changes: Any) -> Scenario:
+    """A copy with nested changes, e.g. replace(s, **{"dynamics.backend": "ideal"}); validated."""
+    data = dataclasses.asdict(scenario)
+    for key, value in changes.items():
+        _set_key(data, key, value)
+    return from_dict(data, "<replace>")

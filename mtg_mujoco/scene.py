@@ -1,0 +1,105 @@
+"""Builds the MuJoCo scene: models/scene.xml plus N copies of models/robot.xml (MjSpec).
+
+One robot definition serves every team size; the scenario's values (SPEC 6) are set on it here.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .scenario import Scenario
+
+MODELS = Path(os.environ.get("MTG_MODELS", Path(__file__).resolve().parent.parent / "models"))
+
+# Robot colours (tab10), reused by trails and figures.
+COLORS = np.array([
+    [0.122, 0.467, 0.706], [1.000, 0.498, 0.055], [0.173, 0.627, 0.173], [0.839, 0.153, 0.157],
+    [0.580, 0.404, 0.741], [0.549, 0.337, 0.294], [0.890, 0.467, 0.761], [0.498, 0.498, 0.498],
+    [0.737, 0.741, 0.133], [0.090, 0.745, 0.812],
+])
+
+
+def servo_gain(mass: float, tau: float) -> float:
+    """kv of the velocity servo with time constant tau = m / kv (SPEC 6)."""
+    return mass / tau
+
+
+def robot_color(i: int) -> np.ndarray:
+    return COLORS[i % len(COLORS)]
+
+
+def _robot_spec(s: Scenario) -> mujoco.MjSpec:
+    d = s.dynamics
+    Lx, Ly = s.domain.size
+    spec = mujoco.MjSpec.from_file(str(MODELS / "robot.xml"))
+    hull = spec.geom("hull")
+    hull.size[0] = d.radius
+    hull.mass = d.mass
+    hull.contype = hull.conaffinity = 1 if d.contact else 0
+    spec.site("heading").size[0] = 0.8 * d.radius
+    for name, L in (("x", Lx), ("y", Ly)):
+        spec.joint(name).range = [-d.wall_margin, L + d.wall_margin]
+    for name in ("vx", "vy"):
+        act = spec.actuator(name)
+        act.set_to_velocity(kv=servo_gain(d.mass, d.tau))
+        act.ctrlrange = [-s.team.u_max, s.team.u_max]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        if d.force_limit is not None:
+            act.forcerange = [-d.force_limit, d.force_limit]
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        else:
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    return spec
+
+
+def build_spec(s: Scenario) -> mujoco.MjSpec:
+    """The whole scene as an MjSpec, sized to the scenario's domain, team and video."""
+    Lx, Ly = s.domain.size
+    spec = mujoco.MjSpec.from_file(str(MODELS / "scene.xml"))
+    spec.copy_during_attach = True  # attach copies, so one robot definition serves N robots
+    spec.option.timestep = s.rates.physics_dt
+    spec.visual.global_.offwidth = s.video.width
+    spec.visual.global_.offheight = s.video.height
+    tex = spec.texture("heatmap")
+    tex.width = tex.height = s.video.texture
+    floor = spec.geom("floor")
+    floor.pos = [Lx / 2, Ly / 2, 0.0]
+    floor.size = [Lx / 2, Ly / 2, 0.1]
+    # Top-down camera that frames A with a 14% margin (room for the text), at any aspect ratio.
+    cam = spec.camera("top")
+    aspect = s.video.width / s.video.height
+    half = 0.5 * max(Ly, Lx / aspect) * 1.14
+    fovy = 40.0
+    cam.fovy = fovy
+    cam.pos = [Lx / 2, Ly / 2, half / math.tan(math.radians(fovy / 2))]
+    spec.light("sun").pos = [Lx / 2, Ly / 2, 2 * max(Lx, Ly)]
+
+    robot = _robot_spec(s)
+    for i in range(s.team.n_robots):
+        frame = spec.worldbody.add_frame()
+        spec.attach(robot, prefix=f"r{i}_", frame=frame)
+        spec.geom(f"r{i}_hull").rgba = [*robot_color(i), 1.0]
+    return spec
+
+
+def build_model(s: Scenario) -> mujoco.MjModel:
+    return build_spec(s).compile()
+
+
+def robot_indices(model: mujoco.MjModel, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """qpos addresses, dof addresses and actuator ids, each (N, 2) in [x, y] order."""
+    def jid(i, a):
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"r{i}_{a}")
+
+    def aid(i, a):
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"r{i}_v{a}")
+
+    qadr = np.array([[model.jnt_qposadr[jid(i, a)] for a in "xy"] for i in range(n)])
+    vadr = np.array([[model.jnt_dofadr[jid(i, a)] for a in "xy"] for i in range(n)])
+    act = np.array([[aid(i, a) for a in "xy"] for i in range(n)])
+    return qadr, vadr, act

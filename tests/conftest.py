@@ -1,0 +1,27 @@
+"""Shared scenarios for the tests: SPEC defaults, shortened where a test allows."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from mtg_mujoco.scenario import Scenario, load_scenario, replace
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+
+
+def scenario(name: str = "static", **changes) -> Scenario:
+    """A repository scenario with dotted-key changes, e.g. scenario(**{"duration": 20.0})."""
+    s = load_scenario(SCENARIOS / f"{name}.yaml")
+    return replace(s, **changes) if changes else s
+
+
+@pytest.fixture(scope="session")
+def static_ideal_runs():
+    """300 s on the static field, ideal backend, both methods (shared by several tests)."""
+    from mtg_mujoco import simulate
+
+    s = scenario("static", **{"dynamics.backend": "ideal"})
+    return {m: simulate(s, m) for m in ("uniform", "adaptive")}
