@@ -1,0 +1,71 @@
+import json
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from mtg_mujoco.render import Renderer, probe
+from mtg_mujoco.run import main
+
+from .conftest import SCENARIOS, scenario
+
+GOLDEN = Path(__file__).parent / "golden" / "frame.png"
+WHY = probe()
+needs_egl = pytest.mark.skipif(WHY is not None, reason=f"no off-screen GL here: {WHY}")
+
+
+def golden_frame():
+    """A fixed small frame: gradient floor, four robots, one trail and a few samples."""
+    s = scenario("static", **{"video.width": 96, "video.height": 64, "video.texture": 32})
+    r = Renderer(s)
+    try:
+        n = s.video.texture
+        heat = np.add.outer(np.linspace(0, 1, n), np.linspace(0, 0.5, n)) / 1.5
+        r.floor(heat, np.array([[5.0, 5.0], [15.0, 15.0]]))
+        x = np.array([[4.0, 4.0], [15.0, 5.0], [5.0, 15.0], [14.0, 16.0]])
+        trails = np.stack([np.c_[np.linspace(1, p[0], 5), np.linspace(1, p[1], 5)] for p in x])
+        return r.frame(x, trails, "t = 1.0 s")
+    finally:
+        r.close()
+
+
+@needs_egl
+def test_frame_has_the_right_size_and_is_not_blank():
+    img = golden_frame()
+    assert img.shape == (64, 96, 3) and img.dtype == np.uint8
+    assert img.std() > 20  # not one flat colour
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50
+
+
+@needs_egl
+def test_frame_matches_the_golden_image():
+    img = golden_frame().astype(float)
+    if not GOLDEN.exists():  # first run on a new renderer: write it, then commit it
+        GOLDEN.parent.mkdir(exist_ok=True)
+        iio.imwrite(GOLDEN, img.astype(np.uint8))
+        pytest.skip("golden image written")
+    ref = iio.imread(GOLDEN).astype(float)
+    rms = np.sqrt(np.mean((img - ref) ** 2))
+    assert rms < 10.0, rms  # tolerant of GL driver differences, not of a changed scene
+
+
+@needs_egl
+def test_short_cli_run_writes_a_complete_run_folder(tmp_path):
+    out = tmp_path / "run"
+    code = main([str(SCENARIOS / "moving.yaml"), "--out", str(out), "--seed", "3",
+                 "--set", "duration=10", "--set", "video.speed=5", "--set", "video.fps=4",
+                 "--set", "video.width=320", "--set", "video.height=240"])
+    assert code == 0
+    assert not (out.parent / "run.incomplete").exists() and not (out / "INCOMPLETE").exists()
+    names = {p.name for p in out.iterdir()}
+    assert {"metrics.csv", "summary.json", "scenario.yaml", "field.png", "models.png",
+            "trajectories.png", "metrics.png", "video_adaptive.mp4", "video_uniform.mp4"} <= names
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["seed"] == 3 and set(summary["methods"]) == {"adaptive", "uniform"}
+    assert summary["versions"]["mujoco"] == "4.0.1"
+    rows = (out / "metrics.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 2 * 21  # header + 2 methods x 21 samples (0..10 s at 2 Hz)
+    frames = iio.imread(out / "video_adaptive.mp4")
+    assert frames.shape == (9, 240, 320, 3)  # 10 s at 5x speed, 4 fps: frames at 0, 1.25, .. 10
+    assert frames.std() > 10
