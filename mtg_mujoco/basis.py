@@ -62,6 +62,10 @@ class CosineBasis:
         cy = np.cos(x[:, 1:] * self.wy)
         return cx[:, :, None] * cy[:, None, :] / self.h_k
 
+    def values_sum(self, x: np.ndarray) -> np.ndarray:
+        """sum_i f_k(x_i) for positions x (N, 2) -> (K, K), without the (N, K, K) array."""
+        return (np.cos(x[:, :1] * self.wx).T @ np.cos(x[:, 1:] * self.wy)) / self.h_k
+
     def gradients(self, x: np.ndarray) -> np.ndarray:
         """grad f_k at positions x (N, 2) -> (N, K, K, 2)."""
         cx, sx = np.cos(x[:, :1] * self.wx), np.sin(x[:, :1] * self.wx)
@@ -75,16 +79,23 @@ class CosineBasis:
         return self._Cx.T @ density @ self._Cy * (self.grid.dA / self.h_k)
 
     def feedback(self, x: np.ndarray, W: np.ndarray) -> np.ndarray:
-        """B_i = sum_k W_k grad f_k(x_i) for weights W (N, K, K) (one set per robot) -> (N, 2).
+        """B_i = sum_k W_k grad f_k(x_i) -> (N, 2), for weights W (K, K) shared by all robots
+        or (N, K, K), one set per robot.
 
         Separable: the sums over k1 and k2 factor, so no (N, K, K, 2) array is built.
         """
         cx, sx = np.cos(x[:, :1] * self.wx), np.sin(x[:, :1] * self.wx)
         cy, sy = np.cos(x[:, 1:] * self.wy), np.sin(x[:, 1:] * self.wy)
         Wh = W / self.h_k
-        bx = -np.einsum("ik,ikl,il->i", self.wx * sx, Wh, cy)
-        by = -np.einsum("ik,ikl,il->i", cx, Wh, self.wy * sy)
-        return np.stack([bx, by], axis=1)
+        dx, dy = self.wx * sx, self.wy * sy
+        B = np.empty((len(x), 2))
+        if Wh.ndim == 2:
+            B[:, 0] = -((dx @ Wh) * cy).sum(1)
+            B[:, 1] = -((cx @ Wh) * dy).sum(1)
+        else:
+            B[:, 0] = -np.einsum("ik,ikl,il->i", dx, Wh, cy)
+            B[:, 1] = -np.einsum("ik,ikl,il->i", cx, Wh, dy)
+        return B
 
 
 class RBFBasis:

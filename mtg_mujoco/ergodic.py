@@ -29,7 +29,7 @@ class SMC:
 
     def accumulate(self, x: np.ndarray, t: float, mu_k: np.ndarray) -> None:
         """Advance C_k (and int mu_k) to time t with the robots at x (N, 2)."""
-        f = self.basis.values(x).sum(axis=0)
+        f = self.basis.values_sum(x)
         if self._f_prev is None:
             self._mu_int = np.zeros_like(mu_k)
         else:
@@ -53,9 +53,9 @@ class SMC:
         inward for a robot outside A, which keeps |u_i| = u_max and never clips positions.
         """
         W = self.basis.Lambda_k * self.S_k(mu_k)  # (M, K, K)
-        B = self.basis.feedback(x, W[owner])
-        norm = np.linalg.norm(B, axis=1, keepdims=True)
-        u = np.where(norm > 0, -self.u_max * B / np.where(norm > 0, norm, 1.0), 0.0)
+        B = self.basis.feedback(x, W[0] if len(W) == 1 else W[owner])
+        norm = np.sqrt((B * B).sum(axis=1, keepdims=True))
+        u = -self.u_max * B / np.where(norm > 0, norm, np.inf)  # 0 where B_i = 0
         if self.boundary == "reflect":
             out = ((x < 0) & (u < 0)) | ((x > self.size) & (u > 0))
             u = np.where(out, -u, u)

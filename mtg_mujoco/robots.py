@@ -61,7 +61,12 @@ class MujocoTeam:
         self.data = mujoco.MjData(self.model)
         self.substeps, self.h = s.substeps, s.rates.physics_dt
         self.qadr, self.vadr, self.act = scene.robot_indices(self.model, self.n)
-        self.force_limit = s.dynamics.force_limit
+        assert np.array_equal(self.vadr.ravel(), np.arange(2 * self.n)), "unexpected dof order"
+        self._vel = np.empty((self.substeps, self.model.nv))
+        self._ncon = np.empty(self.substeps, int)
+        limit = s.dynamics.force_limit
+        self._frc = None if limit is None else np.empty((self.substeps, self.model.nu))
+        self._limit = None if limit is None else limit * (1 - 1e-9)
 
     def reset(self, x0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
@@ -80,21 +85,21 @@ class MujocoTeam:
     def step(self, u: np.ndarray) -> None:
         m, d, h = self.model, self.data, self.h
         d.ctrl[self.act] = u
-        # The tracking statistics need every physics step, so step one at a time.
-        ctrl = d.ctrl[self.act.ravel()]  # what the servo really gets (after ctrlrange)
-        vadr = self.vadr.ravel()
-        err = sat = con = 0
-        limit = None if self.force_limit is None else self.force_limit * (1 - 1e-9)
-        for _ in range(self.substeps):
+        ctrl = d.ctrl[self.act.ravel()]  # what the servos really get (after ctrlrange)
+        qvel, frc, vel, ncon = d.qvel, d.actuator_force, self._vel, self._ncon
+        # Every physics step is recorded (a cheap copy each) for the tracking statistics;
+        # the robots' dofs are the first 2N, in [x, y] order (scene.robot_indices).
+        for j in range(self.substeps):
             mujoco.mj_step(m, d)
-            e = ctrl - d.qvel[vadr]
-            err += e @ e
-            if limit is not None:
-                sat += np.count_nonzero(np.abs(d.actuator_force) >= limit)
-            con += d.ncon > 0
-        self.err_sq += err * h
-        self.saturated_time += sat * h
-        self.contact_time += con * h
+            vel[j] = qvel
+            ncon[j] = d.ncon
+            if self._frc is not None:
+                self._frc[j] = frc
+        e = vel[:, : 2 * self.n] - ctrl
+        self.err_sq += float(np.einsum("ij,ij->", e, e)) * h
+        self.contact_time += np.count_nonzero(ncon) * h
+        if self._frc is not None:
+            self.saturated_time += np.count_nonzero(np.abs(self._frc) >= self._limit) * h
 
     def warnings(self) -> list[str]:
         return [f"{mujoco.mjtWarning(i).name}: {w.number}x"

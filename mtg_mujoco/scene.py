@@ -39,9 +39,9 @@ def _robot_spec(s: Scenario) -> mujoco.MjSpec:
     spec = mujoco.MjSpec.from_file(str(MODELS / "robot.xml"))
     hull = spec.geom("hull")
     hull.size[0] = d.radius
+    spec.body("robot").pos = [0.0, 0.0, d.radius]  # resting on the floor plane
     hull.mass = d.mass
     hull.contype = hull.conaffinity = 1 if d.contact else 0
-    spec.site("heading").size[0] = 0.8 * d.radius
     for name, L in (("x", Lx), ("y", Ly)):
         spec.joint(name).range = [-d.wall_margin, L + d.wall_margin]
     for name in ("vx", "vy"):

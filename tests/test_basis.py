@@ -77,3 +77,12 @@ def test_best_fit_recovers_a_function_in_the_rbf_span():
     rbf = RBFBasis(Grid(20.0, 20.0, 100), 10, 1.0)
     a = np.random.default_rng(3).normal(size=rbf.m)
     np.testing.assert_allclose(rbf.best_fit(rbf.evaluate(a)), a, atol=1e-6)
+
+
+def test_shared_weights_give_the_same_feedback_as_per_robot_copies():
+    basis = CosineBasis(Grid(20.0, 16.0, 50), 7)
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0, 16, (5, 2))
+    W = rng.normal(size=(7, 7))
+    np.testing.assert_allclose(basis.feedback(x, W), basis.feedback(x, np.repeat(W[None], 5, 0)))
+    np.testing.assert_allclose(basis.values_sum(x), basis.values(x).sum(0))
