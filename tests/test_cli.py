@@ -115,3 +115,12 @@ def test_missing_egl_is_one_actionable_line_and_no_video_still_works(tmp_path):
              "--set", "duration=2"], env)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "b" / "summary.json").exists()
+
+
+def test_parallel_and_serial_runs_write_the_same_numbers(tmp_path, capsys):
+    args = [str(SCENARIOS / "moving.yaml"), "--no-video", "--set", "duration=20"]
+    assert main([*args, "--out", str(tmp_path / "serial"), "--jobs", "1"]) == 0
+    assert main([*args, "--out", str(tmp_path / "parallel"), "--jobs", "2"]) == 0
+    a = (tmp_path / "serial" / "metrics.csv").read_text()
+    assert a == (tmp_path / "parallel" / "metrics.csv").read_text()
+    assert "adaptive" in capsys.readouterr().out  # the summary table
