@@ -109,30 +109,36 @@ def figures(out: Path, s: Scenario, results: list[Result]) -> list[str]:
     names = []
 
     times = [0.0, T / 2, T] if truth.moving else [0.0]
-    fig, axes = plt.subplots(1, len(times), figsize=(3.6 * len(times) + 0.8, 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(times), figsize=(3.4 * len(times) + 1.0, 3.2), squeeze=False,
+                             layout="constrained")
     for ax, t in zip(axes[0], times):
         im = _heat(ax, grid, truth.on_grid(grid, t), f"true phi, t = {t:g} s", vmax)
-    fig.colorbar(im, ax=axes[0].tolist(), shrink=0.85)
+    fig.colorbar(im, ax=axes[0].tolist(), shrink=0.9)
     fig.savefig(out / "field.png", dpi=110)
     plt.close(fig)
     names.append("field.png")
 
-    fig, axes = plt.subplots(1, len(results) + 1, figsize=(3.6 * (len(results) + 1) + 0.8, 3.4),
-                             squeeze=False)
+    fig, axes = plt.subplots(1, len(results) + 1, figsize=(3.4 * (len(results) + 1) + 1.0, 3.2),
+                             squeeze=False, layout="constrained")
     im = _heat(axes[0, 0], grid, truth.on_grid(grid, T), f"true phi, t = {T:g} s", vmax)
     for ax, r in zip(axes[0, 1:], results):
         phi_hat = rbf.evaluate(r.a_hat[-1]).mean(axis=0)  # mean over per-robot models
         _heat(ax, grid, np.clip(phi_hat, 0, None), f"{r.method}: final model "
               f"(nrmse {r.metrics['nrmse'][-1]:.3f})", vmax)
-    fig.colorbar(im, ax=axes[0].tolist(), shrink=0.85)
+    fig.colorbar(im, ax=axes[0].tolist(), shrink=0.9)
     fig.savefig(out / "models.png", dpi=110)
     plt.close(fig)
     names.append("models.png")
 
     fig, axes = plt.subplots(1, len(results), figsize=(4.2 * len(results), 4.0), squeeze=False)
     for ax, r in zip(axes[0], results):
-        ax.contour(grid.xs, grid.ys, truth.on_grid(grid, T).T, levels=5, colors="0.7",
-                   linewidths=0.6)
+        if truth.moving:  # the bumps' paths, start marked
+            for c0, c1 in zip(truth.c0, truth.c1):
+                ax.annotate("", c1, c0, arrowprops={"arrowstyle": "->", "color": "0.5",
+                                                     "ls": "--", "lw": 1.0})
+        else:
+            ax.contour(grid.xs, grid.ys, truth.on_grid(grid, 0.0).T, levels=5, colors="0.6",
+                       linewidths=0.6)
         for i in range(r.positions.shape[1]):
             c = robot_color(i)
             ax.plot(r.positions[:, i, 0], r.positions[:, i, 1], color=c, lw=0.6, alpha=0.8)

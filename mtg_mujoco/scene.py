@@ -16,11 +16,11 @@ from .scenario import Scenario
 
 MODELS = Path(os.environ.get("MTG_MODELS", Path(__file__).resolve().parent.parent / "models"))
 
-# Robot colours (tab10), reused by trails and figures.
+# Robot colours (tab10 without red, which marks samples), reused by trails and figures.
 COLORS = np.array([
-    [0.122, 0.467, 0.706], [1.000, 0.498, 0.055], [0.173, 0.627, 0.173], [0.839, 0.153, 0.157],
-    [0.580, 0.404, 0.741], [0.549, 0.337, 0.294], [0.890, 0.467, 0.761], [0.498, 0.498, 0.498],
-    [0.737, 0.741, 0.133], [0.090, 0.745, 0.812],
+    [0.122, 0.467, 0.706], [1.000, 0.498, 0.055], [0.173, 0.627, 0.173], [0.580, 0.404, 0.741],
+    [0.549, 0.337, 0.294], [0.890, 0.467, 0.761], [0.498, 0.498, 0.498], [0.737, 0.741, 0.133],
+    [0.090, 0.745, 0.812],
 ])
 
 
