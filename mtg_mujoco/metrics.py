@@ -34,14 +34,34 @@ def nrmse(estimate: np.ndarray, truth: np.ndarray, mask: np.ndarray | None = Non
     return np.sqrt(err.sum(axis=(-2, -1)) / ref.sum(axis=(-2, -1)))
 
 
+LAG_WINDOW = 5.0  # s: horizon of the position lag, well above the slowest servo of a study
+
+
+def position_lag(positions: np.ndarray, commands: np.ndarray, dt: float,
+                 window: float = LAG_WINDOW) -> np.ndarray:
+    """|x_ideal - x| where x_ideal flies the last `window` s of commands from x(t - window).
+
+    (n + 1, N, 2) positions at the ticks and (n, N, 2) commands -> (n + 1 - w, N). For a held
+    command u through a first-order lag tau and a delay d it settles at |u| (tau + d); unlike
+    the whole-run deviation it forgets old pushes (contacts, saturation).
+    """
+    w = min(round(window / dt), len(commands))
+    c = np.concatenate([np.zeros((1, *commands.shape[1:])), np.cumsum(commands * dt, axis=0)])
+    ideal = positions[:-w or None] + (c[w:] - c[:-w or None])
+    return np.linalg.norm(ideal - positions[w:], axis=-1)
+
+
 def tracking(result: Result, team: Team) -> dict[str, float]:
     """Low-level tracking and effort over the whole run.
 
-    - tracking_rms: sqrt(int sum_i |u_i - v_i|^2 dt / (N T)) at the physics rate, m/s;
+    - tracking_rms: sqrt(int sum_i |u_i - v_i|^2 dt / (N T)) at the physics rate, m/s, and its
+      ratio to u_max;
+    - position_lag: RMS of `position_lag` (5 s horizon), m;
     - ideal_dev_rms / _max: distance from the path an ideal integrator would fly with the same
-      commands, x0 + int u dt, m;
+      commands over the whole run, x0 + int u dt, m;
     - saturation: fraction of robot-axis time at the force limit; contact: fraction of time with
-      a robot-robot contact; path_length and effort (int |u|^2 dt) per robot.
+      a robot-robot contact; contacts_per_min: contact onsets per minute;
+      path_length and effort (int |u|^2 dt) per robot.
     """
     s = result.scenario
     N, T, dt = s.team.n_robots, s.duration, s.rates.control_dt
@@ -52,10 +72,12 @@ def tracking(result: Result, team: Team) -> dict[str, float]:
     return {
         "tracking_rms": rms,
         "tracking_ratio": rms / s.team.u_max,
+        "position_lag": float(np.sqrt(np.mean(position_lag(x, result.commands, dt) ** 2))),
         "ideal_dev_rms": float(np.sqrt(np.mean(dev**2))),
         "ideal_dev_max": float(dev.max()),
         "saturation": float(team.saturated_time / (2 * N * T)),
         "contact": float(team.contact_time / T),
+        "contacts_per_min": float(team.contact_onsets / (T / 60.0)),
         "path_length": float(np.linalg.norm(np.diff(x, axis=0), axis=-1).sum() / N),
         "effort": float((result.commands**2).sum() * dt / N),
     }

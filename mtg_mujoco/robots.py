@@ -23,6 +23,8 @@ class Team(Protocol):
     err_sq: float  # int sum_i |u_i - v_i|^2 dt since reset
     saturated_time: float  # robot-axis-seconds spent at the force limit
     contact_time: float  # seconds with at least one robot-robot contact
+    contact_onsets: int  # contacts begun (rises of the contact count between physics steps)
+    steps: list[np.ndarray] | None  # per-physics-step velocities (substeps, N, 2) per tick
 
     def reset(self, x0: np.ndarray) -> None: ...
     def step(self, u: np.ndarray) -> None: ...
@@ -32,17 +34,22 @@ class Team(Protocol):
 class IdealTeam:
     """x_dot = u integrated exactly over the hold: the paper's integrator assumption."""
 
-    def __init__(self, s: Scenario):
-        self.n, self.dt = s.team.n_robots, s.rates.control_dt
+    def __init__(self, s: Scenario, record_steps: bool = False):
+        self.n, self.dt, self.substeps = s.team.n_robots, s.rates.control_dt, s.substeps
+        self.record = record_steps
 
     def reset(self, x0: np.ndarray) -> None:
         self.positions = np.array(x0, dtype=float)
         self.velocities = np.zeros_like(self.positions)
         self.err_sq = self.saturated_time = self.contact_time = 0.0
+        self.contact_onsets = 0
+        self.steps = [] if self.record else None
 
     def step(self, u: np.ndarray) -> None:
         self.positions = self.positions + self.dt * u
         self.velocities = np.array(u, dtype=float)
+        if self.steps is not None:
+            self.steps.append(np.repeat(self.velocities[None], self.substeps, axis=0))
 
     def warnings(self) -> list[str]:
         return []
@@ -55,7 +62,8 @@ class MujocoTeam:
     makes the discrete step v+ = (v + a u) / (1 + a), a = h kv / m, stable for any kv.
     """
 
-    def __init__(self, s: Scenario, model: mujoco.MjModel | None = None):
+    def __init__(self, s: Scenario, model: mujoco.MjModel | None = None,
+                 record_steps: bool = False):
         self.n = s.team.n_robots
         self.model = model if model is not None else scene.build_model(s)
         self.data = mujoco.MjData(self.model)
@@ -67,12 +75,15 @@ class MujocoTeam:
         limit = s.dynamics.force_limit
         self._frc = None if limit is None else np.empty((self.substeps, self.model.nu))
         self._limit = None if limit is None else limit * (1 - 1e-9)
+        self.record = record_steps
 
     def reset(self, x0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self.qadr] = x0
         mujoco.mj_forward(self.model, self.data)
         self.err_sq = self.saturated_time = self.contact_time = 0.0
+        self.contact_onsets, self._ncon_last = 0, self.data.ncon
+        self.steps = [] if self.record else None
 
     @property
     def positions(self) -> np.ndarray:
@@ -95,9 +106,15 @@ class MujocoTeam:
             ncon[j] = d.ncon
             if self._frc is not None:
                 self._frc[j] = frc
-        e = vel[:, : 2 * self.n] - ctrl
+        v = vel[:, : 2 * self.n]
+        e = v - ctrl
         self.err_sq += float(np.einsum("ij,ij->", e, e)) * h
         self.contact_time += np.count_nonzero(ncon) * h
+        rises = np.diff(ncon, prepend=self._ncon_last)
+        self.contact_onsets += int(rises[rises > 0].sum())
+        self._ncon_last = ncon[-1]
+        if self.steps is not None:
+            self.steps.append(v.reshape(-1, self.n, 2).copy())
         if self._frc is not None:
             self.saturated_time += np.count_nonzero(np.abs(self._frc) >= self._limit) * h
 
@@ -106,5 +123,7 @@ class MujocoTeam:
                 for i, w in enumerate(self.data.warning) if w.number > 0]
 
 
-def make_team(s: Scenario) -> Team:
-    return MujocoTeam(s) if s.dynamics.backend == "mujoco" else IdealTeam(s)
+def make_team(s: Scenario, record_steps: bool = False) -> Team:
+    if s.dynamics.backend == "mujoco":
+        return MujocoTeam(s, record_steps=record_steps)
+    return IdealTeam(s, record_steps=record_steps)

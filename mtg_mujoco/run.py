@@ -10,134 +10,79 @@ Exit codes: 0 done; 1 the run failed (the folder is left as DIR.incomplete); 2 b
 from __future__ import annotations
 
 import argparse
-import multiprocessing as mp
-import os
 import shutil
 import sys
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 
 import yaml
 
+from .parallel import report, run_jobs
 from .scenario import Scenario, ScenarioError, load_scenario
 
 EXIT_FAILED, EXIT_INPUT, EXIT_NO_RENDER = 1, 2, 3
 
 
 class Progress:
-    """Progress of the methods on stderr: one redrawn line on a terminal, else stage lines."""
+    """Progress of parallel jobs on stderr: one redrawn line on a terminal, else a line per job."""
 
-    STAGES = ("simulate", "video", "done")
-
-    def __init__(self, methods: tuple[str, ...], stream=sys.stderr):
-        self.methods, self.stream = methods, stream
+    def __init__(self, labels: Sequence[str], stream=sys.stderr):
+        self.labels, self.stream = list(labels), stream
         self.tty = stream.isatty()
         self.start = time.perf_counter()
-        self.seen: set[str] = set()
+        self.done: set[int] = set()
 
-    def show(self, state) -> None:
-        """state: flat [stage, fraction] per method (a shared array from the workers)."""
-        parts = []
+    def __call__(self, fractions: Sequence[float]) -> None:
         elapsed = time.perf_counter() - self.start
-        for i, m in enumerate(self.methods):
-            stage, frac = int(state[2 * i]), state[2 * i + 1]
-            parts.append(f"{m} {self.STAGES[stage]} {100 * frac:3.0f}%")
-            if not self.tty and stage == 2 and m not in self.seen:
-                self.seen.add(m)
-                self.stream.write(f"{m}: done ({elapsed:.1f}s)\n")
         if self.tty:
+            parts = [f"{lab} {100 * f:3.0f}%" for lab, f in zip(self.labels, fractions)]
+            if len(parts) > 4:  # a sweep: one overall bar
+                n = sum(f >= 1 for f in fractions)
+                parts = [f"{n}/{len(parts)} done, {100 * sum(fractions) / len(parts):3.0f}%"]
             self.stream.write("\r" + " | ".join(parts) + f"  {elapsed:6.1f}s")
+        else:
+            for i, f in enumerate(fractions):
+                if f >= 1 and i not in self.done:
+                    self.done.add(i)
+                    self.stream.write(f"{self.labels[i]}: done ({elapsed:.1f}s)\n")
         self.stream.flush()
 
     def end(self) -> None:
         if self.tty:
             self.stream.write("\n")
-        self.stream.flush()
+            self.stream.flush()
 
 
-_STATE = None  # per-process handle on the shared progress array
-
-
-def _init_worker(state) -> None:
-    global _STATE
-    _STATE = state
-
-
-def _method_job(s: Scenario, index: int, method: str, out: Path):
-    """One method, start to finish: simulate, then render its video. Runs in a worker."""
+def method_job(s: Scenario, method: str, out: Path | None, record_steps: bool = False):
+    """One method, start to finish: simulate, then render its video into `out`."""
     from .sim import simulate
 
-    def report(stage: int):
-        def f(frac: float) -> None:
-            if _STATE is not None:
-                _STATE[2 * index], _STATE[2 * index + 1] = stage, frac
-        return f
-
-    result = simulate(s, method, report(0))
-    if s.video.enabled:
+    share = 0.3 if s.video.enabled and out is not None else 1.0
+    result = simulate(s, method, lambda f: report(share * f), record_steps)
+    if share < 1:
         from .render import write_video
 
-        write_video(result, out / f"video_{method}.mp4", report(1))
-    report(2)(1.0)
+        write_video(result, out / f"video_{method}.mp4", lambda f: report(share + (1 - share) * f))
     return result
 
 
-@contextmanager
-def _worker_threads(jobs: int):
-    """Share the cores between worker processes: one BLAS thread each, and llvmpipe's
-    render threads split among them (oversubscribed spinning threads cost more than they give)."""
-    cores = os.cpu_count() or 1
-    limits = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-              "LP_NUM_THREADS": str(max(1, cores // jobs))}
-    saved = {k: os.environ.get(k) for k in limits}
-    os.environ.update({k: v for k, v in limits.items() if saved[k] is None})
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-
-
-def run(s: Scenario, out: Path, jobs: int, progress: Progress | None = None) -> dict:
+def run(s: Scenario, out: Path, jobs: int | None = None, progress: Progress | None = None) -> dict:
     """Every method of `s` (in parallel over `jobs` processes), then metrics, summary, figures.
 
     Methods are independent and deterministic, so the numbers do not depend on `jobs`.
     """
-    from . import report
+    from . import report as rep
 
     wall = time.perf_counter()
-    n = len(s.methods)
-    if jobs <= 1:
-        state = [0.0] * (2 * n)
-        _init_worker(state)
-        results = []
-        for i, m in enumerate(s.methods):
-            results.append(_method_job(s, i, m, out))
-            if progress:
-                progress.show(state)
-    else:
-        ctx = mp.get_context("spawn")  # fresh processes: no GL or BLAS state crosses a fork
-        state = ctx.Array("d", 2 * n, lock=False)
-        with _worker_threads(jobs), ProcessPoolExecutor(
-                jobs, mp_context=ctx, initializer=_init_worker, initargs=(state,)) as pool:
-            futures = [pool.submit(_method_job, s, i, m, out) for i, m in enumerate(s.methods)]
-            while not all(f.done() for f in futures):
-                if progress:
-                    progress.show(state)
-                time.sleep(0.2)
-            results = [f.result() for f in futures]
+    results = run_jobs(method_job, [(s, m, out) for m in s.methods], jobs, progress)
     if progress:
-        progress.show(state)
         progress.end()
     (out / "scenario.yaml").write_text(yaml.safe_dump(s.to_dict(), sort_keys=False))
-    report.write_metrics(out / "metrics.csv", results)
-    report.figures(out, s, results)
-    return report.write_summary(out / "summary.json", s, results, time.perf_counter() - wall,
-                                {"jobs": jobs})
+    rep.write_metrics(out / "metrics.csv", results)
+    rep.figures(out, s, results)
+    return rep.write_summary(out / "summary.json", s, results, time.perf_counter() - wall)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -186,9 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     tmp.mkdir(parents=True)
     marker = tmp / "INCOMPLETE"
     marker.write_text("this run has not finished\n")
-    jobs = args.jobs or min(len(s.methods), os.cpu_count() or 1)
     try:
-        summary = run(s, tmp, jobs, Progress(s.methods))
+        summary = run(s, tmp, args.jobs, Progress(s.methods))
     except BaseException as e:
         marker.write_text("this run failed:\n" + "".join(traceback.format_exception(e)))
         if isinstance(e, KeyboardInterrupt):

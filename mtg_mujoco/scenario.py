@@ -140,6 +140,7 @@ class Dynamics:
     radius: float = _f(0.25, POSITIVE, "robot radius in m")
     force_limit: float | None = _f(None, _opt(POSITIVE), "actuator force bound per axis in N")
     contact: bool = _f(True, None, "robot-robot contact")
+    delay: float = _f(0.0, NONNEG, "actuation delay of the servo command in s")
     wall_margin: float = _f(0.5, NONNEG, "slide-joint range beyond the domain in m")
 
 
@@ -303,6 +304,10 @@ def _check(s: Scenario, source: str) -> None:
         raise ScenarioError(source, "rates.sample_rate",
                             "a rate whose period is a whole number of control periods",
                             r.sample_rate)
+    if s.dynamics.delay > 0 and not _is_multiple(s.dynamics.delay, r.physics_dt):
+        raise ScenarioError(source, "dynamics.delay",
+                            f"a whole multiple of rates.physics_dt = {r.physics_dt}",
+                            s.dynamics.delay)
     if not _is_multiple(s.duration, r.control_dt):
         raise ScenarioError(source, "duration", "a whole number of control periods", s.duration)
     if not s.methods or len(set(s.methods)) != len(s.methods):

@@ -49,6 +49,9 @@ def _robot_spec(s: Scenario) -> mujoco.MjSpec:
         act.set_to_velocity(kv=servo_gain(d.mass, d.tau))
         act.ctrlrange = [-s.team.u_max, s.team.u_max]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        if d.delay > 0:  # MuJoCo's own actuator delay: a ctrl history of delay / h steps
+            act.delay = d.delay
+            act.nsample = math.ceil(d.delay / s.rates.physics_dt) + 2
         if d.force_limit is not None:
             act.forcerange = [-d.force_limit, d.force_limit]
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE

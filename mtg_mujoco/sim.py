@@ -70,6 +70,7 @@ class Result:
     tracking: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     wall_time: float = 0.0
+    step_velocities: np.ndarray | None = None  # (n * substeps, N, 2) if asked for
 
     def summary(self) -> dict:
         """Final values, means over [0.1 T, 0.9 T] (SPEC 7) and the tracking statistics."""
@@ -133,8 +134,12 @@ class Recorder:
         self._err_sq = err_sq
 
 
-def simulate(s: Scenario, method: str, progress: Callable[[float], None] | None = None) -> Result:
-    """Run one method of a scenario from the seeded initial positions; no files are written."""
+def simulate(s: Scenario, method: str, progress: Callable[[float], None] | None = None,
+             record_steps: bool = False) -> Result:
+    """Run one method of a scenario from the seeded initial positions; no files are written.
+
+    `record_steps` keeps every robot's velocity at every physics step (for velocity traces).
+    """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
     wall = time.perf_counter()
@@ -147,7 +152,7 @@ def simulate(s: Scenario, method: str, progress: Callable[[float], None] | None 
     model = EnvModel(rbf, N, alpha=s.model.alpha, tau_forget=s.model.tau_forget, dts=dts,
                      sharing=s.model.sharing, integrator=s.model.integrator)
     smc = SMC(basis, N, s.team.u_max, s.ergodic.s_k, s.ergodic.boundary)
-    team = make_team(s)
+    team = make_team(s, record_steps)
     rec = Recorder(s, truth, grid, basis, rbf, model.M)
     noise = np.random.default_rng([s.seed, 1])
 
@@ -183,5 +188,7 @@ def simulate(s: Scenario, method: str, progress: Callable[[float], None] | None 
                     rec.t_s, rec.samples, rec.values, rec.a_hat, rec.metrics,
                     warnings=team.warnings())
     result.tracking = metrics.tracking(result, team)
+    if team.steps is not None:
+        result.step_velocities = np.concatenate(team.steps)
     result.wall_time = time.perf_counter() - wall
     return result

@@ -1,0 +1,117 @@
+"""Runs independent jobs on the local cores, with progress and per-job failure capture.
+
+Each job is a picklable call `fn(*args)`; inside a worker, `report(fraction)` updates that job's
+entry in a shared progress array. Workers are spawned fresh (no GL or BLAS state crosses a fork)
+with one BLAS thread each, and llvmpipe's render threads split among them.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+_STATE: Any = None  # this process's handle on the shared progress array
+_INDEX = 0  # the job running in this process
+
+
+@dataclass
+class Failure:
+    """A job that raised: what and where, so the others can still be reported."""
+
+    error: str
+    trace: str
+
+    def __str__(self) -> str:
+        return self.error
+
+
+def report(fraction: float) -> None:
+    """Progress of the current job in [0, 1] (a no-op outside `run_jobs`)."""
+    if _STATE is not None:
+        _STATE[_INDEX] = fraction
+
+
+def _init(state) -> None:
+    global _STATE
+    _STATE = state
+
+
+def _call(index: int, fn: Callable, args: tuple, capture: bool):
+    global _INDEX
+    _INDEX = index
+    if not capture:
+        return fn(*args)
+    try:
+        return fn(*args)
+    except Exception as e:  # noqa: BLE001 - reported as this job's result
+        return Failure(f"{type(e).__name__}: {e}", traceback.format_exc())
+
+
+@contextmanager
+def _thread_limits(workers: int):
+    cores = os.cpu_count() or 1
+    limits = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+              "LP_NUM_THREADS": str(max(1, cores // workers))}
+    saved = {k: os.environ.get(k) for k in limits}
+    os.environ.update({k: v for k, v in limits.items() if saved[k] is None})
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+
+
+def default_workers(n_jobs: int) -> int:
+    return max(1, min(n_jobs, os.cpu_count() or 1))
+
+
+def run_jobs(fn: Callable, jobs: Sequence[tuple], workers: int | None = None,
+             progress: Callable[[Sequence[float]], None] | None = None,
+             capture: bool = False) -> list:
+    """[fn(*args) for args in jobs], over `workers` processes (in this one if workers <= 1).
+
+    With `capture`, a job that raises yields a `Failure` instead of stopping the others.
+    `progress(fractions)` is called a few times a second with every job's progress.
+    """
+    workers = default_workers(len(jobs)) if workers is None else workers
+    if workers <= 1 or len(jobs) <= 1:
+        state = [0.0] * len(jobs)
+        _init(state)
+        out = []
+        try:
+            for i, args in enumerate(jobs):
+                out.append(_call(i, fn, args, capture))
+                state[i] = 1.0
+                if progress:
+                    progress(state)
+        finally:
+            _init(None)
+        return out
+    ctx = mp.get_context("spawn")
+    state = ctx.Array("d", len(jobs), lock=False)
+    with _thread_limits(workers), ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init,
+                                                      initargs=(state,)) as pool:
+        futures = [pool.submit(_call, i, fn, args, capture) for i, args in enumerate(jobs)]
+        try:
+            while not all(f.done() for f in futures):
+                if progress:
+                    progress(state)
+                time.sleep(0.2)
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+        out = [f.result() for f in futures]
+    for i in range(len(jobs)):
+        state[i] = 1.0
+    if progress:
+        progress(state)
+    return out
