@@ -34,21 +34,31 @@ def nrmse(estimate: np.ndarray, truth: np.ndarray, mask: np.ndarray | None = Non
     return np.sqrt(err.sum(axis=(-2, -1)) / ref.sum(axis=(-2, -1)))
 
 
-LAG_WINDOW = 5.0  # s: horizon of the position lag, well above the slowest servo of a study
+LAG_WINDOW = 5.0  # s: fit horizon of the lag, well above the slowest servo of a study
 
 
-def position_lag(positions: np.ndarray, commands: np.ndarray, dt: float,
-                 window: float = LAG_WINDOW) -> np.ndarray:
-    """|x_ideal - x| where x_ideal flies the last `window` s of commands from x(t - window).
+def lag_time(positions: np.ndarray, commands: np.ndarray, dt: float,
+             window: float = LAG_WINDOW) -> float:
+    """Effective lag theta (s) of the actual path behind the commanded one.
 
-    (n + 1, N, 2) positions at the ticks and (n, N, 2) commands -> (n + 1 - w, N). For a held
-    command u through a first-order lag tau and a delay d it settles at |u| (tau + d); unlike
-    the whole-run deviation it forgets old pushes (contacts, saturation).
+    L(t) = int_{t-W}^t (u - v) dtau = x(t - W) + int_{t-W}^t u dtau - x(t) is the position deficit
+    built up over the last W seconds; for a linear servo with time constant tau and delay d it is
+    (tau + d) (u(t) - u(t - W)) once transients settle. theta is the least-squares fit of that
+    relation over the run (robots at rest with u = 0 before t = 0), so a held command u gives a
+    position lag |u| theta = |u| (tau + d). Contacts and saturation, uncorrelated with the change
+    of command, barely move it (they show in the distance from the ideal path instead).
+    Shapes: positions (n + 1, N, 2) at the ticks, commands (n, N, 2) held over each tick.
     """
-    w = min(round(window / dt), len(commands))
-    c = np.concatenate([np.zeros((1, *commands.shape[1:])), np.cumsum(commands * dt, axis=0)])
-    ideal = positions[:-w or None] + (c[w:] - c[:-w or None])
-    return np.linalg.norm(ideal - positions[w:], axis=-1)
+    w = max(1, round(window / dt))
+    N = positions.shape[1]
+    x = np.concatenate([np.repeat(positions[:1], w, axis=0), positions])
+    u = np.concatenate([np.zeros((w, N, 2)), commands])
+    c = np.concatenate([np.zeros((1, N, 2)), np.cumsum(u * dt, axis=0)])  # int u up to tick
+    deficit = x[:-w] + (c[w:] - c[:-w]) - x[w:]  # at ticks w .. n + w
+    held = np.concatenate([np.zeros((1, N, 2)), u])  # command held just before each tick
+    du = held[w:] - held[:-w]
+    den = np.sum(du * du)
+    return float(np.sum(deficit * du) / den) if den > 0 else 0.0
 
 
 def tracking(result: Result, team: Team) -> dict[str, float]:
@@ -56,7 +66,7 @@ def tracking(result: Result, team: Team) -> dict[str, float]:
 
     - tracking_rms: sqrt(int sum_i |u_i - v_i|^2 dt / (N T)) at the physics rate, m/s, and its
       ratio to u_max;
-    - position_lag: RMS of `position_lag` (5 s horizon), m;
+    - lag_time: the effective lag theta of `lag_time`, s; position_lag = u_max theta, m;
     - ideal_dev_rms / _max: distance from the path an ideal integrator would fly with the same
       commands over the whole run, x0 + int u dt, m;
     - saturation: fraction of robot-axis time at the force limit; contact: fraction of time with
@@ -72,7 +82,8 @@ def tracking(result: Result, team: Team) -> dict[str, float]:
     return {
         "tracking_rms": rms,
         "tracking_ratio": rms / s.team.u_max,
-        "position_lag": float(np.sqrt(np.mean(position_lag(x, result.commands, dt) ** 2))),
+        "lag_time": (lag := lag_time(x, result.commands, dt)),
+        "position_lag": s.team.u_max * lag,
         "ideal_dev_rms": float(np.sqrt(np.mean(dev**2))),
         "ideal_dev_max": float(dev.max()),
         "saturation": float(team.saturated_time / (2 * N * T)),

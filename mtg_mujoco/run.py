@@ -1,7 +1,10 @@
 """Command line: run every method of a scenario and write one complete run folder.
 
     python -m mtg_mujoco.run SCENARIO.yaml [--out DIR] [--seed N] [--no-video] [--set key=value ...]
-                                           [--jobs J]
+                                           [--jobs J] [--setting NAME]
+
+A sweep file (a `study` key, e.g. scenarios/tracking.yaml) runs all its settings instead and
+writes a table and figures; `--setting NAME` runs one of them as a normal run.
 
 Exit codes: 0 done; 1 the run failed (the folder is left as DIR.incomplete); 2 bad input;
 3 off-screen rendering is unavailable (use --no-video).
@@ -20,7 +23,7 @@ from pathlib import Path
 import yaml
 
 from .parallel import report, run_jobs
-from .scenario import Scenario, ScenarioError, load_scenario
+from .scenario import Scenario, ScenarioError, load_scenario, replace
 
 EXIT_FAILED, EXIT_INPUT, EXIT_NO_RENDER = 1, 2, 3
 
@@ -85,38 +88,70 @@ def run(s: Scenario, out: Path, jobs: int | None = None, progress: Progress | No
     return rep.write_summary(out / "summary.json", s, results, time.perf_counter() - wall)
 
 
+def run_study(sw, out: Path, jobs: int | None, progress: Progress | None = None) -> str:
+    """A sweep (e.g. scenarios/tracking.yaml): every setting, its table and figures."""
+    from .sweep import run_sweep, table, write_outputs
+
+    wall = time.perf_counter()
+    rows, traces = run_sweep(sw, jobs, progress)
+    if progress:
+        progress.end()
+    write_outputs(out, sw, rows, traces, time.perf_counter() - wall)
+    return table(sw, rows)
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="mtg-run", description=__doc__.split("\n\n")[0])
-    p.add_argument("scenario", help="scenario YAML file, e.g. scenarios/moving.yaml")
+    p.add_argument("scenario", help="scenario or sweep YAML file, e.g. scenarios/moving.yaml")
     p.add_argument("--out", type=Path, help="run folder to create (default runs/NAME-seedN-TIME)")
     p.add_argument("--seed", type=int, help="override the scenario's seed")
     p.add_argument("--no-video", action="store_true", help="skip the videos (no EGL needed)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. --set field.gamma=0.3 (repeatable)")
     p.add_argument("--jobs", type=int, default=None,
-                   help="processes for the methods (default: one per method, at most the cores)")
+                   help="worker processes (default: one per method or run, at most the cores)")
+    p.add_argument("--setting", help="with a sweep file: run this one setting as a normal run "
+                   "(videos, figures), e.g. --setting tau=1")
     return p.parse_args(argv)
+
+
+def _load(args) -> tuple[Scenario | None, object | None]:
+    """(scenario, None) for a normal run, (None, sweep) for a study; raises ScenarioError."""
+    from .scenario import parse_overrides
+    from .sweep import is_sweep, load_sweep
+
+    overrides = parse_overrides(args.overrides)
+    if is_sweep(args.scenario):
+        sw = load_sweep(args.scenario, overrides, seed=args.seed)
+        if args.setting is None:
+            return None, sw
+        s = sw.setting(args.setting).scenario
+        if args.no_video:
+            s = replace(s, **{"video.enabled": False})
+        return s, None
+    if args.setting is not None:
+        raise ScenarioError("--setting", args.setting, "a sweep file (with a `study` key)")
+    if args.no_video:
+        overrides.append(("video.enabled", False))
+    return load_scenario(args.scenario, overrides, seed=args.seed), None
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        from .scenario import parse_overrides
-
-        overrides = parse_overrides(args.overrides)
-        if args.no_video:
-            overrides.append(("video.enabled", False))
-        s = load_scenario(args.scenario, overrides, seed=args.seed)
+        s, sw = _load(args)
     except ScenarioError as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_INPUT
 
-    out = args.out or Path("runs") / f"{s.name}-seed{s.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    default = f"{sw.name}-{stamp}" if sw else f"{s.name}-seed{s.seed}-{stamp}"
+    out = args.out or Path("runs") / default
     if out.exists():
         print(f"error: --out: expected a folder that does not exist yet, got '{out}'",
               file=sys.stderr)
         return EXIT_INPUT
-    if s.video.enabled:
+    if s is not None and s.video.enabled:
         from .render import EGL_HINT, probe
 
         why = probe()
@@ -132,7 +167,12 @@ def main(argv: list[str] | None = None) -> int:
     marker = tmp / "INCOMPLETE"
     marker.write_text("this run has not finished\n")
     try:
-        summary = run(s, tmp, args.jobs, Progress(s.methods))
+        if sw is not None:
+            text = run_study(sw, tmp, args.jobs, Progress([]))
+        else:
+            from .report import table
+
+            text = table(run(s, tmp, args.jobs, Progress(s.methods)))
     except BaseException as e:
         marker.write_text("this run failed:\n" + "".join(traceback.format_exception(e)))
         if isinstance(e, KeyboardInterrupt):
@@ -143,10 +183,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILED
     marker.unlink()
     tmp.rename(out)
-
-    from .report import table
-
-    print(table(summary))
+    print(text)
     print(f"run folder: {out}")
     return 0
 

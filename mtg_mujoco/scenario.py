@@ -188,16 +188,19 @@ class Scenario:
 
     def to_dict(self) -> dict:
         """The resolved configuration as plain data (inf as the string 'inf')."""
-        return _plain(dataclasses.asdict(self))
+        return plain(dataclasses.asdict(self))
 
 
-def _plain(x: Any) -> Any:
+def plain(x: Any) -> Any:
+    """Plain data for YAML/JSON: tuples as lists, inf as 'inf', NaN as None."""
     if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
+        return {k: plain(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_plain(v) for v in x]
+        return [plain(v) for v in x]
     if isinstance(x, float) and math.isinf(x):
-        return "inf"
+        return "inf" if x > 0 else "-inf"
+    if isinstance(x, float) and math.isnan(x):
+        return None
     return x
 
 
@@ -327,7 +330,7 @@ def _check(s: Scenario, source: str) -> None:
                                     f"a point inside [0, {Lx}] x [0, {Ly}]", [x, y])
 
 
-def _read_yaml(path: Path) -> dict:
+def read_yaml(path: Path) -> dict:
     source = str(path)
     if not path.is_file():
         raise ScenarioError(source, "", "an existing scenario file")
@@ -392,7 +395,7 @@ def load_scenario(
 ) -> Scenario:
     """Read a scenario YAML file, apply `--set` style overrides and a seed, and validate."""
     path = Path(path)
-    data = _read_yaml(path)
+    data = read_yaml(path)
     data.setdefault("name", path.stem)
     for key, value in overrides or []:
         _set_key(data, key, value)

@@ -32,6 +32,7 @@ def run_bad(tmp_path, capsys, text=None, extra=(), scenario=None):
     ("team:\n  initial_positions: [[1, 2]]\n", "team.initial_positions", "4 positions"),
     ("model:\n  tau_forget: null\n", "model.tau_forget", "a number"),
     ("duration: 10.05\n", "duration", "a whole number of control periods"),
+    ("dynamics:\n  delay: 0.0031\n", "dynamics.delay", "a whole multiple of rates.physics_dt"),
     ("- just\n- a list\n", "<top>", "a mapping"),
     ("field: {gamma: [0.2\n", "line", "valid YAML"),
 ])

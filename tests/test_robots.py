@@ -4,6 +4,7 @@ import pytest
 
 from mtg_mujoco import scene
 from mtg_mujoco.robots import IdealTeam, MujocoTeam
+from mtg_mujoco.sweep import is_sweep, load_sweep
 
 from .conftest import SCENARIOS, scenario
 
@@ -66,7 +67,8 @@ def random_run(s, seconds=30.0, seed=0):
     return team
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.yaml")))
+@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.yaml")
+                                         if not is_sweep(p)))
 def test_every_scene_compiles_and_random_commands_raise_no_warning(name):
     s = scenario(name)
     team = random_run(s)
@@ -106,3 +108,9 @@ def test_ideal_team_integrates_exactly():
         team.step(u)
     np.testing.assert_allclose(team.positions, START + 10 * 0.1 * 0.3, atol=1e-12)
     assert team.err_sq == 0.0
+
+
+def test_every_sweep_in_scenarios_loads():
+    for p in SCENARIOS.glob("*.yaml"):
+        if is_sweep(p):
+            assert len(load_sweep(p).settings) > 1

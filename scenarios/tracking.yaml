@@ -1,0 +1,28 @@
+# Low-level tracking study (issue 3): how far MuJoCo's velocity tracking departs from x_dot = u,
+# and what it costs the coverage. The same task (static field, adaptive method, same seed) under
+# one-at-a-time sweeps of the low-level settings; each setting is compared with its twin on the
+# ideal integrator (same high-level settings). Run: python -m mtg_mujoco.run scenarios/tracking.yaml
+# One setting as a normal run with videos: ... scenarios/tracking.yaml --setting tau=1
+study: tracking
+base: static.yaml            # the base scenario (SPEC defaults: tau = 0.05 s, 10 Hz)
+set:                         # dotted overrides applied to every setting
+  methods: [adaptive]
+  # Contact is an axis of its own: with it on, robots that crowd the bumps push each other and
+  # that swamps every other effect, so the other axes are measured without it.
+  dynamics.contact: false
+seeds: [0, 1, 2]             # each setting once per seed; the table holds the means
+mode: one_at_a_time          # each axis varied alone around the base | grid: every combination
+compare_ideal: true          # ratios to the same setting on the ideal backend
+axes:
+  # servo time constant m / kv [s]: from 5 physics steps to 10 control periods
+  - {name: tau, key: dynamics.tau, values: [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0]}
+  # actuator force bound per axis [N] (= acceleration bound for m = 1 kg); null = none
+  - {name: force, key: dynamics.force_limit, values: [null, 20.0, 5.0, 2.0, 1.0, 0.5]}
+  # actuation delay [s]: 0 to 3 control periods (MuJoCo's actuator delay)
+  - {name: delay, key: dynamics.delay, values: [0.0, 0.05, 0.1, 0.2, 0.3]}
+  # high-level control period [s]: 2, 4, 10, 20, 50 Hz (each divides the 0.5 s sample period)
+  - {name: control_dt, key: rates.control_dt, values: [0.5, 0.25, 0.1, 0.05, 0.02]}
+  # robot-robot contact
+  - {name: contact, key: dynamics.contact, values: [false, true]}
+# Velocity trace (commanded vs actual) of one robot at a fast and a slow servo.
+trace: {robot: 0, window: [100.0, 110.0], settings: [tau=0.01, tau=1]}

@@ -1,0 +1,95 @@
+import csv
+
+import numpy as np
+import pytest
+
+from mtg_mujoco.run import main
+from mtg_mujoco.scenario import ScenarioError
+from mtg_mujoco.sweep import load_sweep, run_sweep
+
+from .conftest import SCENARIOS
+
+SMALL = f"""
+study: small
+base: {SCENARIOS / "static.yaml"}
+set: {{duration: 5.0, methods: [adaptive]}}
+seeds: [0]
+axes:
+  - {{name: tau, key: dynamics.tau, values: [0.02, 0.5]}}
+  # 0.2499 leaves no start off the symmetry lines: that setting fails when it runs
+  - {{name: clearance, key: team.clearance, values: [0.03, 0.2499]}}
+"""
+
+
+def write(tmp_path, text, name="sweep.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_sweep_writes_one_row_per_setting_and_survives_a_failing_one(tmp_path):
+    sw = load_sweep(write(tmp_path, SMALL))
+    assert [s.name for s in sw.settings] == ["base", "tau=0.02", "tau=0.5", "clearance=0.03",
+                                             "clearance=0.2499"]
+    rows, _ = run_sweep(sw, jobs=2)
+    assert len(rows) == 5
+    by = {r["setting"]: r for r in rows}
+    assert by["clearance=0.2499"]["status"].startswith("failed: RuntimeError: could not place")
+    for name in ("base", "tau=0.02", "tau=0.5", "clearance=0.03"):
+        r = by[name]
+        assert r["status"] == "ok" and np.isfinite(r["nrmse_mean_ratio"])
+    assert by["tau=0.5"]["position_lag"] > by["tau=0.02"]["position_lag"]
+    assert by["tau=0.5"]["tau"] == 0.5 and by["base"]["tau"] == 0.05
+    # the base and clearance=0.03 are the same scenario: one run, the same numbers
+    assert by["base"]["nrmse_T"] == by["clearance=0.03"]["nrmse_T"]
+
+
+def test_cli_sweep_writes_the_table_and_figures(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main([str(write(tmp_path, SMALL)), "--out", str(out)]) == 0
+    with open(out / "sweep.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 5 and sum(r["status"] == "ok" for r in rows) == 4
+    assert (out / "sweep_tau.png").exists() and (out / "summary.json").exists()
+    printed = capsys.readouterr().out
+    assert "tau=0.5" in printed and "failed" in printed
+
+
+def test_one_setting_runs_as_a_normal_run(tmp_path):
+    out = tmp_path / "one"
+    assert main([str(write(tmp_path, SMALL)), "--setting", "tau=0.5", "--no-video",
+                 "--out", str(out)]) == 0
+    assert (out / "metrics.csv").exists() and (out / "trajectories.png").exists()
+    assert "tau: 0.5" in (out / "scenario.yaml").read_text()
+
+
+def test_seeds_are_averaged_and_grids_multiply(tmp_path):
+    text = SMALL.replace("seeds: [0]", "seeds: [0, 1]").replace(
+        "  # 0.2499 leaves no start off the symmetry lines: that setting fails when it runs\n"
+        "  - {name: clearance, key: team.clearance, values: [0.03, 0.2499]}\n",
+        "  - {name: delay, key: dynamics.delay, values: [0.0, 0.1]}\n") + "mode: grid\n"
+    sw = load_sweep(write(tmp_path, text))
+    assert len(sw.settings) == 1 + 4
+    rows, _ = run_sweep(sw, jobs=1)
+    single = []
+    for seed in (0, 1):
+        r, _ = run_sweep(load_sweep(write(tmp_path, text.replace("seeds: [0, 1]",
+                                                                 f"seeds: [{seed}]"), "s.yaml")),
+                         jobs=1)
+        single.append(r[0]["nrmse_T"])
+    assert rows[0]["seeds"] == 2
+    assert rows[0]["nrmse_T"] == pytest.approx(np.mean(single))
+
+
+@pytest.mark.parametrize("edit, key", [
+    (lambda t: t + "colour: red\n", "colour"),
+    (lambda t: t.replace("dynamics.tau", "dynamics.tauu"), "axes.tau: dynamics.tauu"),
+    (lambda t: t.replace("[0.02, 0.5]", "[0.02, -1]"), "axes.tau: dynamics.tau"),
+    (lambda t: t.replace("seeds: [0]", "seeds: []"), "seeds"),
+    (lambda t: t.replace("static.yaml", "nope.yaml"), "base"),
+])
+def test_bad_sweep_files_name_the_file_and_key(tmp_path, edit, key):
+    path = write(tmp_path, edit(SMALL))
+    with pytest.raises(ScenarioError) as e:
+        load_sweep(path)
+    assert str(e.value).startswith(f"{path}: {key}")
