@@ -37,28 +37,29 @@ def nrmse(estimate: np.ndarray, truth: np.ndarray, mask: np.ndarray | None = Non
 LAG_WINDOW = 5.0  # s: fit horizon of the lag, well above the slowest servo of a study
 
 
-def lag_time(positions: np.ndarray, commands: np.ndarray, dt: float,
+def lag_time(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray, dt: float,
              window: float = LAG_WINDOW) -> float:
     """Effective lag theta (s) of the actual path behind the commanded one.
 
     L(t) = int_{t-W}^t (u - v) dtau = x(t - W) + int_{t-W}^t u dtau - x(t) is the position deficit
-    built up over the last W seconds; for a linear servo with time constant tau and delay d it is
-    (tau + d) (u(t) - u(t - W)) once transients settle. theta is the least-squares fit of that
-    relation over the run (robots at rest with u = 0 before t = 0), so a held command u gives a
-    position lag |u| theta = |u| (tau + d). Contacts and saturation, uncorrelated with the change
-    of command, barely move it (they show in the distance from the ideal path instead).
-    Shapes: positions (n + 1, N, 2) at the ticks, commands (n, N, 2) held over each tick.
+    built over the last W seconds. A first-order servo u - v = tau v_dot gives exactly
+    L = tau (v(t) - v(t - W)); a delay d adds about d (u(t) - u(t - W)). theta is the
+    least-squares fit of L against the change of actual velocity over the run (robots at rest,
+    u = 0, before t = 0): tau for a servo, tau + d for a held command through a delay, so the
+    position lag of a robot at speed |u| is |u| theta. Contacts and saturation, which push the
+    robot off the commanded path, show in the distance from the ideal path instead.
+    Shapes: positions, velocities (n + 1, N, 2) at the ticks; commands (n, N, 2) held per tick.
     """
     w = max(1, round(window / dt))
     N = positions.shape[1]
     x = np.concatenate([np.repeat(positions[:1], w, axis=0), positions])
+    v = np.concatenate([np.zeros((w, N, 2)), velocities])
     u = np.concatenate([np.zeros((w, N, 2)), commands])
     c = np.concatenate([np.zeros((1, N, 2)), np.cumsum(u * dt, axis=0)])  # int u up to tick
-    deficit = x[:-w] + (c[w:] - c[:-w]) - x[w:]  # at ticks w .. n + w
-    held = np.concatenate([np.zeros((1, N, 2)), u])  # command held just before each tick
-    du = held[w:] - held[:-w]
-    den = np.sum(du * du)
-    return float(np.sum(deficit * du) / den) if den > 0 else 0.0
+    deficit = x[:-w] + (c[w:] - c[:-w]) - x[w:]  # at ticks 0 .. n (padded index w .. n + w)
+    dv = v[w:] - v[:-w]
+    den = np.sum(dv * dv)
+    return float(np.sum(deficit * dv) / den) if den > 0 else 0.0
 
 
 def tracking(result: Result, team: Team) -> dict[str, float]:
@@ -82,7 +83,7 @@ def tracking(result: Result, team: Team) -> dict[str, float]:
     return {
         "tracking_rms": rms,
         "tracking_ratio": rms / s.team.u_max,
-        "lag_time": (lag := lag_time(x, result.commands, dt)),
+        "lag_time": (lag := lag_time(x, result.velocities, result.commands, dt)),
         "position_lag": s.team.u_max * lag,
         "ideal_dev_rms": float(np.sqrt(np.mean(dev**2))),
         "ideal_dev_max": float(dev.max()),

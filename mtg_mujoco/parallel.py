@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import time
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
@@ -75,21 +74,29 @@ def default_workers(n_jobs: int) -> int:
 
 def run_jobs(fn: Callable, jobs: Sequence[tuple], workers: int | None = None,
              progress: Callable[[Sequence[float]], None] | None = None,
-             capture: bool = False) -> list:
-    """[fn(*args) for args in jobs], over `workers` processes (in this one if workers <= 1).
+             capture: bool = False, on_result: Callable[[int, Any], None] | None = None,
+             scheduler: Any = None) -> list:
+    """[fn(*args) for args in jobs], over `workers` local processes (this one if workers <= 1),
+    or on a Dask cluster: `scheduler` is its address (tcp://host:port) or a distributed.Client.
 
     With `capture`, a job that raises yields a `Failure` instead of stopping the others.
-    `progress(fractions)` is called a few times a second with every job's progress.
+    `on_result(index, result)` runs here as each job finishes (in completion order), so callers
+    can keep what is done if the rest is interrupted. `progress(fractions)` is called a few
+    times a second with every job's progress (on Dask: 0 or 1 per job).
     """
+    if scheduler is not None:
+        return _run_dask(fn, jobs, scheduler, progress, capture, on_result)
     workers = default_workers(len(jobs)) if workers is None else workers
+    out: list = [None] * len(jobs)
     if workers <= 1 or len(jobs) <= 1:
         state = [0.0] * len(jobs)
         _init(state)
-        out = []
         try:
             for i, args in enumerate(jobs):
-                out.append(_call(i, fn, args, capture))
+                out[i] = _call(i, fn, args, capture)
                 state[i] = 1.0
+                if on_result:
+                    on_result(i, out[i])
                 if progress:
                     progress(state)
         finally:
@@ -99,19 +106,48 @@ def run_jobs(fn: Callable, jobs: Sequence[tuple], workers: int | None = None,
     state = ctx.Array("d", len(jobs), lock=False)
     with _thread_limits(workers), ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init,
                                                       initargs=(state,)) as pool:
-        futures = [pool.submit(_call, i, fn, args, capture) for i, args in enumerate(jobs)]
+        futures = {pool.submit(_call, i, fn, args, capture): i for i, args in enumerate(jobs)}
+        pending = set(futures)
         try:
-            while not all(f.done() for f in futures):
+            while pending:
+                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                for f in done:
+                    i = futures[f]
+                    out[i] = f.result()
+                    state[i] = 1.0
+                    if on_result:
+                        on_result(i, out[i])
                 if progress:
                     progress(state)
-                time.sleep(0.2)
         except BaseException:
-            for f in futures:
+            for f in pending:
                 f.cancel()
             raise
-        out = [f.result() for f in futures]
-    for i in range(len(jobs)):
-        state[i] = 1.0
-    if progress:
-        progress(state)
     return out
+
+
+def _run_dask(fn, jobs, scheduler, progress, capture, on_result) -> list:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise RuntimeError("--scheduler needs dask.distributed: pip install 'mtg_mujoco[dask]'") \
+            from None
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        futures = client.map(_call, range(len(jobs)), [fn] * len(jobs), list(jobs),
+                             [capture] * len(jobs), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        out: list = [None] * len(jobs)
+        state = [0.0] * len(jobs)
+        for f, result in as_completed(futures, with_results=True, raise_errors=not capture):
+            i = index[f.key]
+            out[i] = result
+            state[i] = 1.0
+            if on_result:
+                on_result(i, result)
+            if progress:
+                progress(state)
+        return out
+    finally:
+        if client is not scheduler:
+            client.close()

@@ -45,6 +45,12 @@ class Progress:
                 n = sum(f >= 1 for f in fractions)
                 parts = [f"{n}/{len(parts)} done, {100 * sum(fractions) / len(parts):3.0f}%"]
             self.stream.write("\r" + " | ".join(parts) + f"  {elapsed:6.1f}s")
+        elif len(fractions) > 4:  # a sweep: a line at every tenth of the runs
+            n = sum(f >= 1 for f in fractions)
+            step = 10 * n // len(fractions)
+            if n and step not in self.done:
+                self.done.add(step)
+                self.stream.write(f"{n}/{len(fractions)} runs done ({elapsed:.1f}s)\n")
         else:
             for i, f in enumerate(fractions):
                 if f >= 1 and i not in self.done:

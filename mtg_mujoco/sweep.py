@@ -244,7 +244,8 @@ def _row(setting: Setting, method: str, axes: tuple[Axis, ...], res: list, twin:
     return row
 
 
-def run_sweep(sw: Sweep, jobs: int | None = None, progress=None) -> tuple[list[dict], dict]:
+def run_sweep(sw: Sweep, jobs: int | None = None, progress=None, scheduler=None
+              ) -> tuple[list[dict], dict]:
     """Run every setting (and its ideal twin) once; returns (rows, traces by setting name)."""
     runs: dict[str, tuple] = {}
     plan = []  # (setting, method, keys of its runs, keys of its twins or None), per seed
@@ -267,7 +268,7 @@ def run_sweep(sw: Sweep, jobs: int | None = None, progress=None) -> tuple[list[d
     if progress is not None:
         progress.labels = [f"run {i}" for i in range(len(keys))]
     results = dict(zip(keys, run_jobs(sweep_job, [runs[k] for k in keys], jobs, progress,
-                                      capture=True)))
+                                      capture=True, scheduler=scheduler)))
     rows, traces = [], {}
     for st, method, ks, tks in plan:
         res = [results[k] for k in ks]
@@ -301,10 +302,17 @@ def _cell(v: Any) -> str:
 
 
 def table(sw: Sweep, rows: list[dict]) -> str:
-    head = ("setting", "method", "track/umax", "lag m", "dev m", "sat", "cont/min",
-            "nrmse~/ideal", "erg(T)/ideal", "effic/ideal", "status")
-    keys = ("setting", "method", "tracking_ratio", "position_lag", "ideal_dev_rms", "saturation",
-            "contacts_per_min", "nrmse_mean_ratio", "erg_T_ratio", "efficiency_T_ratio", "status")
+    if sw.compare_ideal:
+        head = ("setting", "method", "track/umax", "lag m", "dev m", "sat", "cont/min",
+                "nrmse~/ideal", "erg(T)/ideal", "effic/ideal", "status")
+        keys = ("setting", "method", "tracking_ratio", "position_lag", "ideal_dev_rms",
+                "saturation", "contacts_per_min", "nrmse_mean_ratio", "erg_T_ratio",
+                "efficiency_T_ratio", "status")
+    else:
+        head = ("setting", "method", "nrmse~", "nrmse(T)", "effic(T)", "erg(T)", "track/umax",
+                "status")
+        keys = ("setting", "method", "nrmse_mean", "nrmse_T", "efficiency_T", "erg_T",
+                "tracking_ratio", "status")
     body = []
     for r in rows:
         cells = []
@@ -318,7 +326,8 @@ def table(sw: Sweep, rows: list[dict]) -> str:
              "  ".join(h.rjust(w) for h, w in zip(head, widths))]
     lines.append("-" * len(lines[-1]))
     lines += ["  ".join(c.rjust(w) for c, w in zip(cells, widths)) for cells in body]
-    lines.append("~ = mean over [0.1 T, 0.9 T]; /ideal = ratio to the same setting on x_dot = u")
+    lines.append("~ = mean over [0.1 T, 0.9 T]; /ideal = ratio to the same setting on x_dot = u;"
+                 " erg = ergodic metric vs the true phi")
     return "\n".join(lines)
 
 
@@ -347,14 +356,19 @@ def figures(out: Path, sw: Sweep, rows: list[dict], traces: dict) -> list[str]:
         a1.plot(x, [r["position_lag"] for r in pts], "s-", label="position lag [m]")
         a1.plot(x, [r["saturation"] for r in pts], "^-", label="time at force limit")
         a1.set_title(f"tracking vs {ax.name}", fontsize=9)
-        task = (("nrmse_mean_ratio", "NRMSE (window mean)"),
-                ("erg_T_ratio", "ergodic metric vs phi at T"),
-                ("efficiency_T_ratio", "sampling efficiency"))
+        if sw.compare_ideal:
+            task = (("nrmse_mean_ratio", "NRMSE (window mean)"),
+                    ("erg_T_ratio", "ergodic metric vs phi at T"),
+                    ("efficiency_T_ratio", "sampling efficiency"))
+            a2.axhline(1.0, color="k", lw=0.8, ls=":")
+            a2.set_title(f"task, ratio to the ideal integrator, vs {ax.name}", fontsize=9)
+        else:
+            task = (("nrmse_mean", "NRMSE (window mean)"), ("nrmse_T", "NRMSE at T"),
+                    ("efficiency_T", "sampling efficiency"))
+            a2.set_title(f"task vs {ax.name}", fontsize=9)
         for k, lab in task:
             if all(k in r for r in pts):
                 a2.plot(x, [r[k] for r in pts], "o-", label=lab)
-        a2.axhline(1.0, color="k", lw=0.8, ls=":")
-        a2.set_title(f"task, ratio to the ideal integrator, vs {ax.name}", fontsize=9)
         for a in (a1, a2):
             a.set_xlabel(ax.key)
             if np.all(x > 0) and x.max() / x.min() >= 10:

@@ -14,28 +14,30 @@ U = (0.18, -0.24)  # |u| = 0.3 m/s: 20 s of ramp stay well inside A, robots 6 m 
 
 
 def ramp(seconds=2.0, u=U, **changes):
-    """Hold one command from rest; returns positions at the ticks and the commands."""
+    """Hold one command from rest; returns positions and velocities at the ticks, commands."""
     s = scenario("static", **changes)
     team = MujocoTeam(s, record_steps=True)
     team.reset(START)
     n = round(seconds / s.rates.control_dt)
     U = np.tile(np.asarray(u), (n, 4, 1))
-    x = [team.positions.copy()]
+    x, v = [team.positions.copy()], [team.velocities.copy()]
     for j in range(n):
         team.step(U[j])
         x.append(team.positions.copy())
+        v.append(team.velocities.copy())
+    team.tick_velocities = np.array(v)
     return s, team, np.array(x), U
 
 
 @pytest.mark.parametrize("tau", [0.05, 0.2])
 def test_lag_of_a_constant_velocity_ramp_is_u_tau(tau):
-    s, _, x, U = ramp(20.0, **{"dynamics.tau": tau})
+    s, team, x, U = ramp(20.0, **{"dynamics.tau": tau})
     # The deficit behind the ideal path settles at |u| tau ...
     ideal = x[0] + np.cumsum(U * s.rates.control_dt, axis=0)
     np.testing.assert_allclose(np.linalg.norm(ideal[-1] - x[-1], axis=-1), 0.3 * tau, rtol=1e-6)
-    # ... and the fitted lag time is tau: over a 20 s fit only the first ~5 tau of transient
-    # pull it below (by ~tau / 20 s).
-    assert lag_time(x, U, s.rates.control_dt, window=20.0) == pytest.approx(tau, rel=0.01)
+    # ... and the fitted lag time is tau.
+    theta = lag_time(x, team.tick_velocities, U, s.rates.control_dt)
+    assert theta == pytest.approx(tau, rel=1e-3)
 
 
 def test_delay_shifts_the_response_by_the_delay():
@@ -49,8 +51,10 @@ def test_delay_shifts_the_response_by_the_delay():
     ideal = x1[0] + np.cumsum(U * s1.rates.control_dt, axis=0)
     np.testing.assert_allclose(np.linalg.norm(ideal[-1] - x1[-1], axis=-1),
                                0.3 * (s1.dynamics.tau + d), rtol=1e-6)
-    theta = lag_time(x1, U, s1.rates.control_dt, window=20.0)
-    assert theta == pytest.approx(s1.dynamics.tau + d, rel=0.01)
+    theta = lag_time(x1, t1.tick_velocities, U, s1.rates.control_dt)
+    # the delay's share d (u(t) - u(t - W)) is fitted against v(t) - v(t - W): exact once v
+    # has caught up with u, so only the first few ticks of the ramp bias it
+    assert theta == pytest.approx(s1.dynamics.tau + d, rel=0.02)
 
 
 def test_force_limit_bounds_the_acceleration_at_every_step():

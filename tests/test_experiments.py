@@ -1,0 +1,123 @@
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from mtg_mujoco import experiments as ex
+
+from .conftest import SCENARIOS
+
+SENS = f"""
+study: sens
+base: {SCENARIOS / "static.yaml"}
+set: {{duration: 10.0, methods: [adaptive], dynamics.backend: ideal}}
+seeds: [0]
+compare_ideal: false
+axes:
+  - {{name: floor, key: target.floor, values: [0.01, 0.2]}}
+"""
+
+
+def test_aggregation_means_spreads_and_paired_wins():
+    values = {
+        ("static", "ideal", "adaptive", "nrmse", "T"): {0: 0.1, 1: 0.3, 2: 0.2},
+        ("static", "ideal", "uniform", "nrmse", "T"): {0: 0.2, 1: 0.1, 2: 0.25},
+        ("static", "ideal", "adaptive", "efficiency", "T"): {0: 0.5, 1: 0.4, 2: 0.1},
+        ("static", "ideal", "uniform", "efficiency", "T"): {0: 0.1, 1: 0.4, 2: 0.2},
+    }
+    rows = {(r["method"], r["metric"]): r for r in ex.aggregate(values)}
+    a = rows[("adaptive", "nrmse")]
+    assert a["n"] == 3 and a["mean"] == pytest.approx(0.2)
+    assert a["std"] == pytest.approx(0.1)  # sample standard deviation
+    assert a["wins"] == 2 and rows[("uniform", "nrmse")]["wins"] == 1  # lower wins
+    # higher efficiency wins; a tie (seed 1) is nobody's win
+    assert rows[("adaptive", "efficiency")]["wins"] == 1
+    assert rows[("uniform", "efficiency")]["wins"] == 1
+
+
+def test_values_are_read_at_the_last_sample_before_a_time_and_over_the_window():
+    t = np.arange(0, 100.5, 0.5)
+    v = t.copy()
+    assert ex.value_at(t, v, 30.0, 100.0) == 30.0
+    assert ex.value_at(t, v, "T", 100.0) == 100.0
+    assert ex.value_at(t, v, "window", 100.0) == pytest.approx(50.0)
+    assert math.isnan(ex.value_at(t, v, 120.0, 100.0))
+    assert ex.whens(100.0) == [30.0, 60.0, "T", "window"]
+
+
+def test_verdicts():
+    assert ex.verdict(8, 2, 10, True) == "supported"
+    assert ex.verdict(6, 4, 10, True) == "inconclusive"
+    assert ex.verdict(1, 9, 10, False) == "contradicted"
+
+
+def args(out, *extra):
+    return ["paper", "--seeds", "2", "--duration", "20", "--out", str(out), *extra]
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """The whole experiment, small: 2 seeds, 20 s, both backends, a 2-setting sensitivity."""
+    root = tmp_path_factory.mktemp("exp")
+    sens = root / "sens.yaml"
+    sens.write_text(SENS)
+    out = root / "res"
+    docs = root / "docs"
+    assert ex.main(args(out, "--sensitivity", str(sens), "--docs", str(docs))) == 0
+    return out, docs
+
+
+def test_small_experiment_writes_every_figure_and_table(small):
+    out, docs = small
+    for b in ("ideal", "mujoco"):
+        for name in (f"fig3_static_{b}.png", f"fig4_trajectories_{b}.png", f"fig5_moving_{b}.png"):
+            assert (out / name).stat().st_size > 10_000
+            assert (docs / "results" / name).exists()
+    with open(out / "table.csv") as f:
+        rows = list(csv.DictReader(f))
+    # 3 scenarios x 2 backends x 2 methods x 4 metrics x (t = T, window) (T = 20 s < 30 s)
+    assert len(rows) == 3 * 2 * 2 * 4 * 2
+    assert {r["n"] for r in rows} == {"2"}
+    md = (out / "results.md").read_text()
+    for part in ("## Claims", "## Figures", "## Table", "## Sensitivity", "floor=0.2",
+                 "mujoco 4.0.1".lower()):
+        assert part.lower() in md.lower()
+    assert (docs / "RESULTS.md").read_text().count("](results/fig") == 6
+    assert len(list((out / "runs").rglob("*.npz"))) == 24
+    assert (out / "sensitivity" / "sweep.csv").exists()
+
+
+def test_resume_skips_finished_runs(small, tmp_path, capsys):
+    out, _ = small
+    files = sorted((out / "runs").rglob("*.npz"))
+    before = {p: p.stat().st_mtime_ns for p in files}
+    files[0].unlink()
+    assert ex.main(args(out, "--resume", "--no-sensitivity")) == 0
+    assert "24 runs, 23 already done" in capsys.readouterr().err
+    assert files[0].exists()
+    assert all(p.stat().st_mtime_ns == before[p] for p in files[1:])
+
+
+def test_existing_results_need_resume(small, capsys):
+    out, _ = small
+    assert ex.main(args(out, "--no-sensitivity")) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+def test_dask_path_gives_the_same_numbers_as_the_local_path(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    base = ["paper", "--seeds", "2", "--duration", "10", "--scenarios", "static",
+            "--backends", "ideal", "--no-sensitivity"]
+    assert ex.main([*base, "--out", str(tmp_path / "local"), "--jobs", "1"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        assert ex.main([*base, "--out", str(tmp_path / "dask"),
+                        "--scheduler", cluster.scheduler_address]) == 0
+    for p in sorted((tmp_path / "local" / "runs").rglob("*.npz")):
+        q = tmp_path / "dask" / p.relative_to(tmp_path / "local")
+        a, b = ex.load_run(p), ex.load_run(q)
+        for k in ("m_nrmse", "positions", "a_hat"):
+            np.testing.assert_array_equal(a[k], b[k])
+    assert (tmp_path / "local" / "table.csv").read_text() == \
+        (tmp_path / "dask" / "table.csv").read_text()
