@@ -26,6 +26,7 @@ import numpy as np
 
 from .parallel import Failure, report, run_jobs
 from .scenario import Scenario, ScenarioError, load_scenario, replace
+from .scenario import plain as sc_plain
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ("static", "moving", "moving_fast")
@@ -335,14 +336,17 @@ def figures(out: Path, runs: list[Run], data: dict, duration: float | None, dpi:
 # --- the command -------------------------------------------------------------------------
 
 
-def results_md(args, runs, table_md, verdicts, fig_names, img_prefix, sens_text, wall) -> str:
+def results_md(args, runs, table_md, verdicts, fig_names, img_prefix, sens_text, wall,
+               reused: int = 0) -> str:
     from .report import versions
 
     v = versions()
-    cmd = "python -m mtg_mujoco.experiments " + " ".join(args.argv)
+    cmd = "python -m mtg_mujoco.experiments " + " ".join(a for a in args.argv if a != "--resume")
+    took = f"in {wall / 60:.1f} min" + (f" ({reused} of {len(runs)} runs kept from an earlier, "
+                                       "identical invocation with --resume)" if reused else "")
     seeds = sorted({r.seed for r in runs})
     lines = ["# Results: the paper's experiments across seeds", "",
-             f"Made by `{cmd}` on {time.strftime('%Y-%m-%d')} in {wall / 60:.1f} min "
+             f"Made by `{cmd}` on {time.strftime('%Y-%m-%d')} {took} "
              f"(mtg_mujoco {v['mtg_mujoco']}, MuJoCo {v['mujoco']}, numpy {v['numpy']}, "
              f"Python {v['python']}).", "",
              f"Scenarios `static`, `moving` (gamma = 0.2), `moving_fast` (gamma = 0.3) with their "
@@ -358,17 +362,36 @@ def results_md(args, runs, table_md, verdicts, fig_names, img_prefix, sens_text,
               "NRMSE over all of A, NRMSE where phi >= 0.1 max phi (nrmse_hi), ergodic metric vs "
               "the true normalised phi (erg_true), share of samples where phi >= 0.5 max phi "
               "(efficiency). wins = seeds in which the method is strictly better than the "
-              "other.", "", table_md]
+              "other. On the moving fields the value at T only measures the s-curve's final "
+              "jump (both bumps cross the domain's ends at once): read the window mean.", "",
+              table_md]
     if sens_text:
         lines += ["## Sensitivity to the choices the paper leaves open", "", sens_text]
     return "\n".join(lines) + "\n"
 
 
+def _shown(path: str | Path) -> str:
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
+
+
 def sensitivity_text(rows: list[dict], sw) -> str:
+    ok = [r for r in rows if r.get("status") == "ok"]
+    base = next((r for r in ok if r["setting"] == "base"), None)
+    common = ", ".join(f"{k} = {sc_plain(v)}" for k, v in sw.common)
+    out = [f"`{_shown(sw.source)}`: base `{sw.base_file}` with {common or 'no overrides'}; "
+           f"{len(sw.seeds)} seeds, one knob at a time; means over seeds."]
+    if base is not None:
+        out += ["", "Best value of each knob by NRMSE over [0.1 T, 0.9 T] (the default's "
+                f"is {base['nrmse_mean']:.3f}):", ""]
+        for ax in sw.axes:
+            pts = [r for r in ok if r["setting"].startswith(f"{ax.name}=")]
+            if pts:
+                b = min(pts, key=lambda r: r["nrmse_mean"])
+                out.append(f"- `{ax.key}`: {b['setting']} ({b['nrmse_mean']:.3f}, sampling "
+                           f"efficiency {b['efficiency_T']:.3f})")
     head = "| setting | NRMSE window | NRMSE(T) | efficiency(T) | erg vs phi (T) | status |"
-    out = [f"`{sw.source}`: base `{sw.base_file}` ({sw.base.name}), "
-           f"{len(sw.seeds)} seeds, one knob at a time; means over seeds.", "", head,
-           "| --- | --- | --- | --- | --- | --- |"]
+    out += ["", head, "| --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         if r.get("status") == "ok":
             out.append(f"| {r['setting']} | {r['nrmse_mean']:.3f} | {r['nrmse_T']:.3f} | "
@@ -464,17 +487,15 @@ def main(argv: list[str] | None = None) -> int:
         write_outputs(out / "sensitivity", sw, srows, traces, 0.0)
         sens = sensitivity_text(srows, sw)
     wall = time.perf_counter() - wall
-    text = results_md(args, runs, table_md, verdicts, fig_names, "", sens, wall)
+    reused = len(runs) - len(todo)
+    text = results_md(args, runs, table_md, verdicts, fig_names, "", sens, wall, reused)
     (out / "results.md").write_text(text)
-    if args.docs is not None:
-        import shutil
-
+    if args.docs is not None:  # the same figures, lighter, beside the repository's RESULTS.md
         img = args.docs / "results"
         img.mkdir(parents=True, exist_ok=True)
-        for n in fig_names:
-            shutil.copy(out / n, img / n)
+        figures(img, done, data, args.duration, dpi=72)
         (args.docs / "RESULTS.md").write_text(
-            results_md(args, runs, table_md, verdicts, fig_names, "results/", sens, wall))
+            results_md(args, runs, table_md, verdicts, fig_names, "results/", sens, wall, reused))
     for c, v, why in verdicts:
         print(f"{v:>14}  {c}: {why}")
     print(f"results folder: {out}")

@@ -104,21 +104,26 @@ class Recorder:
         self._hits = 0
         self._err_sq = 0.0
         self._static_phi = None if truth.moving else truth.on_grid(grid, 0.0)
+        self._static_oracle = None if truth.moving else self._oracle(self._static_phi)
+
+    def _oracle(self, phi: np.ndarray) -> float:
+        """NRMSE of the best fit of phi in the RBF span."""
+        return float(metrics.nrmse(self.rbf.evaluate(self.rbf.best_fit(phi)), phi))
 
     def tick(self, j: int, x: np.ndarray, v: np.ndarray, u: np.ndarray | None) -> None:
         self.positions[j], self.velocities[j] = x, v
         if u is not None:
             self.commands[j] = u
 
-    def sample(self, k: int, t: float, x: np.ndarray, values: np.ndarray, model: EnvModel,
-               smc: SMC, mu_k: np.ndarray, err_sq: float) -> None:
-        self.t_s[k], self.samples[k], self.values[k], self.a_hat[k] = t, x, values, model.a_hat
+    def sample(self, k: int, t: float, x: np.ndarray, values: np.ndarray, a_hat: np.ndarray,
+               phi_hat: np.ndarray, smc: SMC, mu_k: np.ndarray, err_sq: float) -> None:
+        self.t_s[k], self.samples[k], self.values[k], self.a_hat[k] = t, x, values, a_hat
         phi = self._static_phi if self._static_phi is not None else self.truth.on_grid(self.grid, t)
-        phi_hat = model.phi_hat()
         row = self.metrics
         row["nrmse"][k] = np.mean(metrics.nrmse(phi_hat, phi))
         row["nrmse_hi"][k] = np.mean(metrics.nrmse(phi_hat, phi, phi >= 0.1 * phi.max()))
-        row["oracle"][k] = metrics.nrmse(self.rbf.evaluate(self.rbf.best_fit(phi)), phi)
+        row["oracle"][k] = (self._static_oracle if self._static_oracle is not None
+                            else self._oracle(phi))
         if smc.t > 0:
             row["erg_target"][k] = np.mean(smc.metric(mu_k))
             mu_true = self.basis.project(phi / self.grid.integrate(phi))
@@ -172,9 +177,10 @@ def simulate(s: Scenario, method: str, progress: Callable[[float], None] | None 
             if s.field.noise_std > 0:
                 phi_i = phi_i + noise.normal(0.0, s.field.noise_std, N)
             model.measure(x, phi_i)
+            phi_hat = model.phi_hat()
             if method == "adaptive":
-                mu_k = basis.project(target_density(model.phi_hat(), grid, s.target.floor))
-            rec.sample(k, t, x, phi_i, model, smc, mu_k, team.err_sq)
+                mu_k = basis.project(target_density(phi_hat, grid, s.target.floor))
+            rec.sample(k, t, x, phi_i, model.a_hat, phi_hat, smc, mu_k, team.err_sq)
             if progress is not None:
                 progress(j / n)
         if j == n:

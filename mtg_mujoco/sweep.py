@@ -63,6 +63,7 @@ class Sweep:
     name: str
     source: str
     base_file: str
+    common: tuple[tuple[str, Any], ...]  # the `set` overrides
     base: Scenario
     seeds: tuple[int, ...]
     axes: tuple[Axis, ...]
@@ -170,8 +171,8 @@ def load_sweep(path: str | Path, overrides: list[tuple[str, Any]] | None = None,
             raise ScenarioError(src, "trace", "{robot: index, window: [t0, t1] within [0, T], "
                                 "settings: [names of settings]}", t)
         trace = Trace(t["robot"], tuple(map(float, t["window"])), tuple(t["settings"]))
-    return Sweep(name, src, str(base_file), base, tuple(seeds), tuple(axes), tuple(settings),
-                 compare, trace)
+    return Sweep(name, src, str(base_file), tuple(common.items()), base, tuple(seeds),
+                 tuple(axes), tuple(settings), compare, trace)
 
 
 def ideal_twin(s: Scenario, base: Scenario) -> Scenario:
