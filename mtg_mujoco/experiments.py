@@ -481,7 +481,8 @@ def main(argv: list[str] | None = None) -> int:
         from .sweep import run_sweep, write_outputs
 
         progress = Progress([])
-        srows, traces = run_sweep(sw, args.jobs, progress, scheduler=args.scheduler)
+        srows, traces = run_sweep(sw, args.jobs, progress, scheduler=args.scheduler,
+                                  store=out / "sensitivity" / "runs")
         progress.end()
         (out / "sensitivity").mkdir(exist_ok=True)
         write_outputs(out / "sensitivity", sw, srows, traces, 0.0)

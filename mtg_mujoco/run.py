@@ -64,12 +64,12 @@ class Progress:
             self.stream.flush()
 
 
-def method_job(s: Scenario, method: str, out: Path | None, record_steps: bool = False):
+def method_job(s: Scenario, method: str, out: Path | None):
     """One method, start to finish: simulate, then render its video into `out`."""
     from .sim import simulate
 
     share = 0.3 if s.video.enabled and out is not None else 1.0
-    result = simulate(s, method, lambda f: report(share * f), record_steps)
+    result = simulate(s, method, lambda f: report(share * f))
     if share < 1:
         from .render import write_video
 

@@ -18,9 +18,11 @@ that fails is reported in its row; the others are kept.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -245,9 +247,36 @@ def _row(setting: Setting, method: str, axes: tuple[Axis, ...], res: list, twin:
     return row
 
 
-def run_sweep(sw: Sweep, jobs: int | None = None, progress=None, scheduler=None
-              ) -> tuple[list[dict], dict]:
-    """Run every setting (and its ideal twin) once; returns (rows, traces by setting name)."""
+def _stored(store: Path, key: str) -> Path:
+    return store / (hashlib.sha1(key.encode()).hexdigest()[:20] + ".json")
+
+
+def _save(path: Path, result: dict) -> None:
+    """One finished run, atomically (its trace arrays as lists)."""
+    trace = result["trace"]
+    data = {"summary": result["summary"],
+            "trace": None if trace is None else {k: np.asarray(v).tolist()
+                                                 for k, v in trace.items()}}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".part")
+    tmp.write_text(json.dumps(sc.plain(data)))
+    os.replace(tmp, path)
+
+
+def _load(path: Path) -> dict:
+    data = json.loads(path.read_text())
+    if data["trace"] is not None:
+        data["trace"] = {k: np.asarray(v) for k, v in data["trace"].items()}
+    return data
+
+
+def run_sweep(sw: Sweep, jobs: int | None = None, progress=None, scheduler=None,
+              store: Path | None = None) -> tuple[list[dict], dict]:
+    """Run every setting (and its ideal twin) once; returns (rows, traces by setting name).
+
+    With `store`, each finished run is kept there as it finishes and runs already there are
+    not run again (an interrupted sweep resumes).
+    """
     runs: dict[str, tuple] = {}
     plan = []  # (setting, method, keys of its runs, keys of its twins or None), per seed
     for st in sw.settings:
@@ -265,11 +294,19 @@ def run_sweep(sw: Sweep, jobs: int | None = None, progress=None, scheduler=None
                     tks.append(_key(twin, method))
                     runs.setdefault(tks[-1], (twin, method, None))
             plan.append((st, method, ks, tks or None))
-    keys = list(runs)
+    results = {}
+    if store is not None:
+        results = {k: _load(_stored(store, k)) for k in runs if _stored(store, k).exists()}
+    keys = [k for k in runs if k not in results]
     if progress is not None:
         progress.labels = [f"run {i}" for i in range(len(keys))]
-    results = dict(zip(keys, run_jobs(sweep_job, [runs[k] for k in keys], jobs, progress,
-                                      capture=True, scheduler=scheduler)))
+
+    def keep(i: int, res) -> None:
+        if store is not None and not isinstance(res, Failure):
+            _save(_stored(store, keys[i]), res)
+
+    results.update(zip(keys, run_jobs(sweep_job, [runs[k] for k in keys], jobs, progress,
+                                      capture=True, on_result=keep, scheduler=scheduler)))
     rows, traces = [], {}
     for st, method, ks, tks in plan:
         res = [results[k] for k in ks]

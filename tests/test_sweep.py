@@ -93,3 +93,25 @@ def test_bad_sweep_files_name_the_file_and_key(tmp_path, edit, key):
     with pytest.raises(ScenarioError) as e:
         load_sweep(path)
     assert str(e.value).startswith(f"{path}: {key}")
+
+
+def test_a_stored_sweep_resumes_without_running_again(tmp_path, monkeypatch):
+    sw = load_sweep(write(tmp_path, SMALL))
+    store = tmp_path / "store"
+    rows, _ = run_sweep(sw, jobs=1, store=store)
+    files = sorted(store.glob("*.json"))
+    assert len(files) == 4  # base (= clearance=0.03), tau x 2, their ideal twin; not the failure
+
+    from mtg_mujoco import sweep
+
+    def boom(*args):
+        raise AssertionError("ran again")
+
+    monkeypatch.setattr(sweep, "sweep_job", boom)
+    lost = sweep._stored(store, sweep._key(sw.setting("tau=0.5").scenario, "adaptive"))
+    lost.unlink()  # only that run goes again (and fails here, loudly)
+    again, _ = run_sweep(sw, jobs=1, store=store)
+    bad = {r["setting"] for r in again if r["status"] != "ok"}
+    assert bad == {"tau=0.5", "clearance=0.2499"}
+    assert [r for r in again if r["status"] == "ok"] == [r for r in rows
+                                                         if r["setting"] not in bad]
