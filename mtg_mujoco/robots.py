@@ -109,10 +109,11 @@ class MujocoTeam:
         v = vel[:, : 2 * self.n]
         e = v - ctrl
         self.err_sq += float(np.einsum("ij,ij->", e, e)) * h
-        self.contact_time += np.count_nonzero(ncon) * h
-        rises = np.diff(ncon, prepend=self._ncon_last)
-        self.contact_onsets += int(rises[rises > 0].sum())
-        self._ncon_last = ncon[-1]
+        if self._ncon_last or ncon.any():  # most ticks touch nothing
+            self.contact_time += np.count_nonzero(ncon) * h
+            rises = np.diff(ncon, prepend=self._ncon_last)
+            self.contact_onsets += int(rises[rises > 0].sum())
+            self._ncon_last = ncon[-1]
         if self.steps is not None:
             self.steps.append(v.reshape(-1, self.n, 2).copy())
         if self._frc is not None:
