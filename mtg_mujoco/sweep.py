@@ -167,12 +167,16 @@ def load_sweep(path: str | Path, overrides: list[tuple[str, Any]] | None = None,
         ok = (isinstance(t, dict) and set(t) == {"robot", "window", "settings"}
               and isinstance(t["robot"], int) and 0 <= t["robot"] < base.team.n_robots
               and isinstance(t["window"], list) and len(t["window"]) == 2
-              and 0 <= t["window"][0] < t["window"][1] <= base.duration
+              and all(isinstance(w, int | float) for w in t["window"])
+              and 0 <= t["window"][0] < t["window"][1]
               and isinstance(t["settings"], list) and set(t["settings"]) <= names)
         if not ok:
-            raise ScenarioError(src, "trace", "{robot: index, window: [t0, t1] within [0, T], "
-                                "settings: [names of settings]}", t)
-        trace = Trace(t["robot"], tuple(map(float, t["window"])), tuple(t["settings"]))
+            raise ScenarioError(src, "trace", "{robot: index, window: [t0, t1] with 0 <= t0 < t1,"
+                                " settings: [names of settings]}", t)
+        t0, t1 = map(float, t["window"])
+        if t1 > base.duration:  # a shorter run (e.g. --set duration=...): its last t1 - t0 s
+            t0, t1 = max(0.0, base.duration - (t1 - t0)), base.duration
+        trace = Trace(t["robot"], (t0, t1), tuple(t["settings"]))
     return Sweep(name, src, str(base_file), tuple(common.items()), base, tuple(seeds),
                  tuple(axes), tuple(settings), compare, trace)
 

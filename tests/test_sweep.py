@@ -115,3 +115,11 @@ def test_a_stored_sweep_resumes_without_running_again(tmp_path, monkeypatch):
     assert bad == {"tau=0.5", "clearance=0.2499"}
     assert [r for r in again if r["status"] == "ok"] == [r for r in rows
                                                          if r["setting"] not in bad]
+
+
+def test_the_tracking_study_loads_and_its_trace_fits_a_shorter_run():
+    sw = load_sweep(SCENARIOS / "tracking.yaml", overrides=[("duration", 20.0)])
+    assert {"tau=0.01", "tau=1", "delay=0.3", "control_dt=0.02", "contact=true"} <= {
+        s.name for s in sw.settings}
+    assert sw.trace.window == (10.0, 20.0)  # [100, 110] moved to the run's last 10 s
+    assert all(s.scenario.duration == 20.0 for s in sw.settings)
