@@ -81,3 +81,25 @@ def test_summary_reports_final_and_window_means(static_ideal_runs):
     assert summ["final"]["nrmse"] == r.metrics["nrmse"][-1]
     w = (r.t_s >= 30) & (r.t_s <= 270)
     assert summ["window_mean"]["nrmse"] == np.mean(r.metrics["nrmse"][w])
+
+
+def test_measurement_noise_is_additive_gaussian_and_seeded():
+    from mtg_mujoco.field import Truth
+
+    s = scenario("static", duration=60.0, **{"field.noise_std": 0.1,
+                                             "dynamics.backend": "ideal"})
+    r = simulate(s, "uniform")
+    truth = Truth(s.field, s.duration)
+    err = np.array([r.values[k] - truth(r.samples[k], t) for k, t in enumerate(r.t_s)])
+    assert abs(err.std() - 0.1) < 0.015 and abs(err.mean()) < 0.015
+    np.testing.assert_array_equal(r.values, simulate(s, "uniform").values)
+
+
+def test_integral_s_k_equals_the_papers_for_a_fixed_target():
+    """With mu_k constant, N int_0^t mu_k = N t mu_k: both options steer identically."""
+    base = {"duration": 30.0, "dynamics.backend": "ideal"}
+    a = simulate(scenario("static", **base), "uniform")
+    b = simulate(scenario("static", **base, **{"ergodic.s_k": "integral"}), "uniform")
+    np.testing.assert_allclose(a.positions, b.positions, atol=1e-9)
+    c = simulate(scenario("static", **base, **{"ergodic.s_k": "integral"}), "adaptive")
+    assert not np.allclose(c.positions, simulate(scenario("static", **base), "adaptive").positions)
