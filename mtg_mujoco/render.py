@@ -74,10 +74,6 @@ class Renderer:
         adr = self.model.tex_adr[self.texid]
         self.tex = self.model.tex_data[adr: adr + n * n * 3].reshape(n, n, 3)
         self.lut = _colormap()
-        Lx, Ly = s.domain.size
-        # Texel centres along x (texture columns) and y (texture rows, top row at y = Ly).
-        self.tx = (np.arange(n) + 0.5) * Lx / n
-        self.ty = (np.arange(n) + 0.5) * Ly / n
         self.colors = [np.array([*scene.robot_color(i), 1.0], np.float32)
                        for i in range(s.team.n_robots)]
 
@@ -145,7 +141,8 @@ def write_video(result, path: Path, progress: Callable[[float], None] | None = N
     v = s.video
     r = Renderer(s)
     grid = Grid(*s.domain.size, s.domain.grid)
-    rbf = RBFBasis(grid, s.model.n_basis, s.model.width)
+    texels = Grid(*s.domain.size, v.texture)  # the heat-map is evaluated at the texel centres
+    rbf = RBFBasis(texels, s.model.n_basis, s.model.width)  # its axis tables, built once
     truth = Truth(s.field, s.duration)
     vmax = float(truth.on_grid(grid, 0.0).max())
     dt, every = s.rates.control_dt, s.ticks_per_sample
@@ -160,14 +157,14 @@ def write_video(result, path: Path, progress: Callable[[float], None] | None = N
             j = min(round(t / dt), len(result.t) - 1)
             k = j // every
             if v.floor == "truth":
-                heat = truth.on_grid(grid, t, r.tx, r.ty) / vmax
+                heat = truth.on_grid(texels, t) / vmax
             else:
-                phi_hat = rbf.evaluate(result.a_hat[k], r.tx, r.ty).mean(axis=0)
+                phi_hat = rbf.evaluate(result.a_hat[k]).mean(axis=0)
                 if v.floor == "model":
                     heat = phi_hat / vmax
                 else:
                     if result.method == "adaptive":
-                        mu = target_density(phi_hat, grid, s.target.floor)
+                        mu = target_density(phi_hat, texels, s.target.floor)
                     else:
                         mu = np.ones_like(phi_hat)
                     heat = mu / mu.max()

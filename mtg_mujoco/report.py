@@ -42,13 +42,15 @@ def versions() -> dict:
 
 def write_summary(path: Path, s: Scenario, results: list[Result], wall_time: float,
                   extra: dict | None = None) -> dict:
+    methods = {r.method: r.summary() for r in results}
+    first = methods[results[0].method]
     summary = {
         "scenario": s.name,
         "seed": s.seed,
         "target_floor": s.target.floor,
-        "methods": {r.method: r.summary() for r in results},
-        "oracle_floor": {"final": float(results[0].metrics["oracle"][-1]),
-                         "window_mean": results[0].summary()["window_mean"]["oracle"]},
+        "methods": methods,
+        "oracle_floor": {"final": first["final"]["oracle"],
+                         "window_mean": first["window_mean"]["oracle"]},
         "metrics": metrics.COLUMNS,
         "config": s.to_dict(),
         "versions": versions(),

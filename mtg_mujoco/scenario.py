@@ -61,8 +61,6 @@ def _f(default: Any, check=None, doc: str = ""):
     meta = {"doc": doc}
     if check is not None:
         meta["check"] = check
-    if isinstance(default, list | dict):
-        return field(default_factory=lambda: default, metadata=meta)
     return field(default=default, metadata=meta)
 
 
