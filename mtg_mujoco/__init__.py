@@ -1,12 +1,20 @@
-"""mtg_mujoco: feedback-driven adaptive ergodic coverage (Silva & Ayanian) on MuJoCo robots."""
+"""mtg_mujoco: feedback-driven adaptive ergodic coverage (Silva & Ayanian) on MuJoCo robots.
+
+    from mtg_mujoco import load_scenario, simulate, load_run
+    r = simulate(load_scenario("static"), "adaptive")
+"""
 
 import os
 
 # Off-screen rendering through EGL; it must be chosen before mujoco is first imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+__version__ = "0.2.0"
+
+from .problem import Problem  # noqa: E402
+from .record import load_run  # noqa: E402
 from .scenario import Scenario, ScenarioError, load_scenario  # noqa: E402
 from .sim import Result, simulate  # noqa: E402
 
-__version__ = "0.1.0"
-__all__ = ["Result", "Scenario", "ScenarioError", "load_scenario", "simulate", "__version__"]
+__all__ = ["Problem", "Result", "Scenario", "ScenarioError", "load_run", "load_scenario",
+           "simulate", "__version__"]

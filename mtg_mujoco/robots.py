@@ -2,7 +2,8 @@
 
 `step(u)` holds the commands u (N, 2) for one control period (zero-order hold) and advances the
 team; `positions` and `velocities` are what the robots really did, which is all the controller
-sees. Both backends accumulate the same tracking statistics, so results compare one to one.
+sees. Both backends keep the same running `totals`, so results compare one to one. A backend is
+built as `Backend(scenario, record_steps)` and registered in `mtg_mujoco.registry.BACKENDS`.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ import mujoco
 import numpy as np
 
 from . import scene
+from .core.metrics import Totals
+from .registry import BACKENDS
 from .scenario import Scenario
 
 
@@ -20,10 +23,7 @@ class Team(Protocol):
     n: int
     positions: np.ndarray  # (N, 2)
     velocities: np.ndarray  # (N, 2)
-    err_sq: float  # int sum_i |u_i - v_i|^2 dt since reset
-    saturated_time: float  # robot-axis-seconds spent at the force limit
-    contact_time: float  # seconds with at least one robot-robot contact
-    contact_onsets: int  # contacts begun (rises of the contact count between physics steps)
+    totals: Totals  # tracking error, saturation and contact totals since reset
     steps: list[np.ndarray] | None  # per-physics-step velocities (substeps, N, 2) per tick
 
     def reset(self, x0: np.ndarray) -> None: ...
@@ -41,8 +41,7 @@ class IdealTeam:
     def reset(self, x0: np.ndarray) -> None:
         self.positions = np.array(x0, dtype=float)
         self.velocities = np.zeros_like(self.positions)
-        self.err_sq = self.saturated_time = self.contact_time = 0.0
-        self.contact_onsets = 0
+        self.totals = Totals()
         self.steps = [] if self.record else None
 
     def step(self, u: np.ndarray) -> None:
@@ -56,7 +55,7 @@ class IdealTeam:
 
 
 class MujocoTeam:
-    """The MJCF team: per robot two slide joints and two velocity servos (SPEC 6).
+    """The MJCF team: per robot two slide joints and two velocity servos.
 
     The servo force kv (u - v) on mass m is a first-order lag with tau = m / kv; `implicitfast`
     makes the discrete step v+ = (v + a u) / (1 + a), a = h kv / m, stable for any kv.
@@ -81,8 +80,8 @@ class MujocoTeam:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self.qadr] = x0
         mujoco.mj_forward(self.model, self.data)
-        self.err_sq = self.saturated_time = self.contact_time = 0.0
-        self.contact_onsets, self._ncon_last = 0, self.data.ncon
+        self.totals = Totals()
+        self._ncon_last = self.data.ncon
         self.steps = [] if self.record else None
 
     @property
@@ -94,7 +93,7 @@ class MujocoTeam:
         return self.data.qvel[self.vadr]
 
     def step(self, u: np.ndarray) -> None:
-        m, d, h = self.model, self.data, self.h
+        m, d, h, tot = self.model, self.data, self.h, self.totals
         d.ctrl[self.act] = u
         ctrl = d.ctrl[self.act.ravel()]  # what the servos really get (after ctrlrange)
         qvel, frc, vel, ncon = d.qvel, d.actuator_force, self._vel, self._ncon
@@ -108,16 +107,16 @@ class MujocoTeam:
                 self._frc[j] = frc
         v = vel[:, : 2 * self.n]
         e = v - ctrl
-        self.err_sq += float(np.einsum("ij,ij->", e, e)) * h
+        tot.err_sq += float(np.einsum("ij,ij->", e, e)) * h
         if self._ncon_last or ncon.any():  # most ticks touch nothing
-            self.contact_time += np.count_nonzero(ncon) * h
+            tot.contact_time += np.count_nonzero(ncon) * h
             rises = np.diff(ncon, prepend=self._ncon_last)
-            self.contact_onsets += int(rises[rises > 0].sum())
+            tot.contact_onsets += int(rises[rises > 0].sum())
             self._ncon_last = ncon[-1]
         if self.steps is not None:
             self.steps.append(v.reshape(-1, self.n, 2).copy())
         if self._frc is not None:
-            self.saturated_time += np.count_nonzero(np.abs(self._frc) >= self._limit) * h
+            tot.saturated_time += np.count_nonzero(np.abs(self._frc) >= self._limit) * h
 
     def warnings(self) -> list[str]:
         return [f"{mujoco.mjtWarning(i).name}: {w.number}x"
@@ -125,6 +124,5 @@ class MujocoTeam:
 
 
 def make_team(s: Scenario, record_steps: bool = False) -> Team:
-    if s.dynamics.backend == "mujoco":
-        return MujocoTeam(s, record_steps=record_steps)
-    return IdealTeam(s, record_steps=record_steps)
+    """The scenario's registered backend."""
+    return BACKENDS.get(s.dynamics.backend)(s, record_steps=record_steps)

@@ -1,23 +1,29 @@
-"""Scenarios: frozen, validated configuration built once from YAML (SPEC sections 1-8).
+"""Scenarios: frozen, validated configuration built once from YAML.
 
-Every parameter has SPEC's default; a YAML file overrides any subset. Validation happens here, at
-the edge: an unknown key, a wrong type or an out-of-range value raises `ScenarioError`, whose
-message names the file, the key path and what was expected.
+Every parameter has a default (docs/method.md says where each comes from); a YAML file overrides
+any subset. Validation happens here, at the edge: an unknown key, a wrong type or an
+out-of-range value raises `ScenarioError`, whose message names the file, the key path and what
+was expected. A resolved scenario written back out (`to_yaml`) loads to an equal one.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 import yaml
 
-METHODS = ("adaptive", "uniform")
+from .registry import BACKENDS, FIELDS, METHODS, Registry
+
+# The scenario files shipped inside the package, found by name from anywhere.
+PACKAGED = Path(str(resources.files("mtg_mujoco") / "scenarios"))
 
 
 class ScenarioError(ValueError):
@@ -50,6 +56,14 @@ UNIT_CLOSED_OPEN = (lambda v: 0 <= v < 1, "a number in [0, 1)")
 TAU_FORGET = (lambda v: v > 0, "a positive number of seconds, or .inf for no forgetting")
 MULTIPLE_16 = (lambda v: v >= 16 and v % 16 == 0, "a multiple of 16 (H.264 macroblocks)")
 PAIR_POSITIVE = (lambda v: all(_positive(x) for x in v), "two positive numbers [Lx, Ly]")
+
+
+def _one_of(reg: Registry):
+    return (lambda v: v in reg, reg.choices)
+
+
+def _all_of(reg: Registry):
+    return (lambda v: all(x in reg for x in v), lambda: "a list of " + reg.choices())
 
 
 def _opt(check):
@@ -103,7 +117,8 @@ class Field:
     bumps: tuple[Bump, ...] = _f(
         (Bump((15.0, 6.0), 2.0), Bump((8.0, 14.0), 2.2)), None, "the Gaussian bumps of phi"
     )
-    profile: Literal["scurve", "speed"] = _f("scurve", None, "reading of the s-curve (SPEC 2)")
+    kind: str = _f("bumps", _one_of(FIELDS), "what phi is: a registered field kind")
+    profile: Literal["scurve", "speed"] = _f("scurve", None, "reading of the s-curve")
     gamma: float = _f(0.2, UNIT_OPEN_CLOSED, "s-curve exponent")
     noise_std: float = _f(0.0, NONNEG, "sigma_n of additive measurement noise")
 
@@ -132,7 +147,7 @@ class Ergodic:
 
 @dataclass(frozen=True)
 class Dynamics:
-    backend: Literal["mujoco", "ideal"] = _f("mujoco", None, "robot dynamics")
+    backend: str = _f("mujoco", _one_of(BACKENDS), "robot dynamics: a registered backend")
     tau: float = _f(0.05, POSITIVE, "servo time constant m / kv in s")
     mass: float = _f(1.0, POSITIVE, "robot mass in kg")
     radius: float = _f(0.25, POSITIVE, "robot radius in m")
@@ -153,6 +168,8 @@ class Video:
     floor: Literal["model", "target", "truth"] = _f("model", None, "what the floor shows")
     trail: float = _f(30.0, NONNEG, "trail and sample-marker length in s")
     texture: int = _f(256, AT_LEAST_2, "heat-map texture size in texels")
+    layout: Literal["separate", "side_by_side"] = _f(
+        "separate", None, "one video per method, or one with every method side by side")
 
 
 @dataclass(frozen=True)
@@ -160,7 +177,8 @@ class Scenario:
     name: str = _f("scenario", None, "run name")
     duration: float = _f(300.0, POSITIVE, "T in s")
     seed: int = _f(0, None, "seed of the initial positions and of the noise")
-    methods: tuple[Literal["adaptive", "uniform"], ...] = _f(METHODS, None, "methods to compare")
+    methods: tuple[str, ...] = _f(("adaptive", "uniform"), _all_of(METHODS),
+                                  "methods to compare (registered names)")
     domain: Domain = _f(Domain())
     team: Team = _f(Team())
     rates: Rates = _f(Rates())
@@ -185,12 +203,24 @@ class Scenario:
         return round(self.duration / self.rates.control_dt)
 
     def to_dict(self) -> dict:
-        """The resolved configuration as plain data (inf as the string 'inf')."""
-        return plain(dataclasses.asdict(self))
+        """The resolved configuration as nested dicts and lists (floats kept, inf included)."""
+        return _lists(dataclasses.asdict(self))
+
+    def to_yaml(self) -> str:
+        """The resolved configuration as YAML that `load_scenario` reads back to an equal one."""
+        return yaml.safe_dump(self.to_dict(), sort_keys=False)
+
+
+def _lists(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _lists(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_lists(v) for v in x]
+    return x
 
 
 def plain(x: Any) -> Any:
-    """Plain data for YAML/JSON: tuples as lists, inf as 'inf', NaN as None."""
+    """Plain data for JSON: tuples as lists, inf as 'inf', NaN as None."""
     if isinstance(x, dict):
         return {k: plain(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
@@ -217,15 +247,26 @@ def _type_name(tp: Any) -> str:
         if len(args) == 2 and args[1] is Ellipsis:
             return f"a list of ({_type_name(args[0])})"
         return f"a list of {len(args)} numbers"
-    if dataclasses.is_dataclass(tp):
+    if dataclasses.is_dataclass(tp) or origin is dict:
         return "a mapping"
+    if tp is Any:
+        return "a value"
     return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}[tp]
+
+
+INF = re.compile(r"[+-]?\.?inf(inity)?", re.IGNORECASE)
 
 
 def _coerce(tp: Any, value: Any, key: str, source: str) -> Any:
     """Convert YAML data to the annotated type, or raise ScenarioError naming `key`."""
     origin = typing.get_origin(tp)
     bad = ScenarioError(source, key, _type_name(tp), value)
+    if tp is Any:
+        return value
+    if origin is dict:  # dotted keys to values, checked where they are used
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise bad
+        return dict(value)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:
@@ -258,6 +299,9 @@ def _coerce(tp: Any, value: Any, key: str, source: str) -> Any:
             raise bad
         return value
     if tp is float:
+        if isinstance(value, str) and INF.fullmatch(value.strip()):
+            # 'inf' as written by hand (YAML's own spelling is .inf), or by JSON writers.
+            return -math.inf if value.strip().startswith("-") else math.inf
         if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
             raise bad
         return float(value)
@@ -275,13 +319,19 @@ def _build(cls: type, data: dict, prefix: str, source: str) -> Any:
         if key not in fields:
             where = f"{prefix}.{key}" if prefix else str(key)
             raise ScenarioError(source, where, "one of the keys " + ", ".join(fields))
+    for name, f in fields.items():
+        if name not in data and f.default is dataclasses.MISSING \
+                and f.default_factory is dataclasses.MISSING:
+            raise ScenarioError(source, f"{prefix}.{name}" if prefix else name, "a value "
+                                "(this key is required)")
     kwargs = {}
     for name, value in data.items():
         key = f"{prefix}.{name}" if prefix else name
         v = _coerce(hints[name], value, key, source)
         check = fields[name].metadata.get("check")
         if check is not None and not check[0](v):
-            raise ScenarioError(source, key, check[1], value)
+            text = check[1]() if callable(check[1]) else check[1]
+            raise ScenarioError(source, key, text, value)
         kwargs[name] = v
     return cls(**kwargs)
 
@@ -312,8 +362,8 @@ def _check(s: Scenario, source: str) -> None:
     if not _is_multiple(s.duration, r.control_dt):
         raise ScenarioError(source, "duration", "a whole number of control periods", s.duration)
     if not s.methods or len(set(s.methods)) != len(s.methods):
-        raise ScenarioError(source, "methods", "a non-empty list of distinct methods "
-                            + ", ".join(METHODS), list(s.methods))
+        raise ScenarioError(source, "methods", "a non-empty list of distinct methods, each "
+                            + METHODS.choices(), list(s.methods))
     if not s.field.bumps:
         raise ScenarioError(source, "field.bumps", "at least one bump", [])
     pos = s.team.initial_positions
@@ -328,10 +378,24 @@ def _check(s: Scenario, source: str) -> None:
                                     f"a point inside [0, {Lx}] x [0, {Ly}]", [x, y])
 
 
+def resolve(path: str | Path) -> Path:
+    """A scenario file by path, or by the name of a packaged one ('static', 'moving.yaml')."""
+    p = Path(path)
+    if not p.exists() and p.parent == Path(".") and (PACKAGED / f"{p.stem}.yaml").is_file():
+        return PACKAGED / f"{p.stem}.yaml"
+    return p
+
+
+def packaged() -> list[str]:
+    """Names of the scenario files shipped with the package."""
+    return sorted(p.stem for p in PACKAGED.glob("*.yaml"))
+
+
 def read_yaml(path: Path) -> dict:
     source = str(path)
     if not path.is_file():
-        raise ScenarioError(source, "", "an existing scenario file")
+        raise ScenarioError(source, "", "an existing scenario file, or one of the names "
+                            + ", ".join(packaged()))
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as e:
@@ -391,8 +455,9 @@ def from_dict(data: dict, source: str = "<dict>") -> Scenario:
 def load_scenario(
     path: str | Path, overrides: list[tuple[str, Any]] | None = None, seed: int | None = None
 ) -> Scenario:
-    """Read a scenario YAML file, apply `--set` style overrides and a seed, and validate."""
-    path = Path(path)
+    """Read a scenario YAML file (or a packaged one by name), apply `--set` style overrides and a
+    seed, and validate."""
+    path = resolve(path)
     data = read_yaml(path)
     data.setdefault("name", path.stem)
     for key, value in overrides or []:
@@ -408,3 +473,9 @@ def replace(scenario: Scenario, **changes: Any) -> Scenario:
     for key, value in changes.items():
         _set_key(data, key, value)
     return from_dict(data, "<replace>")
+
+
+# For other configuration files built the same way (sweeps): fields with checks, and the builder.
+option = _f
+build = _build
+REQUIRED = dataclasses.MISSING  # option(REQUIRED, ...): a key without a default

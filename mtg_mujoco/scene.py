@@ -1,36 +1,27 @@
 """Builds the MuJoCo scene: models/scene.xml plus N copies of models/robot.xml (MjSpec).
 
-One robot definition serves every team size; the scenario's values (SPEC 6) are set on it here.
+One robot definition serves every team size; the scenario's `dynamics` values are set on it
+here, the only place they enter the model. `to_xml` writes the built team out as one MJCF file
+that MuJoCo's viewer opens as it is.
 """
 
 from __future__ import annotations
 
 import math
-import os
+from importlib import resources
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from .colors import robot_color
 from .scenario import Scenario
 
-MODELS = Path(os.environ.get("MTG_MODELS", Path(__file__).resolve().parent.parent / "models"))
-
-# Robot colours (tab10 without red, which marks samples), reused by trails and figures.
-COLORS = np.array([
-    [0.122, 0.467, 0.706], [1.000, 0.498, 0.055], [0.173, 0.627, 0.173], [0.580, 0.404, 0.741],
-    [0.549, 0.337, 0.294], [0.890, 0.467, 0.761], [0.498, 0.498, 0.498], [0.737, 0.741, 0.133],
-    [0.090, 0.745, 0.812],
-])
-
+MODELS = Path(str(resources.files("mtg_mujoco") / "models"))
 
 def servo_gain(mass: float, tau: float) -> float:
-    """kv of the velocity servo with time constant tau = m / kv (SPEC 6)."""
+    """kv of the velocity servo with time constant tau = m / kv."""
     return mass / tau
-
-
-def robot_color(i: int) -> np.ndarray:
-    return COLORS[i % len(COLORS)]
 
 
 def _robot_spec(s: Scenario) -> mujoco.MjSpec:
@@ -92,6 +83,13 @@ def build_spec(s: Scenario) -> mujoco.MjSpec:
 
 def build_model(s: Scenario) -> mujoco.MjModel:
     return build_spec(s).compile()
+
+
+def to_xml(s: Scenario) -> str:
+    """The scenario's whole scene (floor, camera, N robots) as one self-contained MJCF text."""
+    spec = build_spec(s)
+    spec.compile()
+    return spec.to_xml()
 
 
 def robot_indices(model: mujoco.MjModel, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from mtg_mujoco.basis import CosineBasis, Grid, RBFBasis
-from mtg_mujoco.target import uniform_density
+from mtg_mujoco.core.basis import CosineBasis, Grid, RBFBasis
+from mtg_mujoco.core.target import uniform_density
 
 
 @pytest.mark.parametrize("Lx, Ly", [(20.0, 20.0), (20.0, 10.0), (1.0, 1.0)])

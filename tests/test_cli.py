@@ -73,7 +73,7 @@ def test_existing_output_folder_is_refused(tmp_path, capsys):
 
 
 def test_a_failing_run_leaves_a_folder_marked_incomplete(tmp_path, capsys, monkeypatch):
-    from mtg_mujoco import report
+    from mtg_mujoco.outputs import figures as report
 
     def broken(*args, **kwargs):
         raise RuntimeError("figure backend exploded")
@@ -103,7 +103,7 @@ def test_cli_process_exit_code_and_single_line(tmp_path):
 
 def test_missing_egl_is_one_actionable_line_and_no_video_still_works(tmp_path):
     env = dict(os.environ, MUJOCO_GL="egl", __EGL_VENDOR_LIBRARY_FILENAMES="/nonexistent.json")
-    probe = subprocess.run([sys.executable, "-c", "from mtg_mujoco.render import probe; "
+    probe = subprocess.run([sys.executable, "-c", "from mtg_mujoco.outputs.video import probe; "
                             "import sys; sys.exit(probe() is None)"], env=env, cwd=ROOT)
     if probe.returncode != 0:
         pytest.skip("could not hide EGL from a child process here")

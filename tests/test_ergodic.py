@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from mtg_mujoco import simulate
-from mtg_mujoco.basis import CosineBasis, Grid
-from mtg_mujoco.ergodic import SMC
-from mtg_mujoco.target import uniform_density
+from mtg_mujoco.core.basis import CosineBasis, Grid
+from mtg_mujoco.core.ergodic import SMC
+from mtg_mujoco.core.target import uniform_density
 
 from .conftest import scenario
 

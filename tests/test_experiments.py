@@ -4,7 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from mtg_mujoco import experiments as ex
+from mtg_mujoco.cli import experiments_main
+from mtg_mujoco.record import load
+from mtg_mujoco.studies import experiments as ex
 
 from .conftest import SCENARIOS
 
@@ -64,14 +66,15 @@ def small(tmp_path_factory):
     sens.write_text(SENS)
     out = root / "res"
     docs = root / "docs"
-    assert ex.main(args(out, "--sensitivity", str(sens), "--docs", str(docs))) == 0
+    assert experiments_main(args(out, "--sensitivity", str(sens), "--docs", str(docs))) == 0
     return out, docs
 
 
 def test_small_experiment_writes_every_figure_and_table(small):
     out, docs = small
     for b in ("ideal", "mujoco"):
-        for name in (f"fig3_static_{b}.png", f"fig4_trajectories_{b}.png", f"fig5_moving_{b}.png"):
+        for name in (f"fig3_static_{b}.png", f"fig4_trajectories_static_{b}.png",
+                     f"fig4_trajectories_moving_{b}.png", f"fig5_moving_{b}.png"):
             assert (out / name).stat().st_size > 10_000
             assert (docs / "results" / name).exists()
     with open(out / "table.csv") as f:
@@ -83,7 +86,7 @@ def test_small_experiment_writes_every_figure_and_table(small):
     for part in ("## Claims", "## Figures", "## Table", "## Sensitivity", "floor=0.2",
                  "mujoco 4.0.1".lower()):
         assert part.lower() in md.lower()
-    assert (docs / "RESULTS.md").read_text().count("](results/fig") == 6
+    assert (docs / "RESULTS.md").read_text().count("](results/fig") == 10
     assert len(list((out / "runs").rglob("*.npz"))) == 24
     assert (out / "sensitivity" / "sweep.csv").exists()
 
@@ -93,7 +96,7 @@ def test_resume_skips_finished_runs(small, tmp_path, capsys):
     files = sorted((out / "runs").rglob("*.npz"))
     before = {p: p.stat().st_mtime_ns for p in files}
     files[0].unlink()
-    assert ex.main(args(out, "--resume", "--no-sensitivity")) == 0
+    assert experiments_main(args(out, "--resume", "--no-sensitivity")) == 0
     assert "24 runs, 23 already done" in capsys.readouterr().err
     assert files[0].exists()
     assert all(p.stat().st_mtime_ns == before[p] for p in files[1:])
@@ -101,7 +104,7 @@ def test_resume_skips_finished_runs(small, tmp_path, capsys):
 
 def test_existing_results_need_resume(small, capsys):
     out, _ = small
-    assert ex.main(args(out, "--no-sensitivity")) == 2
+    assert experiments_main(args(out, "--no-sensitivity")) == 2
     assert "--resume" in capsys.readouterr().err
 
 
@@ -109,15 +112,16 @@ def test_dask_path_gives_the_same_numbers_as_the_local_path(tmp_path):
     distributed = pytest.importorskip("distributed")
     base = ["paper", "--seeds", "2", "--duration", "10", "--scenarios", "static",
             "--backends", "ideal", "--no-sensitivity"]
-    assert ex.main([*base, "--out", str(tmp_path / "local"), "--jobs", "1"]) == 0
+    assert experiments_main([*base, "--out", str(tmp_path / "local"), "--jobs", "1"]) == 0
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
-        assert ex.main([*base, "--out", str(tmp_path / "dask"),
+        assert experiments_main([*base, "--out", str(tmp_path / "dask"),
                         "--scheduler", cluster.scheduler_address]) == 0
     for p in sorted((tmp_path / "local" / "runs").rglob("*.npz")):
         q = tmp_path / "dask" / p.relative_to(tmp_path / "local")
-        a, b = ex.load_run(p), ex.load_run(q)
-        for k in ("m_nrmse", "positions", "a_hat"):
-            np.testing.assert_array_equal(a[k], b[k])
+        a, b = load(p), load(q)
+        for k in ("positions", "a_hat", "samples"):
+            np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
+        np.testing.assert_array_equal(a.metrics["nrmse"], b.metrics["nrmse"])
     assert (tmp_path / "local" / "table.csv").read_text() == \
         (tmp_path / "dask" / "table.csv").read_text()

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mtg_mujoco.basis import Grid, RBFBasis
-from mtg_mujoco.model import EnvModel, backward_euler_step, exact_step
+from mtg_mujoco.core.basis import Grid, RBFBasis
+from mtg_mujoco.core.model import EnvModel, backward_euler_step, exact_step
 
 
 def random_problem(m=12, rank=8, seed=0):

@@ -5,7 +5,8 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from mtg_mujoco.render import Renderer, probe
+from mtg_mujoco import Problem, simulate
+from mtg_mujoco.outputs.video import Floor, Renderer, probe
 from mtg_mujoco.run import main
 
 from .conftest import SCENARIOS, scenario
@@ -16,16 +17,16 @@ needs_egl = pytest.mark.skipif(WHY is not None, reason=f"no off-screen GL here: 
 
 
 def golden_frame():
-    """A fixed small frame: gradient floor, four robots, one trail and a few samples."""
-    s = scenario("static", **{"video.width": 96, "video.height": 64, "video.texture": 32})
+    """A fixed small frame: a 10 s adaptive run on ideal robots, model floor, trails, samples."""
+    s = scenario("static", duration=10.0, **{"dynamics.backend": "ideal", "video.width": 96,
+                                             "video.height": 64, "video.texture": 32})
+    p = Problem(s)
+    res = simulate(p, "adaptive")
     r = Renderer(s)
     try:
-        n = s.video.texture
-        heat = np.add.outer(np.linspace(0, 1, n), np.linspace(0, 0.5, n)) / 1.5
-        r.floor(heat, np.array([[5.0, 5.0], [15.0, 15.0]]))
-        x = np.array([[4.0, 4.0], [15.0, 5.0], [5.0, 15.0], [14.0, 16.0]])
-        trails = np.stack([np.c_[np.linspace(1, p[0], 5), np.linspace(1, p[1], 5)] for p in x])
-        return r.frame(x, trails, "t = 1.0 s")
+        j = s.n_ticks
+        r.floor(Floor(p, res, "model").texture(j, j // s.ticks_per_sample, s.duration))
+        return r.frame(res.positions[j], "t = 10.0 s")
     finally:
         r.close()
 

@@ -4,7 +4,7 @@ import pytest
 
 from mtg_mujoco import scene
 from mtg_mujoco.robots import IdealTeam, MujocoTeam
-from mtg_mujoco.sweep import is_sweep, load_sweep
+from mtg_mujoco.studies.sweep import is_sweep, load_sweep
 
 from .conftest import SCENARIOS, scenario
 
@@ -51,7 +51,7 @@ def test_force_limit_bounds_the_acceleration():
     team.step(np.array([[1.0, 0.0], [0.0, -1.0], [-0.6, 0.8], [0.6, 0.8]]))
     accel = (team.velocities - v0) / s.rates.control_dt
     assert np.all(np.abs(accel) <= F / s.dynamics.mass + 1e-9)
-    assert team.saturated_time > 0
+    assert team.totals.saturated_time > 0
 
 
 def random_run(s, seconds=30.0, seed=0):
@@ -73,7 +73,7 @@ def test_every_scene_compiles_and_random_commands_raise_no_warning(name):
     s = scenario(name)
     team = random_run(s)
     assert team.warnings() == []
-    assert team.contact_time > 0  # the corner pile-up made contacts
+    assert team.totals.contact_time > 0  # the corner pile-up made contacts
     assert np.all(np.isfinite(team.positions))
 
 
@@ -88,7 +88,7 @@ def test_teams_of_any_size_are_built_from_one_robot_definition(n):
 
 def test_contact_can_be_switched_off():
     s = scenario("static", **{"dynamics.contact": False})
-    assert random_run(s).contact_time == 0
+    assert random_run(s).totals.contact_time == 0
 
 
 def test_slide_joints_reach_a_little_beyond_the_domain():
@@ -107,7 +107,7 @@ def test_ideal_team_integrates_exactly():
     for _ in range(10):
         team.step(u)
     np.testing.assert_allclose(team.positions, START + 10 * 0.1 * 0.3, atol=1e-12)
-    assert team.err_sq == 0.0
+    assert team.totals.err_sq == 0.0
 
 
 def test_every_sweep_in_scenarios_loads():

@@ -5,7 +5,7 @@ import pytest
 
 from mtg_mujoco.run import main
 from mtg_mujoco.scenario import ScenarioError
-from mtg_mujoco.sweep import load_sweep, run_sweep
+from mtg_mujoco.studies.sweep import load_sweep, run_sweep
 
 from .conftest import SCENARIOS
 
@@ -31,7 +31,7 @@ def test_sweep_writes_one_row_per_setting_and_survives_a_failing_one(tmp_path):
     sw = load_sweep(write(tmp_path, SMALL))
     assert [s.name for s in sw.settings] == ["base", "tau=0.02", "tau=0.5", "clearance=0.03",
                                              "clearance=0.2499"]
-    rows, _ = run_sweep(sw, jobs=2)
+    rows, _, failures = run_sweep(sw, jobs=2)
     assert len(rows) == 5
     by = {r["setting"]: r for r in rows}
     assert by["clearance=0.2499"]["status"].startswith("failed: RuntimeError: could not place")
@@ -70,10 +70,10 @@ def test_seeds_are_averaged_and_grids_multiply(tmp_path):
         "  - {name: delay, key: dynamics.delay, values: [0.0, 0.1]}\n") + "mode: grid\n"
     sw = load_sweep(write(tmp_path, text))
     assert len(sw.settings) == 1 + 4
-    rows, _ = run_sweep(sw, jobs=1)
+    rows, _, _ = run_sweep(sw, jobs=1)
     single = []
     for seed in (0, 1):
-        r, _ = run_sweep(load_sweep(write(tmp_path, text.replace("seeds: [0, 1]",
+        r, _, _ = run_sweep(load_sweep(write(tmp_path, text.replace("seeds: [0, 1]",
                                                                  f"seeds: [{seed}]"), "s.yaml")),
                          jobs=1)
         single.append(r[0]["nrmse_T"])
@@ -98,19 +98,19 @@ def test_bad_sweep_files_name_the_file_and_key(tmp_path, edit, key):
 def test_a_stored_sweep_resumes_without_running_again(tmp_path, monkeypatch):
     sw = load_sweep(write(tmp_path, SMALL))
     store = tmp_path / "store"
-    rows, _ = run_sweep(sw, jobs=1, store=store)
-    files = sorted(store.glob("*.json"))
+    rows, _, _ = run_sweep(sw, jobs=1, store=store)
+    files = sorted(store.glob("*.npz"))
     assert len(files) == 4  # base (= clearance=0.03), tau x 2, their ideal twin; not the failure
 
-    from mtg_mujoco import sweep
+    from mtg_mujoco.studies import sweep
 
     def boom(*args):
         raise AssertionError("ran again")
 
-    monkeypatch.setattr(sweep, "sweep_job", boom)
-    lost = sweep._stored(store, sweep._key(sw.setting("tau=0.5").scenario, "adaptive"))
+    monkeypatch.setattr(sweep, "simulate_job", boom)
+    lost = store / f"{sweep.run_key(sw.setting('tau=0.5').scenario, 'adaptive')}.npz"
     lost.unlink()  # only that run goes again (and fails here, loudly)
-    again, _ = run_sweep(sw, jobs=1, store=store)
+    again, _, _ = run_sweep(sw, jobs=1, store=store)
     bad = {r["setting"] for r in again if r["status"] != "ok"}
     assert bad == {"tau=0.5", "clearance=0.2499"}
     assert [r for r in again if r["status"] == "ok"] == [r for r in rows

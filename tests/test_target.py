@@ -1,7 +1,7 @@
 import numpy as np
 
-from mtg_mujoco.basis import Grid
-from mtg_mujoco.target import target_density
+from mtg_mujoco.core.basis import Grid
+from mtg_mujoco.core.target import target_density
 
 
 def test_target_integrates_to_one_and_respects_the_floor():

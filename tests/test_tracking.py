@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mtg_mujoco import simulate
-from mtg_mujoco.metrics import lag_time
+from mtg_mujoco.core.metrics import lag_time
 from mtg_mujoco.robots import MujocoTeam
 
 from .conftest import scenario
@@ -64,7 +64,7 @@ def test_force_limit_bounds_the_acceleration_at_every_step():
     accel = np.abs(np.diff(v, axis=0)) / s.rates.physics_dt
     assert accel.max() <= F / s.dynamics.mass * (1 + 1e-9)
     assert accel.max() >= 0.99 * F / s.dynamics.mass  # and it binds
-    assert team.saturated_time > 0
+    assert team.totals.saturated_time > 0
 
 
 @pytest.mark.parametrize("contact", [True, False])
@@ -76,9 +76,10 @@ def test_contacts_are_counted(contact):
     for _ in range(30):  # they meet after ~1.75 s and keep pushing
         team.step(u)
     if contact:
-        assert team.contact_onsets == 1 and team.contact_time == pytest.approx(1.25, abs=0.1)
+        tot = team.totals
+        assert tot.contact_onsets == 1 and tot.contact_time == pytest.approx(1.25, abs=0.1)
     else:
-        assert team.contact_onsets == 0 and team.contact_time == 0
+        assert team.totals.contact_onsets == 0 and team.totals.contact_time == 0
 
 
 def distance_from_ideal(tau):

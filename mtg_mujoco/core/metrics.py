@@ -1,14 +1,32 @@
-"""Metrics of a run (SPEC 7): model error, coverage, sampling efficiency, tracking, effort."""
+"""Metrics of a run: model error, coverage, sampling efficiency, tracking, effort.
+
+Pure functions of arrays; the simulation's recorder calls them, and so do outputs and studies.
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .robots import Team
-    from .sim import Result
+# Runs are summarised by their mean over [0.1 T, 0.9 T]: on a moving field the value at T only
+# measures the s-curve's final jump, and the first 10% is the transient of a_hat(0) = 0.
+WINDOW = (0.1, 0.9)
+
+
+def window(t: np.ndarray, T: float) -> np.ndarray:
+    """Mask of the times in [0.1 T, 0.9 T]."""
+    return (t >= WINDOW[0] * T) & (t <= WINDOW[1] * T)
+
+
+@dataclass
+class Totals:
+    """Running totals a robot team keeps over a run (all zero on ideal integrators)."""
+
+    err_sq: float = 0.0  # int sum_i |u_i - v_i|^2 dt at the physics rate
+    saturated_time: float = 0.0  # robot-axis-seconds at the force limit
+    contact_time: float = 0.0  # seconds with at least one robot-robot contact
+    contact_onsets: int = 0  # contacts begun
 
 # Per-sample columns of metrics.csv, with what each means.
 COLUMNS = {
@@ -62,8 +80,9 @@ def lag_time(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
     return float(np.sum(deficit * dv) / den) if den > 0 else 0.0
 
 
-def tracking(result: Result, team: Team) -> dict[str, float]:
-    """Low-level tracking and effort over the whole run.
+def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray, dt: float,
+             u_max: float, totals: Totals) -> dict[str, float]:
+    """Low-level tracking and effort over the whole run (arrays as in `lag_time`).
 
     - tracking_rms: sqrt(int sum_i |u_i - v_i|^2 dt / (N T)) at the physics rate, m/s, and its
       ratio to u_max;
@@ -74,22 +93,22 @@ def tracking(result: Result, team: Team) -> dict[str, float]:
       a robot-robot contact; contacts_per_min: contact onsets per minute;
       path_length and effort (int |u|^2 dt) per robot.
     """
-    s = result.scenario
-    N, T, dt = s.team.n_robots, s.duration, s.rates.control_dt
-    x = result.positions
-    ideal = x[0] + np.concatenate([np.zeros((1, N, 2)), np.cumsum(result.commands * dt, axis=0)])
+    x = positions
+    N, T = x.shape[1], len(commands) * dt
+    ideal = x[0] + np.concatenate([np.zeros((1, N, 2)), np.cumsum(commands * dt, axis=0)])
     dev = np.linalg.norm(x - ideal, axis=-1)
-    rms = float(np.sqrt(team.err_sq / (N * T)))
+    rms = float(np.sqrt(totals.err_sq / (N * T)))
+    lag = lag_time(x, velocities, commands, dt)
     return {
         "tracking_rms": rms,
-        "tracking_ratio": rms / s.team.u_max,
-        "lag_time": (lag := lag_time(x, result.velocities, result.commands, dt)),
-        "position_lag": s.team.u_max * lag,
+        "tracking_ratio": rms / u_max,
+        "lag_time": lag,
+        "position_lag": u_max * lag,
         "ideal_dev_rms": float(np.sqrt(np.mean(dev**2))),
         "ideal_dev_max": float(dev.max()),
-        "saturation": float(team.saturated_time / (2 * N * T)),
-        "contact": float(team.contact_time / T),
-        "contacts_per_min": float(team.contact_onsets / (T / 60.0)),
+        "saturation": float(totals.saturated_time / (2 * N * T)),
+        "contact": float(totals.contact_time / T),
+        "contacts_per_min": float(totals.contact_onsets / (T / 60.0)),
         "path_length": float(np.linalg.norm(np.diff(x, axis=0), axis=-1).sum() / N),
-        "effort": float((result.commands**2).sum() * dt / N),
+        "effort": float((commands**2).sum() * dt / N),
     }

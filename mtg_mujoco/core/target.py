@@ -1,4 +1,4 @@
-"""The target density mu = phi_hat / int phi_hat, floored to stay positive (SPEC 4)."""
+"""The target density mu = phi_hat / int phi_hat, floored to stay positive."""
 
 from __future__ import annotations
 

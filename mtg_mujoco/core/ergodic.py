@@ -1,4 +1,4 @@
-"""Spectral multiscale coverage (Mathew & Mezic 2011): the ergodic feedback law (SPEC 5).
+"""Spectral multiscale coverage (Mathew & Mezic 2011): the ergodic feedback law.
 
 C_k(t) = sum_i int_0^t f_k(x_i) dtau, accumulated from the robots' actual positions (trapezoid rule
 at the control tick); S_k = C_k - N t mu_k (eq. cost_function, S_k = N t s_k), or optionally

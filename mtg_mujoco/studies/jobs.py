@@ -1,4 +1,4 @@
-"""Runs independent jobs on the local cores, with progress and per-job failure capture.
+"""Runs independent jobs on the local cores or a Dask cluster, with progress and failure capture.
 
 Each job is a picklable call `fn(*args)`; inside a worker, `report(fraction)` updates that job's
 entry in a shared progress array. Workers are spawned fresh (no GL or BLAS state crosses a fork)
@@ -29,6 +29,13 @@ class Failure:
 
     def __str__(self) -> str:
         return self.error
+
+
+def simulate_job(s, method: str, record_steps: bool = False):
+    """One simulation as a job: its progress goes to this job's entry."""
+    from ..sim import simulate
+
+    return simulate(s, method, report, record_steps=record_steps)
 
 
 def report(fraction: float) -> None:

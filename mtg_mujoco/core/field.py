@@ -1,12 +1,30 @@
-"""The sensory function phi(x, t): the truth that the robots only sample (SPEC 2)."""
+"""The sensory function phi(x, t): the truth that the robots only sample.
+
+A field kind is a class built as `Kind(cfg, duration)` from the scenario's `field` section and
+registered by name in `mtg_mujoco.registry.FIELDS`. It gives phi at points (`__call__`) and on a
+grid (`on_grid`), says whether it moves, and which paths its features take (for figures).
+"""
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from scipy.integrate import quad
 
 from .basis import Grid
-from .scenario import Field
+
+if TYPE_CHECKING:
+    from ..scenario import Field
+
+
+class PhiField(Protocol):
+    moving: bool
+
+    def __call__(self, x: np.ndarray, t: float) -> np.ndarray: ...
+    def on_grid(self, grid: Grid, t: float, xs: np.ndarray | None = None,
+                ys: np.ndarray | None = None) -> np.ndarray: ...
+    def paths(self) -> list[tuple[np.ndarray, np.ndarray]]: ...
 
 
 def scurve(s: np.ndarray | float, gamma: float) -> np.ndarray:
@@ -16,7 +34,7 @@ def scurve(s: np.ndarray | float, gamma: float) -> np.ndarray:
     return a / (a + b)
 
 
-class Truth:
+class Bumps:
     """phi(x, t) = sum_j A_j exp(-|x - c_j(t)|^2 / (2 s_j^2)), bumps moving from `center` to `end`.
 
     Path fraction p(s), s = t / T: `scurve` reads v_g as the position fraction (fast ends, speed
@@ -38,6 +56,10 @@ class Truth:
             # v_g(s) + v_g(1 - s) = 1, so int_0^1 v_g = 1/2 and p(s) = 2 int_0^s v_g.
             return 2.0 * quad(scurve, 0.0, s, args=(self.cfg.gamma,), epsabs=1e-12)[0]
         return float(scurve(s, self.cfg.gamma))
+
+    def paths(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(start, end) of each moving bump's centre."""
+        return [(a, b) for a, b in zip(self.c0, self.c1) if np.any(a != b)]
 
     def centers(self, t: float) -> np.ndarray:
         """Bump centres c_j(t) -> (J, 2)."""

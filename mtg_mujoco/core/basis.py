@@ -13,7 +13,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Grid:
-    """The cell-centred G x G grid over A = [0, Lx] x [0, Ly] (midpoint rule, SPEC 4)."""
+    """The cell-centred G x G grid over A = [0, Lx] x [0, Ly] (midpoint rule)."""
 
     Lx: float
     Ly: float
@@ -37,7 +37,7 @@ class Grid:
 
 
 class CosineBasis:
-    """f_k(x) = cos(k1 pi x1 / Lx) cos(k2 pi x2 / Ly) / h_k, k in {0..K-1}^2 (SPEC 5).
+    """f_k(x) = cos(k1 pi x1 / Lx) cos(k2 pi x2 / Ly) / h_k, k in {0..K-1}^2.
 
     Neumann boundary conditions; h_k is the analytic normalizer so that <f_k, f_k> = 1.
     """
@@ -99,7 +99,7 @@ class CosineBasis:
 
 
 class RBFBasis:
-    """Gaussian RBF features K(x) in R^m on an n_b x n_b grid of centres (SPEC 3).
+    """Gaussian RBF features K(x) in R^m on an n_b x n_b grid of centres.
 
     Centres on linspace(0, L, n_b) per axis, width sigma_b = w_b * spacing, peak value 1.
     The features factor per axis, so grid evaluations are two small matrix products.

@@ -1,4 +1,4 @@
-"""The environment model phi_hat = K(x)^T a_hat and its adaptation law (SPEC 3).
+"""The environment model phi_hat = K(x)^T a_hat and its adaptation law.
 
 eq. (adaptive_Gamma), (adaptve_lambda) with the weight w(t, tau) = exp(-(t - tau) / tau_f),
 sampled at f_s:

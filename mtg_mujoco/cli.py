@@ -1,0 +1,399 @@
+"""The command line: run a scenario or a sweep, replay a run folder, run the experiments.
+
+    python -m mtg_mujoco.run SCENARIO [--out DIR] [--seed N] [--no-video] [--set key=value ...]
+                                      [--jobs J] [--setting NAME] [--format png|pdf|svg]
+    python -m mtg_mujoco.replay DIR [--figures] [--video [separate|side_by_side]]
+                                    [--floor model|target|truth] [--format png|pdf|svg] [--out D]
+    python -m mtg_mujoco.experiments paper [--seeds N] [--scenarios a,b] [--backends ideal,mujoco]
+                                           [--resume] [--scheduler tcp://host:port] [--docs docs]
+
+SCENARIO is a YAML file or the name of a packaged one (static, moving, moving_fast, tracking,
+sensitivity). Exit codes: 0 done; 1 the run failed (the folder is left as DIR.incomplete);
+2 bad input; 3 off-screen rendering is unavailable (use --no-video).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from .outputs.style import FORMATS
+from .record import RecordError, load_run, record_name, run_folder, save
+from .scenario import Scenario, ScenarioError, load_scenario, packaged, replace, resolve
+from .studies.jobs import report, run_jobs
+
+EXIT_FAILED, EXIT_INPUT, EXIT_NO_RENDER = 1, 2, 3
+HELP_SCENARIO = ("scenario or sweep YAML file, or a packaged scenario's name ("
+                 + ", ".join(packaged()) + ")")
+
+
+class Progress:
+    """Progress of parallel jobs on stderr: one redrawn line on a terminal, else a line per job."""
+
+    def __init__(self, labels: Sequence[str], stream=sys.stderr):
+        self.labels, self.stream = list(labels), stream
+        self.tty = stream.isatty()
+        self.start = time.perf_counter()
+        self.done: set[int] = set()
+
+    def __call__(self, fractions: Sequence[float]) -> None:
+        elapsed = time.perf_counter() - self.start
+        many = len(fractions) > 4
+        n = sum(f >= 1 for f in fractions)
+        if self.tty:
+            parts = [f"{lab} {100 * f:3.0f}%" for lab, f in zip(self.labels, fractions)]
+            if many:  # a study: one overall bar
+                parts = [f"{n}/{len(parts)} done, {100 * sum(fractions) / len(parts):3.0f}%"]
+            self.stream.write("\r" + " | ".join(parts) + f"  {elapsed:6.1f}s")
+        elif many:  # a line at every tenth of the runs
+            step = 10 * n // len(fractions)
+            if n and step not in self.done:
+                self.done.add(step)
+                self.stream.write(f"{n}/{len(fractions)} runs done ({elapsed:.1f}s)\n")
+        else:
+            for i, f in enumerate(fractions):
+                if f >= 1 and i not in self.done:
+                    self.done.add(i)
+                    self.stream.write(f"{self.labels[i]}: done ({elapsed:.1f}s)\n")
+        self.stream.flush()
+
+    def end(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _error(msg: str, code: int) -> int:
+    print(f"error: {msg}", file=sys.stderr)
+    return code
+
+
+def _no_render() -> str | None:
+    """EGL_HINT [why] if off-screen rendering is unavailable here, else None."""
+    from .outputs.video import EGL_HINT, probe
+
+    why = probe()
+    return None if why is None else f"{EGL_HINT} [{why}]"
+
+
+# --- run ---------------------------------------------------------------------------------
+
+
+def method_job(s: Scenario, method: str, out: Path):
+    """One method, start to finish: simulate, store its record, render its own video."""
+    from .problem import Problem
+    from .sim import simulate
+
+    video = s.video.enabled and s.video.layout == "separate"
+    share = 0.3 if video else 1.0
+    p = Problem(s)
+    result = simulate(p, method, lambda f: report(share * f))
+    save(out / record_name(method), result)
+    if video:
+        from .outputs.video import write_video
+
+        write_video(p, [result], out / f"video_{method}.mp4",
+                    progress=lambda f: report(share + (1 - share) * f))
+    return result
+
+
+def write_outputs(out: Path, s: Scenario, results: list, fmt: str, wall: float) -> dict:
+    """Everything of a run folder that is drawn from its results."""
+    from .outputs import files
+    from .outputs.figures import figures
+    from .problem import Problem
+
+    p = Problem(s)
+    files.write_scenario(out / "scenario.yaml", s)
+    files.write_metrics(out / "metrics.csv", results)
+    figures(out, p, results, fmt)
+    summary = files.summary(s, results, wall)
+    files.write_json(out / "summary.json", summary)
+    return summary
+
+
+def run(s: Scenario, out: Path, jobs: int | None = None, progress: Progress | None = None,
+        fmt: str = "png") -> dict:
+    """Every method of `s` (in parallel over `jobs` processes), then files, figures, videos.
+
+    Methods are independent and deterministic, so the numbers do not depend on `jobs`.
+    """
+    wall = time.perf_counter()
+    results = run_jobs(method_job, [(s, m, out) for m in s.methods], jobs, progress)
+    if progress:
+        progress.end()
+    if s.video.enabled and s.video.layout == "side_by_side":
+        from .outputs.video import write_video
+        from .problem import Problem
+
+        write_video(Problem(s), results, out / "video_side_by_side.mp4")
+    return write_outputs(out, s, results, fmt, time.perf_counter() - wall)
+
+
+def run_study(sw, out: Path, jobs: int | None, progress: Progress | None = None,
+              fmt: str = "png") -> str:
+    """A sweep (e.g. scenarios/tracking.yaml): every setting, its table and figures."""
+    from .studies.sweep import run_sweep, table, write_outputs
+
+    wall = time.perf_counter()
+    rows, traces, failures = run_sweep(sw, jobs, progress, store=out / "runs")
+    if progress:
+        progress.end()
+    write_outputs(out, sw, rows, traces, failures, time.perf_counter() - wall, fmt)
+    return table(sw, rows)
+
+
+def run_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="mtg-run", description="Run every method of a scenario "
+                                "and write one complete run folder.")
+    p.add_argument("scenario", help=HELP_SCENARIO)
+    p.add_argument("--out", type=Path, help="run folder to create (default runs/NAME-seedN-TIME)")
+    p.add_argument("--seed", type=int, help="override the scenario's seed")
+    p.add_argument("--no-video", action="store_true", help="skip the videos (no EGL needed)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. --set field.gamma=0.3 (repeatable)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="worker processes (default: one per method or run, at most the cores)")
+    p.add_argument("--setting", help="with a sweep file: run this one setting as a normal run "
+                   "(videos, figures), e.g. --setting tau=1")
+    p.add_argument("--format", choices=FORMATS, default="png", help="figure format")
+    return p
+
+
+def _load(args) -> tuple[Scenario | None, object | None]:
+    """(scenario, None) for a normal run, (None, sweep) for a study; raises ScenarioError."""
+    from .scenario import parse_overrides
+    from .studies.sweep import is_sweep, load_sweep
+
+    overrides = parse_overrides(args.overrides)
+    if is_sweep(args.scenario):
+        sw = load_sweep(args.scenario, overrides, seed=args.seed)
+        if args.setting is None:
+            return None, sw
+        s = sw.setting(args.setting).scenario
+        return (replace(s, **{"video.enabled": False}) if args.no_video else s), None
+    if args.setting is not None:
+        raise ScenarioError("--setting", args.setting, "a sweep file (with a `study` key)")
+    if args.no_video:
+        overrides.append(("video.enabled", False))
+    return load_scenario(args.scenario, overrides, seed=args.seed), None
+
+
+def run_main(argv: list[str] | None = None) -> int:
+    args = run_parser().parse_args(argv)
+    try:
+        s, sw = _load(args)
+    except ScenarioError as e:
+        return _error(str(e), EXIT_INPUT)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = args.out or Path("runs") / (f"{sw.name}-{stamp}" if sw else
+                                      f"{s.name}-seed{s.seed}-{stamp}")
+    if out.exists():
+        return _error(f"--out: expected a folder that does not exist yet, got '{out}'",
+                      EXIT_INPUT)
+    if s is not None and s.video.enabled and (why := _no_render()):
+        return _error(why, EXIT_NO_RENDER)
+    try:
+        with run_folder(out) as tmp:
+            if sw is not None:
+                text = run_study(sw, tmp, args.jobs, Progress([]), args.format)
+            else:
+                from .outputs.files import run_table
+
+                text = run_table(run(s, tmp, args.jobs, Progress(s.methods), args.format))
+    except KeyboardInterrupt:
+        print(f"\ninterrupted; partial output in {out}.incomplete", file=sys.stderr)
+        return 130
+    except Exception as e:  # noqa: BLE001 - recorded in INCOMPLETE, one line here
+        print(f"\nerror: the run failed ({type(e).__name__}: {e}); partial output in "
+              f"{out}.incomplete", file=sys.stderr)
+        return EXIT_FAILED
+    print(text)
+    print(f"run folder: {out}")
+    return 0
+
+
+# --- replay ------------------------------------------------------------------------------
+
+
+def video_job(record: Path, out: Path, floor: str | None) -> str:
+    from .outputs.video import write_video
+    from .problem import Problem
+    from .record import load
+
+    r = load(record)
+    path = out / f"video_{r.method}.mp4"
+    write_video(Problem(r.scenario), [r], path, floor, progress=report)
+    return path.name
+
+
+def replay_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m mtg_mujoco.replay", description="Re-draw the "
+                                "figures and re-render the videos of a run folder from its run "
+                                "records, without simulating.")
+    p.add_argument("folder", type=Path, help="a run folder (with run_<method>.npz)")
+    p.add_argument("--figures", action="store_true", help="re-draw the figures")
+    p.add_argument("--video", nargs="?", const="separate", choices=("separate", "side_by_side"),
+                   help="re-render the videos: one per method (default) or side by side")
+    p.add_argument("--floor", choices=("model", "target", "truth"), help="what the floor shows")
+    p.add_argument("--format", choices=FORMATS, default="png", help="figure format")
+    p.add_argument("--out", type=Path, help="where to write (default: the run folder itself)")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes for the videos")
+    return p
+
+
+def replay_main(argv: list[str] | None = None) -> int:
+    args = replay_parser().parse_args(argv)
+    try:
+        results = load_run(args.folder)
+    except (RecordError, ScenarioError) as e:
+        return _error(str(e), EXIT_INPUT)
+    both = not args.figures and args.video is None
+    out = args.out or args.folder
+    out.mkdir(parents=True, exist_ok=True)
+    rs = list(results.values())
+    s = rs[0].scenario
+    if (args.video or both) and (why := _no_render()):
+        return _error(why, EXIT_NO_RENDER)
+    if args.figures or both:
+        from .outputs.figures import figures
+        from .problem import Problem
+
+        names = figures(out, Problem(s), rs, args.format)
+        print("figures: " + ", ".join(names))
+    layout = args.video or (s.video.layout if both else None)
+    if layout == "side_by_side":
+        from .outputs.video import write_video
+        from .problem import Problem
+
+        n = write_video(Problem(s), rs, out / "video_side_by_side.mp4", args.floor)
+        print(f"video: video_side_by_side.mp4 ({n} frames)")
+    elif layout == "separate":
+        jobs = [(args.folder / record_name(m), out, args.floor) for m in results]
+        names = run_jobs(video_job, jobs, args.jobs, Progress(list(results)))
+        print("videos: " + ", ".join(names))
+    return 0
+
+
+# --- experiments -------------------------------------------------------------------------
+
+
+def experiments_parser() -> argparse.ArgumentParser:
+    from .studies.experiments import PAPER
+
+    p = argparse.ArgumentParser(prog="python -m mtg_mujoco.experiments",
+                                description="The paper's experiments across seeds.")
+    sub = p.add_subparsers(dest="command", required=True)
+    q = sub.add_parser("paper", help="scenarios x backends x methods x seeds, figures, claims")
+    q.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    q.add_argument("--out", type=Path, default=None, help="results folder (default results/paper)")
+    q.add_argument("--duration", type=float, default=None, help="override T [s] (quick looks)")
+    q.add_argument("--backends", default="ideal,mujoco", help="comma list of ideal, mujoco")
+    q.add_argument("--scenarios", default=",".join(PAPER),
+                   help="comma list of scenario files or packaged names")
+    q.add_argument("--jobs", type=int, default=None, help="local worker processes")
+    q.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    q.add_argument("--resume", action="store_true", help="keep finished runs in OUT, run the rest")
+    q.add_argument("--sensitivity", default="sensitivity", help="sweep file of the sensitivity "
+                   "study (default: the packaged one)")
+    q.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity study")
+    q.add_argument("--docs", type=Path, default=None,
+                   help="also write DOCS/RESULTS.md and DOCS/results/*.png")
+    q.add_argument("--format", choices=FORMATS, default="png", help="figure format")
+    return p
+
+
+def _plan(args):
+    from .registry import BACKENDS
+    from .studies.experiments import Plan
+
+    backends = [b.strip() for b in args.backends.split(",") if b.strip()]
+    names = [x.strip() for x in args.scenarios.split(",") if x.strip()]
+    bad = [b for b in backends if b not in BACKENDS]
+    if bad or not backends:
+        raise ScenarioError("--backends", "", BACKENDS.choices() + " (comma list)", bad)
+    if not names:
+        raise ScenarioError("--scenarios", "", "a comma list of scenario files or names")
+    if args.seeds < 1:
+        raise ScenarioError("--seeds", "", "an integer >= 1", args.seeds)
+    if args.duration is not None and not args.duration > 0:
+        raise ScenarioError("--duration", "", "a positive number of seconds", args.duration)
+    sources = {resolve(n).stem: resolve(n) for n in names}
+    return Plan(sources, backends, args.seeds, args.duration)
+
+
+def experiments_main(argv: list[str] | None = None) -> int:
+    from .studies import experiments as ex
+
+    args = experiments_parser().parse_args(argv)
+    try:
+        plan = _plan(args)
+        for r in plan.runs()[:len(plan.base) * len(plan.backends)]:
+            plan.scenario(r)  # --duration and --backends validated against each scenario
+        sw = None
+        if not args.no_sensitivity:
+            from .studies.sweep import load_sweep
+
+            sw = load_sweep(args.sensitivity)
+    except ScenarioError as e:
+        return _error(str(e), EXIT_INPUT)
+    out = args.out or Path("results") / "paper"
+    if out.exists() and not args.resume and any(out.iterdir()):
+        return _error(f"--out: expected a new folder (or --resume), got '{out}'", EXIT_INPUT)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"{len(plan.runs())} runs", file=sys.stderr)
+    wall = time.perf_counter()
+    progress = Progress([])
+    done, failed, reused = ex.execute(plan, out, args.jobs, args.scheduler, progress,
+                                      args.resume)
+    progress.end()
+    print(f"{len(plan.runs())} runs, {reused} already done", file=sys.stderr)
+    for r, f in failed:
+        print(f"failed: {r.name}: {f.error}", file=sys.stderr)
+    if failed:
+        (out / "failures.log").write_text("".join(f"== {r.name}\n{f.trace}\n" for r, f in failed))
+    cmd = "python -m mtg_mujoco.experiments " + " ".join(
+        a for a in (argv if argv is not None else sys.argv[1:]) if a != "--resume")
+    verdicts = _report(ex, plan, done, out, args, sw, cmd, time.perf_counter() - wall, reused)
+    for c, v, why in verdicts:
+        print(f"{v:>14}  {c}: {why}")
+    print(f"results folder: {out}")
+    return EXIT_FAILED if failed else 0
+
+
+def _report(ex, plan, done, out, args, sw, cmd, wall, reused):
+    """Tables, figures, the sensitivity study and results.md (and the docs copy)."""
+    rows = ex.aggregate(ex.collect(done))
+    table_md = ex.write_table(out, rows, list(plan.base))
+    fig_names = ex.experiment_figures(out, plan, done, args.format)
+    verdicts = ex.claims(rows, ex.oracle_floors(done))
+    sens = ""
+    if sw is not None:
+        from .studies.sweep import run_sweep, write_outputs
+
+        progress = Progress([])
+        srows, traces, failures = run_sweep(sw, args.jobs, progress, scheduler=args.scheduler,
+                                            store=out / "sensitivity" / "runs")
+        progress.end()
+        write_outputs(out / "sensitivity", sw, srows, traces, failures, 0.0, args.format)
+        sens = ex.sensitivity_text(srows, sw, _shown(sw.source))
+    (out / "results.md").write_text(ex.results_md(cmd, plan, done, table_md, verdicts, fig_names,
+                                                  "", sens, wall, reused))
+    if args.docs is not None:  # the same figures beside the repository's RESULTS.md
+        img = args.docs / "results"
+        img.mkdir(parents=True, exist_ok=True)
+        ex.experiment_figures(img, plan, done, args.format)
+        (args.docs / "RESULTS.md").write_text(ex.results_md(
+            cmd, plan, done, table_md, verdicts, fig_names, "results/", sens, wall, reused))
+    return verdicts
+
+
+def _shown(path: str | Path) -> str:
+    """A packaged file as scenarios/NAME, anything else as given."""
+    from .scenario import PACKAGED
+
+    p = Path(path).resolve()
+    return f"scenarios/{p.name}" if p.parent == PACKAGED.resolve() else str(path)

@@ -1,0 +1,96 @@
+"""The coverage problem of a scenario, built once: domain grid, bases, true field, methods, starts.
+
+Simulation, outputs, rendering, studies and benchmarks all take a `Problem`, so each of these
+is constructed in exactly one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .core.basis import CosineBasis, Grid, RBFBasis
+from .core.field import PhiField
+from .core.methods import Method
+from .core.metrics import nrmse
+from .registry import FIELDS, METHODS
+from .scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything about a scenario that does not change during a run."""
+
+    scenario: Scenario
+    grid: Grid = field(init=False)
+    basis: CosineBasis = field(init=False)
+    rbf: RBFBasis = field(init=False)
+    truth: PhiField = field(init=False)
+
+    def __post_init__(self):
+        s = self.scenario
+        grid = Grid(*s.domain.size, s.domain.grid)
+        put = object.__setattr__  # frozen: set once here
+        put(self, "grid", grid)
+        put(self, "basis", CosineBasis(grid, s.ergodic.n_coeffs))
+        put(self, "rbf", RBFBasis(grid, s.model.n_basis, s.model.width))
+        put(self, "truth", FIELDS.get(s.field.kind)(s.field, s.duration))
+
+    def method(self, name: str, grid: Grid | None = None) -> Method:
+        """The registered method `name`, on the problem's grid (or on another, e.g. texels)."""
+        return METHODS.get(name)(self.scenario.target, grid or self.grid)
+
+    def phi(self, t: float) -> np.ndarray:
+        """The true phi on the grid at time t -> (G, G)."""
+        return self.phi0 if not self.truth.moving else self.truth.on_grid(self.grid, t)
+
+    @cached_property
+    def phi0(self) -> np.ndarray:
+        return self.truth.on_grid(self.grid, 0.0)
+
+    @cached_property
+    def phi_max(self) -> float:
+        """Peak of phi at t = 0: the scale of every heat-map."""
+        return float(self.phi0.max())
+
+    def oracle(self, phi: np.ndarray) -> float:
+        """NRMSE of the best fit of phi in the RBF span: what no controller can beat."""
+        return float(nrmse(self.rbf.evaluate(self.rbf.best_fit(phi)), phi))
+
+    def texels(self, n: int) -> tuple[Grid, RBFBasis]:
+        """An n x n grid over A with the model's RBFs on it (heat-maps of videos)."""
+        s = self.scenario
+        grid = Grid(*s.domain.size, n)
+        return grid, RBFBasis(grid, s.model.n_basis, s.model.width)
+
+    def initial_positions(self) -> np.ndarray:
+        return initial_positions(self.scenario)
+
+
+def initial_positions(s: Scenario) -> np.ndarray:
+    """Seeded uniform starts in A, away from SMC's invariant sets and from each other.
+
+    The symmetry lines (mid-lines and diagonals) are invariant sets of SMC on a square
+    (Lee & Martinez 2025); starts keep `team.clearance * L` from them.
+    """
+    if s.team.initial_positions is not None:
+        return np.array(s.team.initial_positions, dtype=float)
+    Lx, Ly = s.domain.size
+    rng = np.random.default_rng([s.seed, 0])
+    gap = s.team.clearance * min(Lx, Ly)
+    spacing = 2.5 * s.dynamics.radius
+    x = np.empty((s.team.n_robots, 2))
+    for i in range(s.team.n_robots):
+        for _ in range(10_000):
+            p = rng.uniform([0.0, 0.0], [Lx, Ly])
+            u, v = p[0] / Lx, p[1] / Ly  # unit-square coordinates
+            lines = np.array([u - 0.5, v - 0.5, (u - v) / np.sqrt(2), (u + v - 1) / np.sqrt(2)])
+            if np.all(np.abs(lines) * min(Lx, Ly) >= gap) and (
+                    i == 0 or np.min(np.linalg.norm(x[:i] - p, axis=1)) >= spacing):
+                x[i] = p
+                break
+        else:
+            raise RuntimeError("could not place the robots; lower team.clearance")
+    return x

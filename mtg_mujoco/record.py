@@ -1,0 +1,118 @@
+"""The run record: one compressed .npz per method that holds a whole `Result`, and atomic writes.
+
+Run folders, sweeps and experiments all store runs in this one format, so any stored run can be
+reloaded, re-plotted and re-rendered without simulating. Every file is written to a temporary
+name beside its target and renamed into place: a file that exists is whole.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from . import __version__
+from .scenario import from_dict
+from .sim import Result
+
+FORMAT = 1  # bump when the layout below changes
+ARRAYS = ("t", "positions", "velocities", "commands", "t_s", "samples", "values", "a_hat")
+
+
+class RecordError(ValueError):
+    """A stored run that cannot be read back (truncated, foreign or of another format)."""
+
+
+@contextmanager
+def atomic(path: Path) -> Iterator[Path]:
+    """Yield a temporary path beside `path`; rename it onto `path` if the block succeeds."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.part{path.suffix}")  # keeps the type
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def record_name(method: str) -> str:
+    return f"run_{method}.npz"
+
+
+def save(path: Path, r: Result) -> None:
+    """Write `r` to `path` (.npz), atomically."""
+    meta = {"format": FORMAT, "mtg_mujoco": __version__, "method": r.method,
+            "scenario": r.scenario.to_yaml(), "tracking": r.tracking, "warnings": r.warnings,
+            "wall_time": r.wall_time, "metrics": list(r.metrics)}
+    arrays = {k: getattr(r, k) for k in ARRAYS}
+    arrays.update({f"metric_{k}": v for k, v in r.metrics.items()})
+    if r.step_velocities is not None:
+        arrays["step_velocities"] = r.step_velocities
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic(path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+
+
+def load(path: Path) -> Result:
+    """The Result stored at `path`; raises RecordError if it is not a whole record."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            if meta.get("format") != FORMAT:
+                raise RecordError(f"{path}: record format {meta.get('format')}, "
+                                  f"expected {FORMAT}")
+            arrays = {k: z[k] for k in ARRAYS}
+            metrics = {k: z[f"metric_{k}"] for k in meta["metrics"]}
+            steps = z["step_velocities"] if "step_velocities" in z.files else None
+    except RecordError:
+        raise
+    except Exception as e:  # noqa: BLE001 - any failure to read means not a whole record
+        raise RecordError(f"{path}: not a readable run record ({type(e).__name__}: {e})") \
+            from None
+    s = from_dict(yaml.safe_load(meta["scenario"]), str(path))
+    return Result(meta["method"], s, metrics=metrics, tracking=meta["tracking"],
+                  warnings=meta["warnings"], wall_time=meta["wall_time"], step_velocities=steps,
+                  **arrays)
+
+
+def load_run(folder: str | Path) -> dict[str, Result]:
+    """Every method's Result from a run folder, in the scenario's order of methods."""
+    folder = Path(folder)
+    found = {p.name[len("run_"):-len(".npz")]: p for p in folder.glob("run_*.npz")}
+    if not found:
+        raise RecordError(f"{folder}: no run records (run_<method>.npz) in this folder")
+    results = {m: load(p) for m, p in found.items()}
+    order = [m for m in next(iter(results.values())).scenario.methods if m in results]
+    return {m: results[m] for m in order + sorted(set(results) - set(order))}
+
+
+INCOMPLETE = "INCOMPLETE"
+
+
+@contextmanager
+def run_folder(out: Path) -> Iterator[Path]:
+    """Build a run folder as OUT.incomplete/ and rename it to OUT when the block succeeds.
+
+    A failure leaves OUT.incomplete/INCOMPLETE with the error, and re-raises.
+    """
+    tmp = out.with_name(out.name + ".incomplete")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    marker = tmp / INCOMPLETE
+    marker.write_text("this run has not finished\n")
+    try:
+        yield tmp
+    except BaseException as e:
+        marker.write_text("this run failed:\n" + "".join(traceback.format_exception(e)))
+        raise
+    marker.unlink()
+    tmp.rename(out)

@@ -1,0 +1,362 @@
+"""The paper's experiments across seeds (Figs. 3-5), on any scenario files, aggregated.
+
+Every scenario runs for each method it lists, each backend and each seed, on the local cores or a
+Dask cluster. Each run is stored (a run record) as soon as it finishes, so an interrupted
+experiment keeps what it finished and `resume` reuses it. Then: table.csv, table.md, figures,
+results.md with a verdict on each of the paper's claims that the scenarios can test.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..core.metrics import WINDOW, window
+from ..problem import Problem
+from ..scenario import Scenario, load_scenario, replace
+from ..sim import Result
+from . import figures
+from .jobs import Failure, run_jobs, simulate_job
+from .store import Store
+
+PAPER = ("static", "moving", "moving_fast")  # the packaged scenarios of the paper's Sec. IV
+TIMES = (30.0, 60.0, 120.0)  # then T and the window mean
+METRICS = ("nrmse", "nrmse_hi", "erg_true", "efficiency")
+HIGHER_IS_BETTER = {"nrmse": False, "nrmse_hi": False, "erg_true": False, "efficiency": True}
+
+
+@dataclass(frozen=True)
+class Run:
+    scenario: str
+    backend: str
+    method: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.scenario}/{self.backend}/{self.method}/seed{self.seed:03d}"
+
+
+@dataclass
+class Plan:
+    """What an experiment runs: scenario files by name, backends, seeds, an optional T."""
+
+    sources: dict[str, Path]
+    backends: list[str]
+    seeds: int
+    duration: float | None = None
+    base: dict[str, Scenario] = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.base = {n: load_scenario(p) for n, p in self.sources.items()}
+
+    def scenario(self, run: Run) -> Scenario:
+        changes = {"dynamics.backend": run.backend, "video.enabled": False, "seed": run.seed}
+        if self.duration is not None:
+            changes["duration"] = self.duration
+        return replace(self.base[run.scenario], **changes)
+
+    def runs(self) -> list[Run]:
+        return [Run(n, b, m, k) for n, s in self.base.items() for b in self.backends
+                for m in s.methods for k in range(self.seeds)]
+
+
+def execute(plan: Plan, out: Path, jobs: int | None = None, scheduler=None, progress=None,
+            resume: bool = False) -> tuple[dict[Run, Result], list[tuple[Run, Failure]], int]:
+    """Run what is not stored yet; returns (every finished run, failures, runs reused)."""
+    store = Store(out / "runs")
+    runs = plan.runs()
+    scen = {r: plan.scenario(r) for r in runs}
+    done = {}
+    if resume:
+        done = {r: x for r in runs if (x := store.get(r.name, scen[r], r.method)) is not None}
+    todo = [r for r in runs if r not in done]
+    if progress is not None:
+        progress.labels = [r.name for r in todo]
+
+    def keep(i: int, res) -> None:
+        if not isinstance(res, Failure):
+            store.put(todo[i].name, res)
+
+    results = run_jobs(simulate_job, [(scen[r], r.method) for r in todo], jobs, progress,
+                       capture=True, on_result=keep, scheduler=scheduler)
+    failed = [(r, x) for r, x in zip(todo, results) if isinstance(x, Failure)]
+    done.update((r, x) for r, x in zip(todo, results) if not isinstance(x, Failure))
+    return {r: done[r] for r in runs if r in done}, failed, len(runs) - len(todo)
+
+
+# --- aggregation -------------------------------------------------------------------------
+
+
+def value_at(t_s: np.ndarray, v: np.ndarray, when: float | str, T: float) -> float:
+    """A metric at time `when` (the last sample at or before it), at T, or its window mean."""
+    if when == "window":
+        return float(np.nanmean(v[window(t_s, T)]))
+    t = T if when == "T" else float(when)
+    if t > T + 1e-9:
+        return float("nan")
+    return float(v[np.searchsorted(t_s, t + 1e-9) - 1])
+
+
+def whens(T: float) -> list:
+    return [t for t in TIMES if t < T] + ["T", "window"]
+
+
+def collect(done: dict[Run, Result]) -> dict[tuple, dict[int, float]]:
+    """values[(scenario, backend, method, metric, when)] = {seed: value}."""
+    values: dict[tuple, dict[int, float]] = {}
+    for run, r in done.items():
+        T = r.scenario.duration
+        for metric in METRICS:
+            for when in whens(T):
+                key = (run.scenario, run.backend, run.method, metric, when)
+                values.setdefault(key, {})[run.seed] = value_at(r.t_s, r.metrics[metric],
+                                                               when, T)
+    return values
+
+
+def aggregate(values: dict[tuple, dict[int, float]]) -> list[dict]:
+    """Mean, std and paired wins over seeds.
+
+    A method wins a seed when it is strictly better than every other method of the same
+    (scenario, backend) on that seed.
+    """
+    rows = []
+    for key, by_seed in sorted(values.items(), key=lambda kv: str(kv[0])):
+        scen, backend, method, metric, when = key
+        v = np.array(list(by_seed.values()), float)
+        others = [vals for (s2, b2, m2, k2, w2), vals in values.items()
+                  if (s2, b2, k2, w2) == (scen, backend, metric, when) and m2 != method]
+        wins = 0
+        for seed, x in by_seed.items():
+            rivals = [o[seed] for o in others if seed in o]
+            if rivals and not np.isnan(x):
+                better = (x > max(rivals)) if HIGHER_IS_BETTER[metric] else (x < min(rivals))
+                wins += bool(better)
+        rows.append({"scenario": scen, "backend": backend, "method": method, "metric": metric,
+                     "when": when, "n": len(v), "mean": float(np.mean(v)),
+                     "std": float(np.std(v, ddof=1)) if len(v) > 1 else 0.0, "wins": wins})
+    return rows
+
+
+def _when_label(w) -> str:
+    lo, hi = WINDOW
+    return f"t = {w:g} s" if isinstance(w, float) else ("t = T" if w == "T" else
+                                                         f"[{lo:g} T, {hi:g} T]")
+
+
+def write_table(out: Path, rows: list[dict], order: list[str]) -> str:
+    """table.csv (long format) and table.md (one block per scenario and backend)."""
+    from ..outputs.files import write_csv
+
+    cols = ["scenario", "backend", "method", "metric", "when", "n", "mean", "std", "wins"]
+    write_csv(out / "table.csv", cols, [[r[k] for k in cols] for r in rows])
+    lines = []
+    blocks = sorted({(r["scenario"], r["backend"]) for r in rows},
+                    key=lambda b: (order.index(b[0]) if b[0] in order else len(order), b))
+    for scen, backend in blocks:
+        sub = [r for r in rows if (r["scenario"], r["backend"]) == (scen, backend)]
+        ws = list(dict.fromkeys(r["when"] for r in sub))
+        ws.sort(key=lambda w: (1, 0) if w == "T" else (2, 0) if w == "window" else (0, float(w)))
+        cell = {(r["method"], r["metric"], r["when"]): r for r in sub}
+        head = ["method", "metric", *map(_when_label, ws)]
+        lines += [f"#### {scen}, {backend} ({sub[0]['n']} seeds: mean ± std (wins))", "",
+                  "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+        for method in dict.fromkeys(r["method"] for r in sub):
+            for metric in METRICS:
+                cells = [f"{fmt(c['mean'])} ± {fmt(c['std'])} ({c['wins']})"
+                         if (c := cell.get((method, metric, w))) else "" for w in ws]
+                lines.append(f"| {method} | {metric} | " + " | ".join(cells) + " |")
+        lines.append("")
+    text = "\n".join(lines)
+    (out / "table.md").write_text(text)
+    return text
+
+
+def fmt(x: float) -> str:
+    return f"{x:.3g}" if abs(x) < 1e-2 and x != 0 else f"{x:.3f}"  # 3 decimals, or 3 digits
+
+
+# --- claims ------------------------------------------------------------------------------
+
+
+def verdict(expected_wins: int, other_wins: int, n: int, expected_better: bool,
+            share: float = 0.7) -> str:
+    """supported / contradicted / inconclusive, from paired wins and the means."""
+    if expected_better and expected_wins >= share * n:
+        return "supported"
+    if not expected_better and other_wins >= share * n:
+        return "contradicted"
+    return "inconclusive"
+
+
+def _get(rows, scen, backend, method, metric, when):
+    return next((r for r in rows if (r["scenario"], r["backend"], r["method"], r["metric"],
+                                     r["when"]) == (scen, backend, method, metric, when)), None)
+
+
+def _converges(rows, backend: str, oracle: float | None):
+    a = _get(rows, "static", backend, "adaptive", "nrmse", "T")
+    first = next((x for w in TIMES if (x := _get(rows, "static", backend, "adaptive", "nrmse", w))),
+                 None)
+    if not (a and first):
+        return None
+    ok = a["mean"] < 0.15 and a["mean"] < first["mean"]
+    floor = f" (RBF oracle {fmt(oracle)})" if oracle is not None else ""
+    return (f"[{backend}] static: the adaptive model converges to the field",
+            "supported" if ok else "contradicted",
+            f"adaptive NRMSE {fmt(first['mean'])} at t = {first['when']:g} s, "
+            f"{fmt(a['mean'])} ± {fmt(a['std'])} at T{floor}")
+
+
+def _samples_more(rows, backend: str, scen: str):
+    e = _get(rows, scen, backend, "adaptive", "efficiency", "T")
+    u = _get(rows, scen, backend, "uniform", "efficiency", "T")
+    if not (e and u):
+        return None
+    return (f"[{backend}] {scen}: the adaptive team samples more where phi is high",
+            verdict(e["wins"], u["wins"], e["n"], e["mean"] > u["mean"]),
+            f"share of samples at phi >= 0.5 max phi: {fmt(e['mean'])} adaptive vs "
+            f"{fmt(u['mean'])} uniform; higher in {e['wins']} / {u['wins']} of {e['n']} seeds")
+
+
+MOVING_CLAIMS = (
+    ("moving", "gamma = 0.2: the adaptive method works well (a model at least as good as "
+     "uniform sampling's)", "adaptive"),
+    ("moving_fast", "gamma = 0.3: the adaptive method breaks down and uniform sampling gives "
+     "better models", "uniform"))
+
+
+def _moving(rows, backend: str, scen: str, label: str, favours: str):
+    a = _get(rows, scen, backend, "adaptive", "nrmse", "window")
+    u = _get(rows, scen, backend, "uniform", "nrmse", "window")
+    if not (a and u):
+        return None
+    fav, other = (a, u) if favours == "adaptive" else (u, a)
+    lo, hi = WINDOW
+    return (f"[{backend}] {label}",
+            verdict(fav["wins"], other["wins"], a["n"], fav["mean"] <= other["mean"]),
+            f"NRMSE over [{lo:g} T, {hi:g} T]: {fmt(a['mean'])} ± {fmt(a['std'])} adaptive vs "
+            f"{fmt(u['mean'])} ± {fmt(u['std'])} uniform; lower in {a['wins']} / {u['wins']} "
+            f"of {a['n']} seeds")
+
+
+def claims(rows: list[dict], oracle: dict[str, float] | None = None
+           ) -> list[tuple[str, str, str]]:
+    """The paper's claims that the paper's scenarios (by name) test: (claim, verdict, why).
+
+    A comparative claim is supported when the method it favours has the better mean and wins
+    at least 70% of the paired seeds, contradicted when the other method does, else
+    inconclusive. `oracle` is the static field's RBF floor per backend, for the evidence.
+    """
+    out = []
+    for backend in sorted({r["backend"] for r in rows}):
+        found = [_converges(rows, backend, (oracle or {}).get(backend))]
+        found += [_samples_more(rows, backend, scen) for scen in PAPER]
+        found += [_moving(rows, backend, *c) for c in MOVING_CLAIMS]
+        out += [c for c in found if c is not None]
+    return out
+
+
+# --- figures -----------------------------------------------------------------------------
+
+
+def experiment_figures(out: Path, plan: Plan, done: dict[Run, Result], fmt_: str = "png"
+                       ) -> list[str]:
+    """fig3 for static scenarios, fig4 (trajectories) for each, fig5 for the moving ones."""
+    names = []
+    for backend in plan.backends:
+        moving = []
+        for scen, base in plan.base.items():
+            by_method = {m: [done[r] for r in sorted(done, key=lambda r: r.seed)
+                             if (r.scenario, r.backend, r.method) == (scen, backend, m)]
+                         for m in base.methods}
+            by_method = {m: rs for m, rs in by_method.items() if rs}
+            if not by_method:
+                continue
+            p = Problem(next(iter(by_method.values()))[0].scenario)
+            if p.truth.moving:
+                moving.append((f"{scen} (gamma = {p.scenario.field.gamma:g})", by_method))
+            else:
+                names.append(figures.fig3(out, p, by_method, f"{scen}_{backend}", fmt_))
+            names.append(figures.fig4(out, p, by_method, f"trajectories_{scen}_{backend}", fmt_))
+        if moving:
+            names.append(figures.fig5(out, moving, f"moving_{backend}", fmt_))
+    return names
+
+
+def oracle_floors(done: dict[Run, Result]) -> dict[str, float]:
+    """The static field's oracle NRMSE per backend (the same on every run of one field)."""
+    return {r.backend: float(x.metrics["oracle"][-1]) for r, x in done.items()
+            if r.scenario == "static"}
+
+
+def results_md(cmd: str, plan: Plan, done: dict[Run, Result], table_md: str, verdicts: list,
+               fig_names: list[str], img_prefix: str, sens_text: str, wall: float,
+               reused: int) -> str:
+    from ..outputs.files import versions
+
+    v = versions()
+    n = len(plan.runs())
+    took = f"in {wall / 60:.1f} min" + (f" ({reused} of {n} runs kept from an earlier, "
+                                       "identical invocation with --resume)" if reused else "")
+    descr = []
+    for name, s in plan.base.items():
+        s = replace(s, duration=plan.duration) if plan.duration else s
+        descr.append(f"`{name}` (T = {s.duration:g} s, N = {s.team.n_robots}, u_max = "
+                     f"{s.team.u_max:g} m/s, f_s = {s.rates.sample_rate:g} Hz, target floor eps "
+                     f"= {s.target.floor:g}, tau_f = {s.model.tau_forget:g} s"
+                     + (f", gamma = {s.field.gamma:g}" if Problem(s).truth.moving else "") + ")")
+    lines = ["# Results: the paper's experiments across seeds", "",
+             f"Made by `{cmd}` on {time.strftime('%Y-%m-%d')} {took} "
+             f"(mtg_mujoco {v['mtg_mujoco']}, MuJoCo {v['mujoco']}, numpy {v['numpy']}, "
+             f"Python {v['python']}).", "",
+             "Scenarios " + "; ".join(descr) + f"; seeds 0..{plan.seeds - 1}; dynamics: "
+             f"{', '.join(plan.backends)}. `ideal` is the paper's x_dot = u; `mujoco` the "
+             "velocity-servo robots with contacts.",
+             "", "## Claims", "", "| claim | verdict | evidence |", "| --- | --- | --- |"]
+    lines += [f"| {c} | **{v_}** | {why} |" for c, v_, why in verdicts]
+    lines += ["", "## Figures", ""]
+    lines += [f"![{n}]({img_prefix}{n})" for n in fig_names]
+    lo, hi = WINDOW
+    lines += ["", "## Table", "",
+              "NRMSE over all of A, NRMSE where phi >= 0.1 max phi (nrmse_hi), ergodic metric vs "
+              "the true normalised phi (erg_true), share of samples where phi >= 0.5 max phi "
+              "(efficiency). wins = seeds in which the method is strictly better than every "
+              "other. On the moving fields the value at T only measures the s-curve's final "
+              f"jump (both bumps cross the domain's ends at once): read the mean over "
+              f"[{lo:g} T, {hi:g} T].", "", table_md]
+    if sens_text:
+        lines += ["## Sensitivity to the choices the paper leaves open", "", sens_text]
+    return "\n".join(lines) + "\n"
+
+
+def sensitivity_text(rows: list[dict], sw, shown: str) -> str:
+    from ..scenario import plain
+
+    ok = [r for r in rows if r.get("status") == "ok"]
+    base = next((r for r in ok if r["setting"] == "base"), None)
+    common = ", ".join(f"{k} = {plain(v)}" for k, v in sw.common)
+    out = [f"`{shown}`: base `{sw.base_file}` with {common or 'no overrides'}; "
+           f"{len(sw.seeds)} seeds, one knob at a time; means over seeds."]
+    if base is not None:
+        out += ["", "Best value of each knob by NRMSE over the window (the default's "
+                f"is {base['nrmse_mean']:.3f}):", ""]
+        for ax in sw.axes:
+            pts = [r for r in ok if r["setting"].startswith(f"{ax.name}=")]
+            if pts:
+                b = min(pts, key=lambda r: r["nrmse_mean"])
+                out.append(f"- `{ax.key}`: {b['setting']} ({b['nrmse_mean']:.3f}, sampling "
+                           f"efficiency {b['efficiency_T']:.3f})")
+    out += ["", "| setting | NRMSE window | NRMSE(T) | efficiency(T) | erg vs phi (T) | status |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        if r.get("status") == "ok":
+            out.append(f"| {r['setting']} | {r['nrmse_mean']:.3f} ± {r['nrmse_mean_std']:.3f} "
+                       f"| {r['nrmse_T']:.3f} | {r['efficiency_T']:.3f} | {r['erg_T']:.3g} | ok |")
+        else:
+            out.append(f"| {r['setting']} | | | | | {r['status']} |")
+    return "\n".join(out) + "\n"

@@ -1,0 +1,46 @@
+"""One resumable store of finished runs: a run record per run, written as each run finishes.
+
+Sweeps and experiments keep their runs here; an interrupted study resumes from what is stored.
+A stored run is reused only if it is whole and was made from the same scenario and method;
+anything else is run again, with a warning.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..record import RecordError, load, save
+from ..scenario import Scenario
+from ..sim import Result
+
+
+class Store:
+    def __init__(self, root: Path):
+        self.root = Path(root)
+
+    def path(self, name: str) -> Path:
+        return self.root / f"{name}.npz"
+
+    def get(self, name: str, s: Scenario, method: str) -> Result | None:
+        """The stored run `name` if it is whole and of (s, method), else None."""
+        p = self.path(name)
+        if not p.exists():
+            return None
+        try:
+            r = load(p)
+        except RecordError as e:
+            print(f"warning: {e}; running it again", file=sys.stderr)
+            return None
+        if r.method != method or r.scenario != s:
+            print(f"warning: {p}: stored for another configuration; running it again",
+                  file=sys.stderr)
+            return None
+        return r
+
+    def put(self, name: str, r: Result) -> None:
+        save(self.path(name), r)
+
+    def names(self) -> list[str]:
+        return sorted(str(p.relative_to(self.root).with_suffix("")) for p in
+                      self.root.rglob("*.npz"))
