@@ -73,8 +73,7 @@ def video(s, frames: int, repeat: int) -> tuple[float, float]:
     def bare():
         ren = Renderer(short)
         for x in r.positions[:: max(1, len(r.positions) // frames)][:frames]:
-            ren.data.qpos[ren.qadr] = x
-            ren.bare()
+            ren.bare(x)
         ren.close()
 
     with tempfile.TemporaryDirectory() as d:

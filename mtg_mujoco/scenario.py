@@ -167,7 +167,7 @@ class Video:
     shadows: bool = _f(False, None, "shadows (slow on a CPU)")
     floor: Literal["model", "target", "truth"] = _f("model", None, "what the floor shows")
     trail: float = _f(30.0, NONNEG, "trail and sample-marker length in s")
-    texture: int = _f(256, AT_LEAST_2, "heat-map texture size in texels")
+    texture: int = _f(128, AT_LEAST_2, "heat-map texture size in texels")
     layout: Literal["separate", "side_by_side"] = _f(
         "separate", None, "one video per method, or one with every method side by side")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mtg_mujoco import Problem, simulate
-from mtg_mujoco.outputs.video import Floor, Renderer, probe
+from mtg_mujoco.outputs.video import Floor, Renderer, frame_at, probe
 from mtg_mujoco.run import main
 
 from .conftest import SCENARIOS, scenario
@@ -24,9 +24,7 @@ def golden_frame():
     res = simulate(p, "adaptive")
     r = Renderer(s)
     try:
-        j = s.n_ticks
-        r.floor(Floor(p, res, "model").texture(j, j // s.ticks_per_sample, s.duration))
-        return r.frame(res.positions[j], "t = 10.0 s")
+        return frame_at(r, [Floor(p, res, "model")], s.duration, True)
     finally:
         r.close()
 

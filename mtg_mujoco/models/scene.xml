@@ -14,7 +14,7 @@
 
   <asset>
     <!-- Overwritten at run time with the current target or model (mjr_uploadTexture). -->
-    <texture name="heatmap" type="2d" builtin="flat" width="256" height="256" rgb1="0.2 0.2 0.3"/>
+    <texture name="heatmap" type="2d" builtin="flat" width="128" height="128" rgb1="0.2 0.2 0.3"/>
     <material name="heatmap" texture="heatmap" texrepeat="1 1" texuniform="false"
               specular="0" shininess="0" reflectance="0" emission="0.6"/>
   </asset>

@@ -1,15 +1,17 @@
 """Off-screen video of finished runs: EGL frames at the video rate, H.264 mp4, streamed.
 
-Robot positions go into a visual copy of the scene; the floor texture carries everything that is
-drawn on the ground: the heat-map (model, target or truth at that instant), the recent samples
-and the trails, painted with numpy. So a frame is one scene update, one texture upload and one
-render, and the encoder runs in its own thread (and ffmpeg in its own process) while the next
-frame renders. Several results render side by side on one clock.
+Robot positions go into a visual copy of the scene and the floor texture shows the heat-map
+(model, target or truth at that instant); the texture is uploaded only when its colours change
+visibly. Samples and trails are painted onto the rendered pixels with numpy (the top camera maps
+the floor affinely onto the image, and the robots' discs are left unpainted), so a frame costs
+one scene update, one render and one read-back, and the encoder runs in its own thread (ffmpeg
+in its own process) while the next frame renders. Several results render side by side on one
+clock.
 """
 
 from __future__ import annotations
 
-import os
+import math
 import queue
 import threading
 from collections.abc import Callable, Sequence
@@ -25,6 +27,8 @@ from ..sim import Result
 EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
 EGL_HINT = (f"off-screen rendering needs EGL (MUJOCO_GL=egl): install the Debian packages "
             f"{EGL_PACKAGES} (apt-get install {EGL_PACKAGES}), or pass --no-video")
+SAMPLE_RGB = (SAMPLE * 255).astype(np.uint8)
+TOLERANCE = 2  # colour levels of 255: a heat-map that changed less is not uploaded again
 
 
 class RenderError(RuntimeError):
@@ -54,6 +58,8 @@ class Renderer:
     """Top-down frames of the scene; the floor texture is set per frame with `floor`."""
 
     def __init__(self, s):
+        import os
+
         import mujoco
 
         from .. import scene
@@ -82,23 +88,25 @@ class Renderer:
         n = s.video.texture
         adr = self.model.tex_adr[self.texid]
         self.tex = self.model.tex_data[adr: adr + n * n * 3].reshape(n, n, 3)
+        cam = self.cam.fixedcamid
+        # Pinhole looking straight down: floor point (x, y) -> pixel (col, row), row 0 on top.
+        self.px_per_m = 0.5 * h / math.tan(math.radians(self.model.cam_fovy[cam] / 2))
+        self.cam_pos = self.model.cam_pos[cam].copy()  # a child of the world body
+        self.radius_px = self.px_per_m * s.dynamics.radius / (self.cam_pos[2] - s.dynamics.radius)
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Pixel (col, row) of floor points (P, 2) in m -> (P, 2) float."""
+        f = self.px_per_m / self.cam_pos[2]
+        w, h = self.rect.width, self.rect.height
+        return np.c_[0.5 * w + f * (points[:, 0] - self.cam_pos[0]) - 0.5,
+                     0.5 * h - f * (points[:, 1] - self.cam_pos[1]) - 0.5]
 
     def floor(self, rgb: np.ndarray) -> None:
         """Upload the floor texture (n, n, 3) uint8; row 0 is the far edge y = Ly."""
         self.tex[:] = rgb
         self.mj.mjr_uploadTexture(self.model, self.con, self.texid)
 
-    def bare(self) -> np.ndarray:
-        """Scene update, render and read-back alone: the renderer's own speed."""
-        mj = self.mj
-        mj.mjv_updateScene(self.model, self.data, self.opt, None, self.cam,
-                           mj.mjtCatBit.mjCAT_ALL, self.scn)
-        mj.mjr_render(self.rect, self.scn, self.con)
-        mj.mjr_readPixels(self.pixels, None, self.rect, self.con)
-        return self.pixels
-
-    def frame(self, x: np.ndarray, text: str = "") -> np.ndarray:
-        """Render robots at x (N, 2); returns (H, W, 3) uint8, top row first."""
+    def _render(self, x: np.ndarray) -> None:
         mj = self.mj
         self.data.qpos[self.qadr] = x
         mj.mj_kinematics(self.model, self.data)
@@ -106,6 +114,19 @@ class Renderer:
         mj.mjv_updateScene(self.model, self.data, self.opt, None, self.cam,
                            mj.mjtCatBit.mjCAT_ALL, self.scn)
         mj.mjr_render(self.rect, self.scn, self.con)
+
+    def bare(self, x: np.ndarray) -> np.ndarray:
+        """Robots at x (N, 2), scene update, render and read-back alone: the renderer's own
+        speed, against which the video pipeline is measured."""
+        self._render(x)
+        self.mj.mjr_readPixels(self.pixels, None, self.rect, self.con)
+        return self.pixels
+
+    def frame(self, x: np.ndarray, text: str = "") -> np.ndarray:
+        """Render robots at x (N, 2) with a text overlay; returns (H, W, 3) uint8, top row
+        first."""
+        mj = self.mj
+        self._render(x)
         if text:
             mj.mjr_overlay(mj.mjtFont.mjFONT_NORMAL, mj.mjtGridPos.mjGRID_TOPLEFT, self.rect,
                            text, "", self.con)
@@ -118,18 +139,16 @@ class Renderer:
 
 
 class Floor:
-    """The floor texture of one result over time: heat-map, samples, trails."""
+    """What one result shows on the ground over time: the heat-map, its samples and trails."""
 
     def __init__(self, p: Problem, r: Result, floor: str):
         s = p.scenario
         self.p, self.r, self.kind = p, r, floor
-        self.n = s.video.texture
-        self.texels, self.rbf = p.texels(self.n)
+        self.texels, self.rbf = p.texels(s.video.texture)
         self.rule = p.method(r.method, self.texels)
         self.lut = _colormap()
-        self.scale = np.array([self.n / s.domain.size[0], self.n / s.domain.size[1]])
-        self.colors = [(robot_color(i) * 255).astype(np.uint8) for i in range(s.team.n_robots)]
-        self._k, self._base = -1, None
+        self.colors = np.array([robot_color(i) * 255 for i in range(s.team.n_robots)], np.uint8)
+        self.shown: np.ndarray | None = None  # colour indices of the texture last uploaded
 
     def heat(self, k: int, t: float) -> np.ndarray:
         """The heat-map on the texel grid in [0, 1]."""
@@ -141,30 +160,44 @@ class Floor:
         mu = self.rule.density(phi_hat[None])[0]
         return mu / mu.max()
 
-    def _paint(self, rgb: np.ndarray, pts: np.ndarray, color, size: int) -> None:
-        n = self.n
-        ij = np.floor(pts * self.scale).astype(int)
-        col, row = ij[:, 0], n - 1 - ij[:, 1]
-        for dx in range(size):
-            for dy in range(size):
-                rgb[np.clip(row - dy, 0, n - 1), np.clip(col + dx, 0, n - 1)] = color
+    def texture(self, k: int, t: float, force: bool = False) -> np.ndarray | None:
+        """The floor texture (n, n, 3) uint8 (row 0 the far edge y = Ly) if it changed visibly
+        since the last one returned (or `force`), else None."""
+        idx = np.clip(self.heat(k, t) * 255, 0, 255).astype(np.uint8)
+        if not force and self.shown is not None and \
+                np.abs(idx.astype(np.int16) - self.shown).max() <= TOLERANCE:
+            return None
+        self.shown = idx
+        return np.take(self.lut, idx.T[::-1], axis=0)
 
-    def texture(self, j: int, k: int, t: float) -> np.ndarray:
-        """(n, n, 3) uint8 at control tick j and sample k."""
+    def marks(self, j: int, k: int) -> list[tuple[np.ndarray, np.ndarray, int]]:
+        """(points (P, 2) in m, colours (P, 3), dot size in px) to paint at tick j, in order:
+        the recent samples, then each robot's trail (narrower, so that samples show beside)."""
         s = self.p.scenario
-        if k != self._k or (self.kind == "truth" and self.p.truth.moving):
-            idx = np.clip(self.heat(k, t) * 255, 0, 255).astype(np.uint8)
-            self._base, self._k = np.take(self.lut, idx.T[::-1], axis=0), k
-        rgb = self._base.copy()
         k0 = max(0, k - round(s.video.trail * s.rates.sample_rate))
-        samples = (SAMPLE * 255).astype(np.uint8)
-        self._paint(rgb, self.r.samples[k0: k + 1].reshape(-1, 2), samples, 2)
+        samples = self.r.samples[k0: k + 1].reshape(-1, 2)
         j0 = max(0, j - round(s.video.trail / s.rates.control_dt))
-        path = self.r.positions[j0: j + 1]  # (L, N, 2): trails, drawn over the samples
+        path = self.r.positions[j0: j + 1]  # (L, N, 2)
         mid = 0.5 * (path[1:] + path[:-1])  # midpoints keep fast paths continuous
-        for i, c in enumerate(self.colors):
-            self._paint(rgb, np.concatenate([path[:, i], mid[:, i]]), c, 2)
-        return rgb
+        trails = np.concatenate([path, mid]).transpose(1, 0, 2)  # (N, 2L - 1, 2)
+        return [(samples, np.repeat([SAMPLE_RGB], len(samples), axis=0), 4),
+                (trails.reshape(-1, 2), np.repeat(self.colors, trails.shape[1], axis=0), 2)]
+
+
+def paint(img: np.ndarray, px: np.ndarray, colors: np.ndarray, size: int,
+          robots_px: np.ndarray, radius: float) -> None:
+    """size x size pixel dots centred at px (P, 2) (col, row) in `colors` (P, 3), later points
+    over earlier ones, except on the robots' discs."""
+    h, w = img.shape[:2]
+    d2 = ((px[:, None, :] - robots_px[None]) ** 2).sum(-1)
+    keep = (d2 > (radius + 0.5 * size) ** 2).all(axis=1)
+    px, colors = px[keep], colors[keep]
+    c = np.floor(px[:, 0] - 0.5 * size + 0.5).astype(int)
+    r = np.floor(px[:, 1] - 0.5 * size + 0.5).astype(int)
+    offsets = np.arange(size)
+    cc = np.clip((c[:, None, None] + offsets[None, None, :]).repeat(size, 1), 0, w - 1)
+    rr = np.clip((r[:, None, None] + offsets[None, :, None]).repeat(size, 2), 0, h - 1)
+    img[rr, cc] = colors[:, None, None, :]
 
 
 class Encoder:
@@ -176,7 +209,7 @@ class Encoder:
         self.writer = imageio.get_writer(path, format="FFMPEG", fps=fps, codec="libx264",
                                          pixelformat="yuv420p", macro_block_size=16,
                                          ffmpeg_log_level="error",
-                                         output_params=["-preset", "veryfast"])
+                                         output_params=["-preset", "ultrafast"])
         self.q: queue.Queue = queue.Queue(maxsize=8)
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -215,22 +248,13 @@ def write_video(p: Problem, results: Sequence[Result], path: Path, floor: str | 
     s = p.scenario
     floors = [Floor(p, r, floor or s.video.floor) for r in results]
     times = frame_times(s)
-    dt, every = s.rates.control_dt, s.ticks_per_sample
     r = Renderer(s)
     try:
         with atomic(Path(path)) as tmp:
             enc = Encoder(tmp, s.video.fps)
             try:
                 for f, t in enumerate(times):
-                    j = min(round(t / dt), s.n_ticks)
-                    k = j // every
-                    panels = []
-                    for fl in floors:
-                        r.floor(fl.texture(j, k, t))
-                        text = (f"{fl.r.method}   t = {t:5.1f} s   NRMSE = "
-                                f"{fl.r.metrics['nrmse'][k]:.3f}")
-                        panels.append(r.frame(fl.r.positions[j], text))
-                    enc.put(panels[0] if len(panels) == 1 else np.hstack(panels))
+                    enc.put(frame_at(r, floors, t, len(floors) > 1))
                     if progress is not None:
                         progress((f + 1) / len(times))
             finally:
@@ -238,3 +262,23 @@ def write_video(p: Problem, results: Sequence[Result], path: Path, floor: str | 
     finally:
         r.close()
     return len(times)
+
+
+def frame_at(r: Renderer, floors: list[Floor], t: float, each: bool) -> np.ndarray:
+    """One video frame at time t: a panel per floor, side by side."""
+    s = r.s
+    j = min(round(t / s.rates.control_dt), s.n_ticks)
+    k = j // s.ticks_per_sample
+    panels = []
+    for fl in floors:
+        tex = fl.texture(k, t, force=each)  # one texture serves all panels: upload each time
+        if tex is not None:
+            r.floor(tex)
+        x = fl.r.positions[j]
+        img = r.frame(x, f"{fl.r.method}   t = {t:5.1f} s   NRMSE = "
+                         f"{fl.r.metrics['nrmse'][k]:.3f}")
+        robots = r.project(x)
+        for pts, colors, size in fl.marks(j, k):
+            paint(img, r.project(pts), colors, size, robots, r.radius_px)
+        panels.append(img)
+    return panels[0] if len(panels) == 1 else np.hstack(panels)

@@ -66,4 +66,4 @@ video:
   shadows: false           # shadows are slow on a CPU renderer
   floor: model             # the floor heat-map: model (phi_hat) | target (mu) | truth (phi)
   trail: 30.0              # trail and sample-marker length [s]
-  texture: 256             # heat-map texture size [texels]
+  texture: 128             # heat-map texture size [texels] (smooth fields need few)
