@@ -9,12 +9,11 @@ import os
 # Off-screen rendering through EGL; it must be chosen before mujoco is first imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-__version__ = "0.2.0"
-
 from .problem import Problem  # noqa: E402
 from .record import load_run  # noqa: E402
 from .scenario import Scenario, ScenarioError, load_scenario  # noqa: E402
 from .sim import Result, simulate  # noqa: E402
+from .version import __version__  # noqa: E402
 
 __all__ = ["Problem", "Result", "Scenario", "ScenarioError", "load_run", "load_scenario",
            "simulate", "__version__"]

@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import __version__
 from .scenario import from_dict
 from .sim import Result
+from .version import __version__
 
 FORMAT = 1  # bump when the layout below changes
 ARRAYS = ("t", "positions", "velocities", "commands", "t_s", "samples", "values", "a_hat")

@@ -1,4 +1,4 @@
-"""Shared scenarios for the tests: SPEC defaults, shortened where a test allows."""
+"""Shared scenarios for the tests: the packaged ones, shortened where a test allows."""
 
 from __future__ import annotations
 

@@ -125,3 +125,20 @@ def test_parallel_and_serial_runs_write_the_same_numbers(tmp_path, capsys):
     a = (tmp_path / "serial" / "metrics.csv").read_text()
     assert a == (tmp_path / "parallel" / "metrics.csv").read_text()
     assert "adaptive" in capsys.readouterr().out  # the summary table
+
+
+def test_the_scenario_a_run_wrote_reruns_to_the_same_numbers(tmp_path, capsys):
+    first = tmp_path / "first"
+    assert main(["static", "--out", str(first), "--no-video", "--set", "duration=2"]) == 0
+    again = tmp_path / "again"
+    assert main([str(first / "scenario.yaml"), "--out", str(again)]) == 0
+    assert (first / "metrics.csv").read_text() == (again / "metrics.csv").read_text()
+    assert (first / "scenario.yaml").read_text() == (again / "scenario.yaml").read_text()
+
+
+def test_a_packaged_scenario_runs_by_name_from_any_directory(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "mtg_mujoco.run", "static", "--no-video",
+                        "--set", "duration=2", "--out", "here"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "here" / "run_adaptive.npz").exists()

@@ -103,3 +103,16 @@ def test_integral_s_k_equals_the_papers_for_a_fixed_target():
     np.testing.assert_allclose(a.positions, b.positions, atol=1e-9)
     c = simulate(scenario("static", **base, **{"ergodic.s_k": "integral"}), "adaptive")
     assert not np.allclose(c.positions, simulate(scenario("static", **base), "adaptive").positions)
+
+
+def test_simulate_runs_blas_on_one_thread_and_restores_it():
+    from threadpoolctl import threadpool_info
+
+    def blas_threads():
+        return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+    before = blas_threads()
+    seen = []
+    simulate(scenario("static", duration=1.0), "uniform", lambda f: seen.append(blas_threads()))
+    assert seen and all(t == {1} for t in seen)
+    assert blas_threads() == before

@@ -123,3 +123,12 @@ def test_the_tracking_study_loads_and_its_trace_fits_a_shorter_run():
         s.name for s in sw.settings}
     assert sw.trace.window == (10.0, 20.0)  # [100, 110] moved to the run's last 10 s
     assert all(s.scenario.duration == 20.0 for s in sw.settings)
+
+
+def test_a_trace_past_the_end_of_a_shorter_run_is_drawn(tmp_path):
+    text = SMALL + "trace: {robot: 0, window: [100.0, 110.0], settings: [tau=0.5]}\n"
+    out = tmp_path / "out"
+    assert main([str(write(tmp_path, text)), "--out", str(out), "--jobs", "1"]) == 0
+    assert (out / "velocity_trace.png").stat().st_size > 10_000
+    assert "clearance=0.2499" in (out / "failures.log").read_text()
+    assert "Traceback" in (out / "failures.log").read_text()

@@ -1,4 +1,4 @@
-"""Low-level tracking (issue 3): lag, delay, force limits, contacts, distance from x_dot = u."""
+"""Low-level tracking: lag, delay, force limits, contacts, distance from x_dot = u."""
 
 import numpy as np
 import pytest

@@ -2,7 +2,7 @@
      texture, a light and a top-down camera. Robots are attached by mtg_mujoco/scene.py, which also
      sizes the floor and the camera to the scenario's domain. See models/README.md. -->
 <mujoco model="coverage_scene">
-  <!-- SPEC 1 and 6: h = 2 ms, implicitfast (exact, unconditionally stable velocity servos).
+  <!-- method §1 and §6: h = 2 ms, implicitfast (exact, unconditionally stable velocity servos).
        Gravity is off: the robots are planar and the floor carries them without contact. -->
   <option timestep="0.002" integrator="implicitfast" gravity="0 0 0"/>
 

@@ -15,11 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
 from ..core import metrics
 from ..record import atomic
 from ..scenario import Scenario, plain
 from ..sim import Result
+from ..version import __version__
 
 
 def cell(v: Any) -> str:

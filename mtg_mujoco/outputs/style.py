@@ -114,5 +114,5 @@ def trajectories(ax, problem, positions: np.ndarray, samples: np.ndarray, title:
 
 
 def legend(ax, **kw) -> None:
-    """A legend placed outside the data where it would hide some."""
-    ax.legend(loc="best", framealpha=0.8, **kw)
+    """A legend beside the panel (right of it), where it can hide no data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kw)

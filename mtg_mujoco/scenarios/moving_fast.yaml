@@ -1,6 +1,6 @@
 # Moving field (paper Sec. IV-B, Fig. 5a): the two bumps cross the domain in opposite directions
 # along y with the faster s-curve gamma = 0.3 (Fig. 5b), where the paper sees the adaptive method break down.
-# Every key is optional; omitted keys take SPEC.md's default. Units: metres, seconds.
+# Every key is optional; omitted keys take the defaults of docs/method.md. Units: metres, seconds.
 name: moving_fast
 duration: 300.0            # T [s], a whole number of control periods
 seed: 0                    # seeds the random starts and the measurement noise
@@ -48,7 +48,7 @@ ergodic:
   s_k: paper               # paper: S_k = C_k - N t mu_k | integral: C_k - N int_0^t mu_k
   boundary: reflect        # reflect: a robot outside A turns its outward velocity inward | none
 
-dynamics:                  # the low-level controller (SPEC 6)
+dynamics:                  # the low-level controller (method §6)
   backend: mujoco          # mujoco: velocity servos with mass and contacts | ideal: x_dot = u
   tau: 0.05                # servo time constant m / kv [s], > 0
   mass: 1.0                # robot mass [kg]

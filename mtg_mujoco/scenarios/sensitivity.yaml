@@ -1,4 +1,4 @@
-# Sensitivity of the adaptive method to the choices the paper leaves open (issue 4): the target
+# Sensitivity of the adaptive method to the choices the paper leaves open: the target
 # floor eps, the RBF count and width, the forgetting time tau_f, the adaptation gain alpha and
 # the number of cosine wave numbers K, one at a time around the defaults, on the default scenario
 # (moving field, gamma = 0.2) with the paper's ideal integrators.
@@ -7,7 +7,7 @@ study: sensitivity
 base: moving.yaml
 set:
   methods: [adaptive]
-  dynamics.backend: ideal    # the paper's x_dot = u: the low-level effects are issue 3's study
+  dynamics.backend: ideal    # the paper's x_dot = u: the low-level effects are the tracking study
 seeds: [0, 1, 2]
 compare_ideal: false
 axes:

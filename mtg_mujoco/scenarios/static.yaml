@@ -1,5 +1,5 @@
 # Static bimodal field (paper Sec. IV-A, Figs. 3-4): 4 robots learn phi online and cover it.
-# Every key is optional; omitted keys take SPEC.md's default. Units: metres, seconds.
+# Every key is optional; omitted keys take the defaults of docs/method.md. Units: metres, seconds.
 name: static
 duration: 300.0            # T [s], a whole number of control periods
 seed: 0                    # seeds the random starts and the measurement noise
@@ -44,7 +44,7 @@ ergodic:
   s_k: paper               # paper: S_k = C_k - N t mu_k | integral: C_k - N int_0^t mu_k
   boundary: reflect        # reflect: a robot outside A turns its outward velocity inward | none
 
-dynamics:                  # the low-level controller (SPEC 6)
+dynamics:                  # the low-level controller (method §6)
   backend: mujoco          # mujoco: velocity servos with mass and contacts | ideal: x_dot = u
   tau: 0.05                # servo time constant m / kv [s], > 0
   mass: 1.0                # robot mass [kg]

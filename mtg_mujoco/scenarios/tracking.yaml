@@ -1,10 +1,10 @@
-# Low-level tracking study (issue 3): how far MuJoCo's velocity tracking departs from x_dot = u,
+# Low-level tracking study: how far MuJoCo's velocity tracking departs from x_dot = u,
 # and what it costs the coverage. The same task (static field, adaptive method, same seed) under
 # one-at-a-time sweeps of the low-level settings; each setting is compared with its twin on the
 # ideal integrator (same high-level settings). Run: python -m mtg_mujoco.run scenarios/tracking.yaml
 # One setting as a normal run with videos: ... scenarios/tracking.yaml --setting tau=1
 study: tracking
-base: static.yaml            # the base scenario (SPEC defaults: tau = 0.05 s, 10 Hz)
+base: static.yaml            # the base scenario (defaults: tau = 0.05 s, control at 10 Hz)
 set:                         # dotted overrides applied to every setting
   methods: [adaptive]
   # Contact is an axis of its own: with it on, robots that crowd the bumps push each other and

@@ -71,7 +71,7 @@ def trace_figure(out: Path, sw, traces: dict, fmt: str) -> str:
             ax.plot(tr["t"], tr["v"][:, c], color=line.get_color(), ls="--", lw=1.2,
                     label=f"actual v_{comp}")
         ax.set(title=f"{name}: robot {sw.trace.robot}", ylabel="velocity [m/s]")
-        style.legend(ax, ncol=4)
+        style.legend(ax)
     axes[-1, 0].set_xlabel("t [s]")
     return style.save(fig, out, "velocity_trace", fmt)
 

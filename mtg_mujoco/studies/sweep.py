@@ -241,9 +241,11 @@ def _row(setting: Setting, method: str, axes: tuple[Axis, ...], res: list, twin:
     return row
 
 
-def _plan(sw: Sweep) -> tuple[dict[str, tuple], list]:
-    """Every distinct run of the sweep by key, and per (setting, method) the keys it reads."""
+def _plan(sw: Sweep) -> tuple[dict[str, tuple], list, dict[str, str]]:
+    """Every distinct run of the sweep by key, per (setting, method) the keys it reads, and a
+    label of each run for the failure log."""
     runs: dict[str, tuple] = {}
+    labels: dict[str, str] = {}
     plan = []  # (setting, method, keys of its runs, keys of its twins or None)
     for st in sw.settings:
         for method in st.scenario.methods:
@@ -253,12 +255,14 @@ def _plan(sw: Sweep) -> tuple[dict[str, tuple], list]:
                 traced = sw.trace is not None and st.name in sw.trace.settings and i == 0
                 ks.append(run_key(s, method, traced))
                 runs.setdefault(ks[-1], (s, method, traced))
+                labels.setdefault(ks[-1], f"{st.name} {method} seed {seed}")
                 if sw.compare_ideal and s.dynamics.backend != "ideal":
                     twin = ideal_twin(s, sw.base)
                     tks.append(run_key(twin, method))
                     runs.setdefault(tks[-1], (twin, method, False))
+                    labels.setdefault(tks[-1], f"{st.name} {method} seed {seed} (ideal twin)")
             plan.append((st, method, ks, tks or None))
-    return runs, plan
+    return runs, plan, labels
 
 
 def run_sweep(sw: Sweep, jobs: int | None = None, progress=None, scheduler=None,
@@ -268,7 +272,7 @@ def run_sweep(sw: Sweep, jobs: int | None = None, progress=None, scheduler=None,
     Returns (rows, traces by setting name, failures as (run label, Failure)). With `store`,
     each finished run is kept there as it finishes and runs already there are not run again.
     """
-    runs, plan = _plan(sw)
+    runs, plan, labels = _plan(sw)
     kept = Store(store) if store is not None else None
     results: dict[str, Any] = {}
     if kept is not None:
@@ -283,16 +287,13 @@ def run_sweep(sw: Sweep, jobs: int | None = None, progress=None, scheduler=None,
 
     results.update(zip(keys, run_jobs(simulate_job, [runs[k] for k in keys], jobs, progress,
                                       capture=True, on_result=keep, scheduler=scheduler)))
-    rows, traces, failures = [], {}, []
+    rows, traces = [], {}
     for st, method, ks, tks in plan:
         res = [results[k] for k in ks]
         rows.append(_row(st, method, sw.axes, res, [results[k] for k in tks] if tks else None))
         if not isinstance(res[0], Failure) and res[0].step_velocities is not None:
             traces[st.name] = trace_of(res[0], sw.trace)
-    for k in keys:
-        if isinstance(results[k], Failure):
-            s, method, _ = runs[k]
-            failures.append((f"{s.name} {method} seed {s.seed} ({k})", results[k]))
+    failures = [(labels[k], results[k]) for k in keys if isinstance(results[k], Failure)]
     return rows, traces, failures
 
 

@@ -1,0 +1,123 @@
+"""The package's shape: data flows one way through layers, no cycles, short functions, and a
+repository that stands on its own."""
+
+import ast
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from .conftest import ROOT
+
+PKG = ROOT / "mtg_mujoco"
+# Lowest first: a module may import its own layer or those below, never one above.
+LAYERS = [
+    {"version", "registry", "colors"},
+    {"core"},
+    {"scenario"},
+    {"problem"},
+    {"scene", "robots"},
+    {"sim"},
+    {"record"},
+    {"outputs"},
+    {"studies"},
+    {"cli", "run", "replay", "experiments", "__init__"},
+]
+
+
+def modules() -> dict[str, Path]:
+    return {".".join(p.relative_to(PKG).with_suffix("").parts): p for p in PKG.rglob("*.py")}
+
+
+def layer(name: str) -> int:
+    head = name.split(".")[0]
+    return next(i for i, names in enumerate(LAYERS) if head in names)
+
+
+def _type_checking(node) -> bool:
+    return isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+
+
+def imports(name: str, path: Path) -> set[str]:
+    """Package modules that `name` imports (at any depth, TYPE_CHECKING blocks excepted)."""
+    pkg = name.split(".")[:-1]  # the package a relative import starts from
+    found, todo = set(), [ast.parse(path.read_text())]
+    while todo:
+        node = todo.pop()
+        for child in ast.iter_child_nodes(node):
+            if _type_checking(child):
+                continue
+            if isinstance(child, ast.ImportFrom) and child.level > 0:
+                base = pkg[: len(pkg) - (child.level - 1)]
+                target = ".".join([*base, *(child.module or "").split(".")]).strip(".")
+                if child.module:  # `from .x import y`: module x (y may be a name in it)
+                    found.add(target)
+                found.update(f"{target}.{a.name}".strip(".") for a in child.names)
+            elif isinstance(child, ast.ImportFrom) and (child.module or "").startswith(
+                    "mtg_mujoco"):
+                found.add(child.module.removeprefix("mtg_mujoco").strip(".") or "__init__")
+            todo.append(child)
+    mods = modules()
+    return {m for m in found if m in mods or f"{m}.__init__" in mods} - {name}
+
+
+def test_no_module_imports_a_layer_above_it():
+    bad = [f"{n} -> {m}" for n, p in modules().items() for m in imports(n, p)
+           if layer(m) > layer(n)]
+    assert bad == []
+
+
+def test_the_import_graph_has_no_cycle():
+    mods = modules()
+    graph = {n: {m if m in mods else f"{m}.__init__" for m in imports(n, p)}
+             for n, p in mods.items()}
+    state: dict[str, int] = {}
+
+    def visit(n, trail):
+        state[n] = 1
+        for m in graph.get(n, ()):
+            if state.get(m) == 1:
+                raise AssertionError(" -> ".join([*trail, n, m]))
+            if m not in state:
+                visit(m, [*trail, n])
+        state[n] = 2
+
+    for n in graph:
+        if n not in state:
+            visit(n, [])
+
+
+def test_the_core_knows_nothing_of_mujoco_files_or_scenarios():
+    for name, path in modules().items():
+        if name.startswith("core."):
+            text = path.read_text()
+            assert not re.search(r"^\s*(import|from) (mujoco|yaml|matplotlib)", text, re.M), name
+            assert "open(" not in text and "read_text" not in text, name
+
+
+def test_no_function_is_longer_than_60_lines():
+    long = []
+    for name, path in modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                if node.end_lineno - node.lineno + 1 > 60:
+                    long.append(f"{name}.{node.name}")
+    assert long == []
+
+
+def test_no_text_points_outside_the_repository():
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if files.returncode != 0:
+        pytest.skip("not a git checkout")
+    pattern = re.compile(r"\.\./shared|SPEC\.md|SPEC \d|[Ii]ssue [0-9]+|issue tracker")
+    hits = []
+    for rel in files.stdout.split():
+        p = ROOT / rel
+        if p.suffix in (".py", ".md", ".yaml", ".xml", ".toml", ".txt", ".sh", "") and p.is_file():
+            if rel == "tests/test_layout.py":
+                continue
+            for i, line in enumerate(p.read_text(errors="ignore").splitlines(), 1):
+                if pattern.search(line):
+                    hits.append(f"{rel}:{i}: {line.strip()[:80]}")
+    assert hits == []

@@ -1,0 +1,103 @@
+"""The run record: what a run folder stores reloads to what was computed, and replays."""
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from mtg_mujoco import load_run, simulate
+from mtg_mujoco.cli import replay_main, run_main
+from mtg_mujoco.outputs.video import probe
+from mtg_mujoco.record import ARRAYS, RecordError, load, save
+from mtg_mujoco.studies.store import Store
+
+from .conftest import scenario
+
+needs_egl = pytest.mark.skipif(probe() is not None, reason="no off-screen GL here")
+SMALL = ["--set", "duration=10", "--set", "video.speed=5", "--set", "video.fps=4",
+         "--set", "video.width=160", "--set", "video.height=128"]
+
+
+def assert_same(a, b):
+    assert a.method == b.method and a.scenario == b.scenario
+    for k in ARRAYS:
+        np.testing.assert_array_equal(getattr(a, k), getattr(b, k), err_msg=k)
+    assert a.metrics.keys() == b.metrics.keys()
+    for k in a.metrics:
+        np.testing.assert_array_equal(a.metrics[k], b.metrics[k], err_msg=k)
+    assert a.tracking == b.tracking and a.warnings == b.warnings
+
+
+def test_load_run_returns_what_simulate_returned(tmp_path):
+    out = tmp_path / "run"
+    assert run_main(["moving", "--out", str(out), "--no-video", "--set", "duration=10"]) == 0
+    runs = load_run(out)
+    assert list(runs) == ["adaptive", "uniform"]
+    for method, r in runs.items():
+        assert_same(r, simulate(r.scenario, method))
+
+
+def test_records_keep_step_velocities_and_reject_a_truncated_file(tmp_path):
+    r = simulate(scenario("static", duration=2.0), "uniform", record_steps=True)
+    save(tmp_path / "r.npz", r)
+    back = load(tmp_path / "r.npz")
+    assert_same(back, r)
+    np.testing.assert_array_equal(back.step_velocities, r.step_velocities)
+    data = (tmp_path / "r.npz").read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(RecordError, match="not a readable run record"):
+        load(tmp_path / "cut.npz")
+
+
+def test_the_store_reruns_what_is_corrupt_or_of_another_configuration(tmp_path, capsys):
+    s = scenario("static", duration=2.0, **{"dynamics.backend": "ideal"})
+    store = Store(tmp_path)
+    store.put("a", simulate(s, "uniform"))
+    assert_same(store.get("a", s, "uniform"), simulate(s, "uniform"))
+    assert store.get("a", s, "adaptive") is None
+    assert store.get("a", scenario("static", duration=4.0), "uniform") is None
+    store.path("a").write_bytes(b"")
+    assert store.get("a", s, "uniform") is None
+    assert capsys.readouterr().err.count("running it again") == 3
+
+
+def test_replay_of_a_folder_without_records_is_one_line(tmp_path, capsys):
+    assert replay_main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no run records" in err
+
+
+@needs_egl
+def test_replay_redraws_and_rerenders_without_simulating(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    assert run_main(["static", "--out", str(out), *SMALL]) == 0
+    first = iio.imread(out / "video_adaptive.mp4")
+    from mtg_mujoco import sim
+
+    def no(*args, **kwargs):
+        raise AssertionError("replay simulated")
+
+    monkeypatch.setattr(sim, "_loop", no)
+    again = tmp_path / "again"
+    assert replay_main([str(out), "--out", str(again), "--format", "pdf", "--jobs", "1",
+                        "--floor", "truth"]) == 0
+    for name in ("field", "models", "trajectories", "metrics"):
+        assert (again / f"{name}.pdf").read_bytes().startswith(b"%PDF")
+    frames = iio.imread(again / "video_adaptive.mp4")
+    assert frames.shape == first.shape  # same frame count and size
+    assert not np.array_equal(frames, first)  # the floor now shows the truth
+    assert replay_main([str(out), "--out", str(again), "--video", "side_by_side"]) == 0
+    both = iio.imread(again / "video_side_by_side.mp4")
+    assert both.shape == (first.shape[0], first.shape[1], 2 * first.shape[2], 3)
+
+
+@needs_egl
+def test_side_by_side_layout_writes_one_video_with_every_method(tmp_path):
+    out = tmp_path / "run"
+    assert run_main(["moving", "--out", str(out), *SMALL, "--set",
+                     "video.layout=side_by_side"]) == 0
+    videos = sorted(p.name for p in out.glob("*.mp4"))
+    assert videos == ["video_side_by_side.mp4"]
+    frames = iio.imread(out / videos[0])
+    assert frames.shape == (9, 128, 320, 3)
+    left, right = frames[-1, :, :160], frames[-1, :, 160:]
+    assert not np.array_equal(left, right)  # two methods, two different panels
