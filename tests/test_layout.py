@@ -100,9 +100,9 @@ def test_no_function_is_longer_than_60_lines():
     long = []
     for name, path in modules().items():
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
-                if node.end_lineno - node.lineno + 1 > 60:
-                    long.append(f"{name}.{node.name}")
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and \
+                    node.end_lineno - node.lineno + 1 > 60:
+                long.append(f"{name}.{node.name}")
     assert long == []
 
 
