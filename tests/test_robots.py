@@ -114,3 +114,14 @@ def test_every_sweep_in_scenarios_loads():
     for p in SCENARIOS.glob("*.yaml"):
         if is_sweep(p):
             assert len(load_sweep(p).settings) > 1
+
+
+def test_the_built_team_writes_out_as_one_mjcf_file_that_loads(tmp_path):
+    s = scenario("static", **{"team.n_robots": 3, "dynamics.tau": 0.2})
+    path = tmp_path / "team.xml"
+    path.write_text(scene.to_xml(s))
+    model = mujoco.MjModel.from_xml_path(str(path))
+    built = scene.build_model(s)
+    assert (model.nq, model.nu, model.ngeom) == (built.nq, built.nu, built.ngeom)
+    np.testing.assert_allclose(model.actuator_gainprm[:, 0], built.actuator_gainprm[:, 0])
+    assert model.actuator_gainprm[0, 0] == pytest.approx(s.dynamics.mass / 0.2)
