@@ -344,7 +344,6 @@ def experiments_main(argv: list[str] | None = None) -> int:
     if out.exists() and not args.resume and any(out.iterdir()):
         return _error(f"--out: expected a new folder (or --resume), got '{out}'", EXIT_INPUT)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"{len(plan.runs())} runs", file=sys.stderr)
     wall = time.perf_counter()
     progress = Progress([])
     done, failed, reused = ex.execute(plan, out, args.jobs, args.scheduler, progress,
@@ -357,14 +356,14 @@ def experiments_main(argv: list[str] | None = None) -> int:
         (out / "failures.log").write_text("".join(f"== {r.name}\n{f.trace}\n" for r, f in failed))
     cmd = "python -m mtg_mujoco.experiments " + " ".join(
         a for a in (argv if argv is not None else sys.argv[1:]) if a != "--resume")
-    verdicts = _report(ex, plan, done, out, args, sw, cmd, time.perf_counter() - wall, reused)
+    verdicts = _report(ex, plan, done, out, args, sw, cmd, wall, reused)
     for c, v, why in verdicts:
         print(f"{v:>14}  {c}: {why}")
     print(f"results folder: {out}")
     return EXIT_FAILED if failed else 0
 
 
-def _report(ex, plan, done, out, args, sw, cmd, wall, reused):
+def _report(ex, plan, done, out, args, sw, cmd, start, reused):
     """Tables, figures, the sensitivity study and results.md (and the docs copy)."""
     rows = ex.aggregate(ex.collect(done))
     table_md = ex.write_table(out, rows, list(plan.base))
@@ -380,12 +379,16 @@ def _report(ex, plan, done, out, args, sw, cmd, wall, reused):
         progress.end()
         write_outputs(out / "sensitivity", sw, srows, traces, failures, 0.0, args.format)
         sens = ex.sensitivity_text(srows, sw, _shown(sw.source))
+    wall = time.perf_counter() - start  # runs, sensitivity study and figures
     (out / "results.md").write_text(ex.results_md(cmd, plan, done, table_md, verdicts, fig_names,
                                                   "", sens, wall, reused))
     if args.docs is not None:  # the same figures beside the repository's RESULTS.md
         img = args.docs / "results"
         img.mkdir(parents=True, exist_ok=True)
-        ex.experiment_figures(img, plan, done, args.format)
+        from .outputs.style import resolution
+
+        with resolution(100):  # lighter copies for the repository
+            ex.experiment_figures(img, plan, done, args.format)
         (args.docs / "RESULTS.md").write_text(ex.results_md(
             cmd, plan, done, table_md, verdicts, fig_names, "results/", sens, wall, reused))
     return verdicts

@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 import traceback
+import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -63,6 +64,8 @@ def save(path: Path, r: Result) -> None:
 
 def load(path: Path) -> Result:
     """The Result stored at `path`; raises RecordError if it is not a whole record."""
+    if not zipfile.is_zipfile(path):
+        raise RecordError(f"{path}: not a readable run record (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))

@@ -31,7 +31,8 @@ class ScenarioError(ValueError):
 
     def __init__(self, source: str, key: str, expected: str, got: Any = dataclasses.MISSING):
         self.source, self.key, self.expected = source, key, expected
-        msg = f"{source}: {key or '<top>'}: expected {expected}"
+        where = key or ("" if source.startswith("--") else "<top>")  # a flag has no keys
+        msg = f"{source}: {where + ': ' if where else ''}expected {expected}"
         if got is not dataclasses.MISSING:
             msg += f", got {_show(got)}"
         super().__init__(msg)

@@ -1,13 +1,14 @@
 """One plotting style for runs, sweeps and experiments.
 
 Labelled axes with units, labelled colorbars, limits from the data (nothing clipped), spread over
-seeds as bands, trajectories with start and end markers drawn over their samples; PNG at 200 dpi,
+seeds as bands, trajectories with start and end markers drawn over their samples; PNG at 150 dpi,
 or PDF / SVG.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib
@@ -20,7 +21,7 @@ from ..colors import SAMPLE, robot_color  # noqa: E402
 from ..record import atomic  # noqa: E402
 
 FORMATS = ("png", "pdf", "svg")
-DPI = 200
+DPI = 150
 STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8,
          "xtick.labelsize": 8, "ytick.labelsize": 8, "axes.grid": True, "grid.alpha": 0.3,
          "savefig.dpi": DPI, "figure.constrained_layout.use": True}
@@ -41,6 +42,17 @@ def figure(ncols: int = 1, nrows: int = 1, width: float = 4.0, height: float = 3
     fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, height * nrows),
                              squeeze=False, layout="constrained")
     return fig, axes
+
+
+@contextmanager
+def resolution(dpi: int) -> Iterator[None]:
+    """PNGs at `dpi` inside the block (the lighter copies beside the repository's docs)."""
+    global DPI
+    saved, DPI = DPI, dpi
+    try:
+        yield
+    finally:
+        DPI = saved
 
 
 def save(fig, out: Path, stem: str, fmt: str = "png") -> str:
