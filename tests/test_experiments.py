@@ -111,9 +111,10 @@ def test_existing_results_need_resume(small, capsys):
 def test_dask_path_gives_the_same_numbers_as_the_local_path(tmp_path):
     distributed = pytest.importorskip("distributed")
     base = ["paper", "--seeds", "2", "--duration", "10", "--scenarios", "static",
-            "--backends", "ideal", "--no-sensitivity"]
+            "--backends", "ideal,mujoco", "--no-sensitivity"]
     assert experiments_main([*base, "--out", str(tmp_path / "local"), "--jobs", "1"]) == 0
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+    # Worker processes import mtg_mujoco afresh: the packaged scenarios must be found there too.
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         assert experiments_main([*base, "--out", str(tmp_path / "dask"),
                         "--scheduler", cluster.scheduler_address]) == 0
