@@ -68,3 +68,33 @@ def test_short_cli_run_writes_a_complete_run_folder(tmp_path):
     frames = iio.imread(out / "video_adaptive.mp4")
     assert frames.shape == (9, 240, 320, 3)  # 10 s at 5x speed, 4 fps: frames at 0, 1.25, .. 10
     assert frames.std() > 10
+
+
+@needs_egl
+def test_replacing_the_base_level_renders_as_a_full_texture_upload():
+    """Where the floor is magnified, only the base level is sampled: the quick upload is exact."""
+    s = scenario("static", **{"video.width": 320, "video.height": 240, "video.texture": 64})
+    r = Renderer(s)
+    try:
+        assert r._sub is not None
+        rng = np.random.default_rng(0)
+        x = np.array([[4.0, 4.0], [15.0, 5.0], [5.0, 15.0], [14.0, 16.0]])
+        r.floor(rng.integers(0, 255, (64, 64, 3), dtype=np.uint8))
+        rgb = rng.integers(0, 255, (64, 64, 3), dtype=np.uint8)
+        r.floor(rgb)  # base level only
+        quick = r.bare(x).copy()
+        r.tex[:] = rgb
+        r.mj.mjr_uploadTexture(r.model, r.con, r.texid)  # every level
+        np.testing.assert_array_equal(quick, r.bare(x))
+    finally:
+        r.close()
+
+
+@needs_egl
+def test_a_minified_floor_uploads_every_level():
+    s = scenario("static", **{"video.width": 96, "video.height": 64, "video.texture": 256})
+    r = Renderer(s)
+    try:
+        assert r._sub is None
+    finally:
+        r.close()

@@ -93,6 +93,8 @@ class Renderer:
         self.px_per_m = 0.5 * h / math.tan(math.radians(self.model.cam_fovy[cam] / 2))
         self.cam_pos = self.model.cam_pos[cam].copy()  # a child of the world body
         self.radius_px = self.px_per_m * s.dynamics.radius / (self.cam_pos[2] - s.dynamics.radius)
+        self._sub = self._base_level()
+        self.discs = Discs(self.radius_px)
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """Pixel (col, row) of floor points (P, 2) in m -> (P, 2) float."""
@@ -102,9 +104,40 @@ class Renderer:
                      0.5 * h - f * (points[:, 1] - self.cam_pos[1]) - 0.5]
 
     def floor(self, rgb: np.ndarray) -> None:
-        """Upload the floor texture (n, n, 3) uint8; row 0 is the far edge y = Ly."""
+        """Upload the floor texture (n, n, 3) uint8; row 0 is the far edge y = Ly.
+
+        Where the floor is magnified (fewer texels than pixels across it, as at the default
+        sizes) GL samples only the base level, so that level alone is replaced
+        (glTexSubImage2D, ~30 us); mjr_uploadTexture also rebuilds every mipmap level (~1 ms).
+        """
         self.tex[:] = rgb
+        if self._sub is not None:
+            try:
+                self._sub(rgb)
+                return
+            except Exception:  # noqa: BLE001 - no direct GL access here: MuJoCo's own upload
+                self._sub = None
         self.mj.mjr_uploadTexture(self.model, self.con, self.texid)
+
+    def _base_level(self):
+        """A function that replaces the texture's base level, or None where that is not exact
+        (a minified floor samples the mipmaps) or not possible (no PyOpenGL)."""
+        n = self.s.video.texture
+        floor_px = self.px_per_m / self.cam_pos[2] * min(self.s.domain.size)
+        if n > floor_px:
+            return None
+        try:
+            from OpenGL import GL
+        except ImportError:
+            return None
+        gid = int(self.con.texture[self.texid])
+
+        def sub(rgb: np.ndarray) -> None:
+            GL.glBindTexture(GL.GL_TEXTURE_2D, gid)
+            GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
+            GL.glTexSubImage2D(GL.GL_TEXTURE_2D, 0, 0, 0, n, n, GL.GL_RGB, GL.GL_UNSIGNED_BYTE,
+                               np.ascontiguousarray(rgb))
+        return sub
 
     def _render(self, x: np.ndarray) -> None:
         mj = self.mj
@@ -149,6 +182,7 @@ class Floor:
         self.lut = _colormap()
         self.colors = np.array([robot_color(i) * 255 for i in range(s.team.n_robots)], np.uint8)
         self.shown: np.ndarray | None = None  # colour indices of the texture last uploaded
+        self._px = None  # positions and samples in pixels, once projected
 
     def heat(self, k: int, t: float) -> np.ndarray:
         """The heat-map on the texel grid in [0, 1]."""
@@ -170,55 +204,93 @@ class Floor:
         self.shown = idx
         return np.take(self.lut, idx.T[::-1], axis=0)
 
-    def marks(self, j: int, k: int) -> list[tuple[np.ndarray, np.ndarray, int]]:
-        """(points (P, 2) in m, colours (P, 3), dot size in px) to paint at tick j, in order:
-        the recent samples, then each robot's trail (narrower, so that samples show beside)."""
-        s = self.p.scenario
+    def marks(self, j: int, k: int, project) -> list[tuple[np.ndarray, np.ndarray, int]]:
+        """(pixels (P, 2) as (col, row), colours (P, 3), dot size) to paint at tick j, in order:
+        the recent samples, then each robot's trail (narrower, so that samples show beside).
+        Every position is projected once, on the first call."""
+        s, r = self.p.scenario, self.r
+        if self._px is None:
+            ticks = project(r.positions.reshape(-1, 2)).reshape(r.positions.shape)
+            mid = 0.5 * (ticks[1:] + ticks[:-1])  # midpoints keep fast paths continuous
+            self._px = (ticks, mid, project(r.samples.reshape(-1, 2)).reshape(r.samples.shape))
+        ticks, mid, samples = self._px
         k0 = max(0, k - round(s.video.trail * s.rates.sample_rate))
-        samples = self.r.samples[k0: k + 1].reshape(-1, 2)
         j0 = max(0, j - round(s.video.trail / s.rates.control_dt))
-        path = self.r.positions[j0: j + 1]  # (L, N, 2)
-        mid = 0.5 * (path[1:] + path[:-1])  # midpoints keep fast paths continuous
-        trails = np.concatenate([path, mid]).transpose(1, 0, 2)  # (N, 2L - 1, 2)
-        return [(samples, np.repeat([SAMPLE_RGB], len(samples), axis=0), 4),
-                (trails.reshape(-1, 2), np.repeat(self.colors, trails.shape[1], axis=0), 2)]
+        dots = samples[k0: k + 1].reshape(-1, 2)
+        trails = np.concatenate([ticks[j0: j + 1], mid[j0: j]])  # (L, N, 2)
+        return [(dots, np.broadcast_to(SAMPLE_RGB, dots.shape[:1] + (3,)), 4),
+                (trails.reshape(-1, 2),
+                 np.broadcast_to(self.colors, trails.shape[:2] + (3,)).reshape(-1, 3), 2)]
 
 
-def paint(img: np.ndarray, px: np.ndarray, colors: np.ndarray, size: int,
-          robots_px: np.ndarray, radius: float) -> None:
-    """size x size pixel dots centred at px (P, 2) (col, row) in `colors` (P, 3), later points
-    over earlier ones, except on the robots' discs."""
+def paint(img: np.ndarray, px: np.ndarray, colors: np.ndarray, size: int) -> None:
+    """size x size pixel dots centred at px (P, 2) (col, row) in `colors` (P, 3); later points
+    over earlier ones."""
     h, w = img.shape[:2]
-    d2 = ((px[:, None, :] - robots_px[None]) ** 2).sum(-1)
-    keep = (d2 > (radius + 0.5 * size) ** 2).all(axis=1)
-    px, colors = px[keep], colors[keep]
-    c = np.floor(px[:, 0] - 0.5 * size + 0.5).astype(int)
-    r = np.floor(px[:, 1] - 0.5 * size + 0.5).astype(int)
-    offsets = np.arange(size)
-    cc = np.clip((c[:, None, None] + offsets[None, None, :]).repeat(size, 1), 0, w - 1)
-    rr = np.clip((r[:, None, None] + offsets[None, :, None]).repeat(size, 2), 0, h - 1)
-    img[rr, cc] = colors[:, None, None, :]
+    c = np.clip(np.rint(px[:, 0] - 0.5 * (size - 1)).astype(np.intp), 0, w - size)
+    r = np.clip(np.rint(px[:, 1] - 0.5 * (size - 1)).astype(np.intp), 0, h - size)
+    offsets = (np.arange(size)[:, None] * w + np.arange(size)[None, :]).ravel()
+    flat = img.reshape(-1, 3)
+    flat[((r * w + c)[:, None] + offsets).ravel()] = np.repeat(colors, size * size, axis=0)
+
+
+class Discs:
+    """The robots' discs in a frame: kept before painting and put back after, so that marks
+    on the ground never cover a robot."""
+
+    def __init__(self, radius_px: float):
+        self.half = int(np.ceil(radius_px)) + 1
+        d = np.arange(-self.half, self.half + 1)
+        self.mask = d[:, None] ** 2 + d[None, :] ** 2 <= (radius_px + 0.5) ** 2
+
+    def _boxes(self, img: np.ndarray, robots_px: np.ndarray):
+        h, w = img.shape[:2]
+        n = 2 * self.half + 1
+        for c, r in np.rint(robots_px).astype(int):
+            r0, c0 = r - self.half, c - self.half
+            if 0 <= r0 <= h - n and 0 <= c0 <= w - n:  # else: at the edge of the frame
+                yield img[r0: r0 + n, c0: c0 + n]
+
+    def keep(self, img: np.ndarray, robots_px: np.ndarray) -> list[np.ndarray]:
+        return [box[self.mask] for box in self._boxes(img, robots_px)]
+
+    def restore(self, img: np.ndarray, robots_px: np.ndarray, kept: list[np.ndarray]) -> None:
+        for box, pixels in zip(self._boxes(img, robots_px), kept):
+            box[self.mask] = pixels
 
 
 class Encoder:
-    """H.264 mp4 written from a thread: `put` hands a frame over and returns at once."""
+    """H.264 mp4 (yuv420p, x264 ultrafast) through imageio-ffmpeg's ffmpeg, fed from a thread:
+    `put` hands a frame over and returns at once, and the pipe is written without copies."""
 
     def __init__(self, path: Path, fps: float):
-        import imageio.v2 as imageio
+        import subprocess
 
-        self.writer = imageio.get_writer(path, format="FFMPEG", fps=fps, codec="libx264",
-                                         pixelformat="yuv420p", macro_block_size=16,
-                                         ffmpeg_log_level="error",
-                                         output_params=["-preset", "ultrafast"])
+        import imageio_ffmpeg
+
+        self.path, self.fps = path, fps
+        self.proc: subprocess.Popen | None = None
         self.q: queue.Queue = queue.Queue(maxsize=8)
         self.error: BaseException | None = None
+        self._popen, self._exe = subprocess.Popen, imageio_ffmpeg.get_ffmpeg_exe()
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
+
+    def _start(self, frame: np.ndarray) -> None:
+        import subprocess
+
+        h, w = frame.shape[:2]
+        cmd = [self._exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{w}x{h}", "-r", f"{self.fps:g}", "-i", "-", "-an", "-c:v", "libx264",
+               "-preset", "ultrafast", "-pix_fmt", "yuv420p", "-f", "mp4", str(self.path)]
+        self.proc = self._popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
 
     def _run(self) -> None:
         try:
             while (frame := self.q.get()) is not None:
-                self.writer.append_data(frame)
+                if self.proc is None:
+                    self._start(frame)
+                self.proc.stdin.write(memoryview(np.ascontiguousarray(frame)).cast("B"))
         except BaseException as e:  # noqa: BLE001 - re-raised in the rendering thread
             self.error = e
             while self.q.get() is not None:  # drain, so that put never blocks forever
@@ -232,7 +304,11 @@ class Encoder:
     def close(self) -> None:
         self.q.put(None)
         self.thread.join()
-        self.writer.close()
+        if self.proc is not None:
+            self.proc.stdin.close()
+            err = self.proc.stderr.read().decode(errors="replace").strip()
+            if self.proc.wait() != 0 and self.error is None:
+                self.error = RuntimeError(f"ffmpeg failed: {err.splitlines()[-1] if err else ''}")
         if self.error is not None:
             raise self.error
 
@@ -278,7 +354,9 @@ def frame_at(r: Renderer, floors: list[Floor], t: float, each: bool) -> np.ndarr
         img = r.frame(x, f"{fl.r.method}   t = {t:5.1f} s   NRMSE = "
                          f"{fl.r.metrics['nrmse'][k]:.3f}")
         robots = r.project(x)
-        for pts, colors, size in fl.marks(j, k):
-            paint(img, r.project(pts), colors, size, robots, r.radius_px)
+        kept = r.discs.keep(img, robots)
+        for px, colors, size in fl.marks(j, k, r.project):
+            paint(img, px, colors, size)
+        r.discs.restore(img, robots, kept)
         panels.append(img)
     return panels[0] if len(panels) == 1 else np.hstack(panels)
