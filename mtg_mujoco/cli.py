@@ -100,13 +100,12 @@ def method_job(s: Scenario, method: str, out: Path):
     return result
 
 
-def write_outputs(out: Path, s: Scenario, results: list, fmt: str, wall: float) -> dict:
+def write_outputs(out: Path, p, results: list, fmt: str, wall: float) -> dict:
     """Everything of a run folder that is drawn from its results."""
     from .outputs import files
     from .outputs.figures import figures
-    from .problem import Problem
 
-    p = Problem(s)
+    s = p.scenario
     files.write_scenario(out / "scenario.yaml", s)
     files.write_metrics(out / "metrics.csv", results)
     figures(out, p, results, fmt)
@@ -121,16 +120,18 @@ def run(s: Scenario, out: Path, jobs: int | None = None, progress: Progress | No
 
     Methods are independent and deterministic, so the numbers do not depend on `jobs`.
     """
+    from .problem import Problem
+
     wall = time.perf_counter()
     results = run_jobs(method_job, [(s, m, out) for m in s.methods], jobs, progress)
     if progress:
         progress.end()
+    p = Problem(s)
     if s.video.enabled and s.video.layout == "side_by_side":
         from .outputs.video import write_video
-        from .problem import Problem
 
-        write_video(Problem(s), results, out / "video_side_by_side.mp4")
-    return write_outputs(out, s, results, fmt, time.perf_counter() - wall)
+        write_video(p, results, out / "video_side_by_side.mp4")
+    return write_outputs(out, p, results, fmt, time.perf_counter() - wall)
 
 
 def run_study(sw, out: Path, jobs: int | None, progress: Progress | None = None,
@@ -251,31 +252,41 @@ def replay_main(argv: list[str] | None = None) -> int:
         results = load_run(args.folder)
     except (RecordError, ScenarioError) as e:
         return _error(str(e), EXIT_INPUT)
-    both = not args.figures and args.video is None
-    out = args.out or args.folder
-    out.mkdir(parents=True, exist_ok=True)
     rs = list(results.values())
     s = rs[0].scenario
-    if (args.video or both) and (why := _no_render()):
-        return _error(why, EXIT_NO_RENDER)
-    if args.figures or both:
-        from .outputs.figures import figures
-        from .problem import Problem
-
-        names = figures(out, Problem(s), rs, args.format)
-        print("figures: " + ", ".join(names))
+    both = not args.figures and args.video is None
     layout = args.video or (s.video.layout if both else None)
+    if layout and (why := _no_render()):
+        return _error(why.replace("--no-video", "--figures"), EXIT_NO_RENDER)
+    out = args.out or args.folder
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        _replay(args, results, out, layout, figures=args.figures or both)
+    except KeyboardInterrupt:
+        return 130
+    except Exception as e:  # noqa: BLE001 - each file is whole or absent: one line here
+        return _error(f"replay failed ({type(e).__name__}: {e})", EXIT_FAILED)
+    return 0
+
+
+def _replay(args, results: dict, out: Path, layout: str | None, figures: bool) -> None:
+    from .problem import Problem
+
+    rs = list(results.values())
+    p = Problem(rs[0].scenario)
+    if figures:
+        from .outputs.figures import figures as draw
+
+        print("figures: " + ", ".join(draw(out, p, rs, args.format)))
     if layout == "side_by_side":
         from .outputs.video import write_video
-        from .problem import Problem
 
-        n = write_video(Problem(s), rs, out / "video_side_by_side.mp4", args.floor)
+        n = write_video(p, rs, out / "video_side_by_side.mp4", args.floor)
         print(f"video: video_side_by_side.mp4 ({n} frames)")
     elif layout == "separate":
         jobs = [(args.folder / record_name(m), out, args.floor) for m in results]
         names = run_jobs(video_job, jobs, args.jobs, Progress(list(results)))
         print("videos: " + ", ".join(names))
-    return 0
 
 
 # --- experiments -------------------------------------------------------------------------
