@@ -66,6 +66,17 @@ class Progress:
             self.stream.flush()
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
+
+
 def _error(msg: str, code: int) -> int:
     print(f"error: {msg}", file=sys.stderr)
     return code
@@ -144,6 +155,12 @@ def run_study(sw, out: Path, jobs: int | None, progress: Progress | None = None,
     if progress:
         progress.end()
     write_outputs(out, sw, rows, traces, failures, time.perf_counter() - wall, fmt)
+    bad = sum(r["status"] != "ok" for r in rows)
+    if bad:
+        print(f"{bad} of {len(rows)} settings failed ({len(failures)} runs; tracebacks in "
+              "failures.log)", file=sys.stderr)
+    if bad == len(rows):
+        raise RuntimeError("every setting of the sweep failed; see failures.log")
     return table(sw, rows)
 
 
@@ -156,7 +173,7 @@ def run_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-video", action="store_true", help="skip the videos (no EGL needed)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. --set field.gamma=0.3 (repeatable)")
-    p.add_argument("--jobs", type=int, default=None,
+    p.add_argument("--jobs", type=positive_int, default=None,
                    help="worker processes (default: one per method or run, at most the cores)")
     p.add_argument("--setting", help="with a sweep file: run this one setting as a normal run "
                    "(videos, figures), e.g. --setting tau=1")
@@ -195,6 +212,9 @@ def run_main(argv: list[str] | None = None) -> int:
     if out.exists():
         return _error(f"--out: expected a folder that does not exist yet, got '{out}'",
                       EXIT_INPUT)
+    if (stale := out.with_name(out.name + ".incomplete")).exists():
+        return _error(f"--out: '{stale}' is left from an earlier run (its INCOMPLETE says why); "
+                      "move it away or choose another --out", EXIT_INPUT)
     if s is not None and s.video.enabled and (why := _no_render()):
         return _error(why, EXIT_NO_RENDER)
     try:
@@ -242,7 +262,8 @@ def replay_parser() -> argparse.ArgumentParser:
     p.add_argument("--floor", choices=("model", "target", "truth"), help="what the floor shows")
     p.add_argument("--format", choices=FORMATS, default="png", help="figure format")
     p.add_argument("--out", type=Path, help="where to write (default: the run folder itself)")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes for the videos")
+    p.add_argument("--jobs", type=positive_int, default=None,
+                   help="worker processes for the videos")
     return p
 
 
@@ -305,7 +326,7 @@ def experiments_parser() -> argparse.ArgumentParser:
     q.add_argument("--backends", default="ideal,mujoco", help="comma list of ideal, mujoco")
     q.add_argument("--scenarios", default=",".join(PAPER),
                    help="comma list of scenario files or packaged names")
-    q.add_argument("--jobs", type=int, default=None, help="local worker processes")
+    q.add_argument("--jobs", type=positive_int, default=None, help="local worker processes")
     q.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
     q.add_argument("--resume", action="store_true", help="keep finished runs in OUT, run the rest")
     q.add_argument("--sensitivity", default="sensitivity", help="sweep file of the sensitivity "

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import traceback
 import zipfile
 from collections.abc import Iterator
@@ -107,9 +106,7 @@ def run_folder(out: Path) -> Iterator[Path]:
     A failure leaves OUT.incomplete/INCOMPLETE with the error, and re-raises.
     """
     tmp = out.with_name(out.name + ".incomplete")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
+    tmp.mkdir(parents=True)  # raises if it exists: never delete what this run did not make
     marker = tmp / INCOMPLETE
     marker.write_text("this run has not finished\n")
     try:

@@ -67,6 +67,11 @@ def _all_of(reg: Registry):
     return (lambda v: all(x in reg for x in v), lambda: "a list of " + reg.choices())
 
 
+NAME = (lambda v: re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}", v) is not None,
+        "a plain file name of letters, digits, '.', '_' and '-' (at most 100)")
+SEED = (lambda v: 0 <= v < 2**63, "an integer in [0, 2**63)")
+
+
 def _opt(check):
     pred, text = check
     return (lambda v: v is None or pred(v), f"{text} or null")
@@ -175,9 +180,9 @@ class Video:
 
 @dataclass(frozen=True)
 class Scenario:
-    name: str = _f("scenario", None, "run name")
+    name: str = _f("scenario", NAME, "run name (also the default run folder's)")
     duration: float = _f(300.0, POSITIVE, "T in s")
-    seed: int = _f(0, None, "seed of the initial positions and of the noise")
+    seed: int = _f(0, SEED, "seed of the initial positions and of the noise")
     methods: tuple[str, ...] = _f(("adaptive", "uniform"), _all_of(METHODS),
                                   "methods to compare (registered names)")
     domain: Domain = _f(Domain())
@@ -362,6 +367,9 @@ def _check(s: Scenario, source: str) -> None:
                             s.dynamics.delay)
     if not _is_multiple(s.duration, r.control_dt):
         raise ScenarioError(source, "duration", "a whole number of control periods", s.duration)
+    if s.n_ticks // s.ticks_per_sample < 2:  # metrics need a sample after the first one
+        raise ScenarioError(source, "duration", "at least two sample periods (2 / "
+                            f"rates.sample_rate = {2 / r.sample_rate:g} s)", s.duration)
     if not s.methods or len(set(s.methods)) != len(s.methods):
         raise ScenarioError(source, "methods", "a non-empty list of distinct methods, each "
                             + METHODS.choices(), list(s.methods))
@@ -392,17 +400,61 @@ def packaged() -> list[str]:
     return sorted(p.stem for p in PACKAGED.glob("*.yaml"))
 
 
-def read_yaml(path: Path) -> dict:
+class Loader(yaml.SafeLoader):
+    """YAML for configuration: a key given twice is an error, and 1e6 is a number (YAML 1.1
+    wants 1.0e+6)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise DuplicateKey(key_node.start_mark.line + 1, key)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+class DuplicateKey(yaml.YAMLError):
+    def __init__(self, line: int, key: Any):
+        self.line, self.key = line, key
+
+
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+
+def parse_yaml(text: str, source: str) -> Any:
+    """YAML text to plain data with `Loader`; raises ScenarioError naming the line."""
+    try:
+        return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
+    except DuplicateKey as e:
+        raise ScenarioError(source, f"line {e.line}", f"each key once ('{e.key}' is given "
+                            "again)") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark else "file"
+        raise ScenarioError(source, where, "valid YAML") from None
+
+
+def read_text(path: Path) -> str:
+    """A configuration file's text (UTF-8); raises ScenarioError otherwise."""
     source = str(path)
     if not path.is_file():
         raise ScenarioError(source, "", "an existing scenario file, or one of the names "
                             + ", ".join(packaged()))
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else "file"
-        raise ScenarioError(source, where, "valid YAML") from None
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(source, "", f"a UTF-8 text file (byte {e.start} is not)") from None
+    except OSError as e:
+        raise ScenarioError(source, "", f"a readable file ({e.strerror})") from None
+
+
+def read_yaml(path: Path) -> dict:
+    source = str(path)
+    data = parse_yaml(read_text(path), source)
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -439,7 +491,7 @@ def parse_overrides(items: list[str]) -> list[tuple[str, Any]]:
         if not sep or not key:
             raise ScenarioError("--set", item, "key.path=value")
         try:
-            value = yaml.safe_load(text)
+            value = yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
         except yaml.YAMLError:
             raise ScenarioError("--set", key, "a YAML value", text) from None
         out.append((key.strip(), value))

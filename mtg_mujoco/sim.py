@@ -112,12 +112,15 @@ def simulate(s: Scenario | Problem, method: str, progress: Callable[[float], Non
 
     `record_steps` keeps every robot's velocity at every physics step (for velocity traces).
     BLAS runs on one thread here: the loop's matrices are small, and threads only contend.
+    A floating-point overflow, division by zero or invalid operation is an error here (a run
+    never ends with NaN); underflow to zero is the Gaussians' normal tails.
     """
     p = s if isinstance(s, Problem) else Problem(s)
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; expected {METHODS.choices()}")
     wall = time.perf_counter()
-    with threadpool_limits(limits=1, user_api="blas"):
+    with threadpool_limits(limits=1, user_api="blas"), \
+            np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
         result = _loop(p, method, progress, record_steps)
     result.wall_time = time.perf_counter() - wall
     return result

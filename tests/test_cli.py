@@ -142,3 +142,61 @@ def test_a_packaged_scenario_runs_by_name_from_any_directory(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "here" / "run_adaptive.npz").exists()
+
+
+@pytest.mark.parametrize("extra, expected", [
+    (["--set", "duration=0.5"], "duration: expected at least two sample periods"),
+    (["--set", "rates.sample_rate=0.01", "--set", "duration=20"], "at least two sample periods"),
+    (["--seed", "-1"], "seed: expected an integer in [0, 2**63)"),
+    (["--set", "seed=18446744073709551616"], "seed: expected an integer in [0, 2**63)"),
+    (["--set", "name=../../escaped"], "name: expected a plain file name"),
+    (["--set", 'name="a\\0b"'], "name: expected a plain file name"),
+])
+def test_values_that_cannot_run_are_refused_up_front(tmp_path, capsys, extra, expected):
+    code, err, _ = run_bad(tmp_path, capsys, scenario=SCENARIOS / "static.yaml", extra=extra)
+    assert code == 2 and len(err.splitlines()) == 1 and expected in err, err
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("field:\n  gamma: 0.2\n  gamma: 0.3\n", "line 3: expected each key once ('gamma'"),
+    (b"\xff\xfe m\x00", "expected a UTF-8 text file"),
+])
+def test_duplicate_keys_and_binary_files_are_one_line(tmp_path, capsys, text, expected):
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    code, err, _ = run_bad(tmp_path, capsys, scenario=path)
+    assert code == 2 and len(err.splitlines()) == 1 and expected in err, err
+
+
+def test_numbers_in_exponent_form_are_numbers(tmp_path):
+    from mtg_mujoco.scenario import load_scenario
+
+    path = tmp_path / "s.yaml"
+    path.write_text("dynamics:\n  force_limit: 1e6\nduration: 3e1\n")
+    s = load_scenario(path)
+    assert s.dynamics.force_limit == 1e6 and s.duration == 30.0
+
+
+def test_jobs_below_one_are_refused(tmp_path):
+    p = cli(["static", "--no-video", "--jobs", "0", "--out", str(tmp_path / "x")])
+    assert p.returncode == 2 and "expected an integer >= 1" in p.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_left_over_incomplete_folder_is_never_deleted(tmp_path, capsys):
+    stale = tmp_path / "out.incomplete"
+    stale.mkdir()
+    (stale / "mine.txt").write_text("a user's file")
+    code = main(["static", "--no-video", "--set", "duration=2", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "out.incomplete" in err and len(err.strip().splitlines()) == 1
+    assert (stale / "mine.txt").read_text() == "a user's file"
+
+
+def test_a_numeric_overflow_in_the_simulation_is_an_error_not_a_warning(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["static", "--no-video", "--set", "duration=5", "--set", "model.width=1e-300",
+                 "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and "FloatingPointError: overflow" in err and len(err.splitlines()) == 1
+    assert "FloatingPointError" in (tmp_path / "out.incomplete" / "INCOMPLETE").read_text()

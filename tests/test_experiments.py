@@ -126,3 +126,15 @@ def test_dask_path_gives_the_same_numbers_as_the_local_path(tmp_path):
         np.testing.assert_array_equal(a.metrics["nrmse"], b.metrics["nrmse"])
     assert (tmp_path / "local" / "table.csv").read_text() == \
         (tmp_path / "dask" / "table.csv").read_text()
+
+
+def test_resume_reuses_only_runs_of_the_same_configuration(tmp_path, capsys):
+    base = ["paper", "--seeds", "1", "--scenarios", "static", "--backends", "ideal",
+            "--no-sensitivity", "--out", str(tmp_path / "res")]
+    assert experiments_main([*base, "--duration", "10"]) == 0
+    capsys.readouterr()
+    assert experiments_main([*base, "--duration", "5", "--resume"]) == 0
+    err = capsys.readouterr().err
+    assert "2 runs, 0 already done" in err and err.count("stored for another configuration") == 2
+    r = load(tmp_path / "res" / "runs" / "static" / "ideal" / "adaptive" / "seed000.npz")
+    assert r.scenario.duration == 5.0

@@ -132,3 +132,15 @@ def test_a_trace_past_the_end_of_a_shorter_run_is_drawn(tmp_path):
     assert (out / "velocity_trace.png").stat().st_size > 10_000
     assert "clearance=0.2499" in (out / "failures.log").read_text()
     assert "Traceback" in (out / "failures.log").read_text()
+
+
+def test_a_sweep_in_which_every_setting_fails_exits_1_and_stays_incomplete(tmp_path, capsys):
+    text = SMALL.replace("values: [0.03, 0.2499]", "values: [0.2499]").replace(
+        "  - {name: tau, key: dynamics.tau, values: [0.02, 0.5]}\n", "").replace(
+        "set: {duration: 5.0, methods: [adaptive]}",
+        "set: {duration: 5.0, methods: [adaptive], team.clearance: 0.2499}")
+    out = tmp_path / "out"
+    assert main([str(write(tmp_path, text)), "--out", str(out), "--jobs", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "2 of 2 settings failed" in err
+    assert not out.exists() and (tmp_path / "out.incomplete" / "failures.log").exists()

@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import yaml
 
 from .. import scenario as sc
 from ..core.metrics import WINDOW
@@ -103,9 +102,9 @@ class Sweep:
 def is_sweep(path: str | Path) -> bool:
     """True for a YAML file whose top level has a `study` key."""
     try:
-        data = yaml.safe_load(sc.resolve(path).read_text())
-    except (OSError, yaml.YAMLError, UnicodeDecodeError):
-        return False
+        data = sc.parse_yaml(sc.read_text(sc.resolve(path)), str(path))
+    except ScenarioError:
+        return False  # not readable as YAML: loading it as a scenario says why
     return isinstance(data, dict) and "study" in data
 
 
