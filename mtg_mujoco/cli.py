@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .outputs.style import FORMATS
-from .record import RecordError, load_run, record_name, run_folder, save
+from .record import FolderTakenError, RecordError, load_run, record_name, run_folder, save
 from .scenario import Scenario, ScenarioError, load_scenario, packaged, replace, resolve
 from .studies.jobs import report, run_jobs
 
@@ -212,9 +212,6 @@ def run_main(argv: list[str] | None = None) -> int:
     if out.exists():
         return _error(f"--out: expected a folder that does not exist yet, got '{out}'",
                       EXIT_INPUT)
-    if (stale := out.with_name(out.name + ".incomplete")).exists():
-        return _error(f"--out: '{stale}' is left from an earlier run (its INCOMPLETE says why); "
-                      "move it away or choose another --out", EXIT_INPUT)
     if s is not None and s.video.enabled and (why := _no_render()):
         return _error(why, EXIT_NO_RENDER)
     try:
@@ -225,6 +222,8 @@ def run_main(argv: list[str] | None = None) -> int:
                 from .outputs.files import run_table
 
                 text = run_table(run(s, tmp, args.jobs, Progress(s.methods), args.format))
+    except FolderTakenError as e:
+        return _error(str(e), EXIT_INPUT)
     except KeyboardInterrupt:
         print(f"\ninterrupted; partial output in {out}.incomplete", file=sys.stderr)
         return 130

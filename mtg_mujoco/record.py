@@ -99,14 +99,29 @@ def load_run(folder: str | Path) -> dict[str, Result]:
 INCOMPLETE = "INCOMPLETE"
 
 
+class FolderTakenError(ValueError):
+    """The run folder (or its .incomplete) exists already: another run's, or a user's."""
+
+
 @contextmanager
 def run_folder(out: Path) -> Iterator[Path]:
     """Build a run folder as OUT.incomplete/ and rename it to OUT when the block succeeds.
 
-    A failure leaves OUT.incomplete/INCOMPLETE with the error, and re-raises.
+    The .incomplete folder is created exclusively, so one run alone owns it, and nothing that
+    this run did not create is ever deleted. A failure leaves OUT.incomplete/INCOMPLETE with the
+    error, and re-raises.
     """
     tmp = out.with_name(out.name + ".incomplete")
-    tmp.mkdir(parents=True)  # raises if it exists: never delete what this run did not make
+    tmp.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        tmp.mkdir()
+    except FileExistsError:
+        raise FolderTakenError(f"--out: '{tmp}' exists (another run is writing it, or an earlier "
+                          "one failed: its INCOMPLETE says why); move it away or choose "
+                          "another --out") from None
+    if out.exists():
+        tmp.rmdir()
+        raise FolderTakenError(f"--out: expected a folder that does not exist yet, got '{out}'")
     marker = tmp / INCOMPLETE
     marker.write_text("this run has not finished\n")
     try:
@@ -115,4 +130,6 @@ def run_folder(out: Path) -> Iterator[Path]:
         marker.write_text("this run failed:\n" + "".join(traceback.format_exception(e)))
         raise
     marker.unlink()
+    if out.exists():  # made by someone else meanwhile: keep both, overwrite neither
+        raise FolderTakenError(f"--out: '{out}' appeared while this run wrote '{tmp}'")
     tmp.rename(out)

@@ -200,3 +200,26 @@ def test_a_numeric_overflow_in_the_simulation_is_an_error_not_a_warning(tmp_path
     err = capsys.readouterr().err.strip()
     assert code == 1 and "FloatingPointError: overflow" in err and len(err.splitlines()) == 1
     assert "FloatingPointError" in (tmp_path / "out.incomplete" / "INCOMPLETE").read_text()
+
+
+def test_two_runs_on_one_folder_never_mix(tmp_path):
+    """Concurrent runs with the same --out: one owns the folder, the other exits 2 at once."""
+    out = tmp_path / "out"
+    args = [sys.executable, "-m", "mtg_mujoco.run", "static", "--no-video", "--set",
+            "duration=30", "--out", str(out), "--jobs", "1"]
+    procs = [subprocess.Popen([*args, "--seed", str(seed)], cwd=ROOT, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for seed in (1, 2)]
+    results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    codes = sorted(code for code, _ in results)
+    assert codes == [0, 2], results
+    loser = next(err for code, err in results if code == 2)
+    assert len(loser.strip().splitlines()) == 1 and "--out" in loser
+    import json
+    import yaml
+
+    summary = json.loads((out / "summary.json").read_text())
+    written = yaml.safe_load((out / "scenario.yaml").read_text())
+    assert summary["seed"] == written["seed"] and not (tmp_path / "out.incomplete").exists()
+    from mtg_mujoco import load_run
+
+    assert {r.scenario.seed for r in load_run(out).values()} == {summary["seed"]}
