@@ -66,6 +66,23 @@ class Progress:
             self.stream.flush()
 
 
+class Terminated(BaseException):
+    """SIGTERM, handled like an interrupt: recorded in INCOMPLETE, workers stopped, exit 143."""
+
+
+def _terminate(signum, frame):
+    raise Terminated("SIGTERM: the run was terminated")
+
+
+def _on_sigterm() -> None:
+    """SIGTERM raises Terminated in the main thread (where the commands run)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
+
+
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
     try:
@@ -202,6 +219,7 @@ def _load(args) -> tuple[Scenario | None, object | None]:
 
 def run_main(argv: list[str] | None = None) -> int:
     args = run_parser().parse_args(argv)
+    _on_sigterm()
     try:
         s, sw = _load(args)
     except ScenarioError as e:
@@ -227,6 +245,9 @@ def run_main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"\ninterrupted; partial output in {out}.incomplete", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"\nterminated (SIGTERM); partial output in {out}.incomplete", file=sys.stderr)
+        return 143
     except Exception as e:  # noqa: BLE001 - recorded in INCOMPLETE, one line here
         print(f"\nerror: the run failed ({type(e).__name__}: {e}); partial output in "
               f"{out}.incomplete", file=sys.stderr)
@@ -268,6 +289,7 @@ def replay_parser() -> argparse.ArgumentParser:
 
 def replay_main(argv: list[str] | None = None) -> int:
     args = replay_parser().parse_args(argv)
+    _on_sigterm()
     try:
         results = load_run(args.folder)
     except (RecordError, ScenarioError) as e:
@@ -284,6 +306,8 @@ def replay_main(argv: list[str] | None = None) -> int:
         _replay(args, results, out, layout, figures=args.figures or both)
     except KeyboardInterrupt:
         return 130
+    except Terminated:
+        return 143
     except Exception as e:  # noqa: BLE001 - each file is whole or absent: one line here
         return _error(f"replay failed ({type(e).__name__}: {e})", EXIT_FAILED)
     return 0
@@ -360,6 +384,7 @@ def experiments_main(argv: list[str] | None = None) -> int:
     from .studies import experiments as ex
 
     args = experiments_parser().parse_args(argv)
+    _on_sigterm()
     try:
         plan = _plan(args)
         for r in plan.runs()[:len(plan.base) * len(plan.backends)]:
@@ -377,8 +402,13 @@ def experiments_main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     wall = time.perf_counter()
     progress = Progress([])
-    done, failed, reused = ex.execute(plan, out, args.jobs, args.scheduler, progress,
-                                      args.resume)
+    try:
+        done, failed, reused = ex.execute(plan, out, args.jobs, args.scheduler, progress,
+                                          args.resume)
+    except (KeyboardInterrupt, Terminated) as e:
+        print(f"\n{'terminated' if isinstance(e, Terminated) else 'interrupted'}; the finished "
+              f"runs are kept in {out / 'runs'} (--resume goes on from them)", file=sys.stderr)
+        return 143 if isinstance(e, Terminated) else 130
     progress.end()
     print(f"{len(plan.runs())} runs, {reused} already done", file=sys.stderr)
     for r, f in failed:

@@ -215,6 +215,7 @@ def test_two_runs_on_one_folder_never_mix(tmp_path):
     loser = next(err for code, err in results if code == 2)
     assert len(loser.strip().splitlines()) == 1 and "--out" in loser
     import json
+
     import yaml
 
     summary = json.loads((out / "summary.json").read_text())

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
+import sys
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -47,6 +49,18 @@ def report(fraction: float) -> None:
 def _init(state) -> None:
     global _STATE
     _STATE = state
+
+
+def _worker_init(state) -> None:
+    """In each worker: its progress entry, and death with its parent (Linux: the kernel sends
+    SIGKILL when the parent dies, however it dies)."""
+    _init(state)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:  # the parent died before prctl
+            os._exit(1)
 
 
 def _call(index: int, fn: Callable, args: tuple, capture: bool):
@@ -111,25 +125,29 @@ def run_jobs(fn: Callable, jobs: Sequence[tuple], workers: int | None = None,
         return out
     ctx = mp.get_context("spawn")
     state = ctx.Array("d", len(jobs), lock=False)
-    with _thread_limits(workers), ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init,
-                                                      initargs=(state,)) as pool:
-        futures = {pool.submit(_call, i, fn, args, capture): i for i, args in enumerate(jobs)}
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(state,))
+    try:
+        with _thread_limits(workers):  # the workers start at the first submit, with these
+            futures = {pool.submit(_call, i, fn, args, capture): i
+                       for i, args in enumerate(jobs)}
         pending = set(futures)
-        try:
-            while pending:
-                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                for f in done:
-                    i = futures[f]
-                    out[i] = f.result()
-                    state[i] = 1.0
-                    if on_result:
-                        on_result(i, out[i])
-                if progress:
-                    progress(state)
-        except BaseException:
-            for f in pending:
-                f.cancel()
-            raise
+        while pending:
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for f in done:
+                i = futures[f]
+                out[i] = f.result()
+                state[i] = 1.0
+                if on_result:
+                    on_result(i, out[i])
+            if progress:
+                progress(state)
+    except BaseException:  # interrupted, terminated or failed: stop the workers now
+        for p in list(getattr(pool, "_processes", {}).values()):
+            p.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     return out
 
 
