@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .outputs.style import FORMATS
-from .record import FolderTakenError, RecordError, load_run, record_name, run_folder, save
+from .record import RecordError, RunFolderError, load_run, record_name, run_folder, save
 from .scenario import Scenario, ScenarioError, load_scenario, packaged, replace, resolve
 from .studies.jobs import report, run_jobs
 
@@ -240,7 +240,7 @@ def run_main(argv: list[str] | None = None) -> int:
                 from .outputs.files import run_table
 
                 text = run_table(run(s, tmp, args.jobs, Progress(s.methods), args.format))
-    except FolderTakenError as e:
+    except RunFolderError as e:
         return _error(str(e), EXIT_INPUT)
     except KeyboardInterrupt:
         print(f"\ninterrupted; partial output in {out}.incomplete", file=sys.stderr)
@@ -372,8 +372,8 @@ def _plan(args):
         raise ScenarioError("--backends", "", BACKENDS.choices() + " (comma list)", bad)
     if not names:
         raise ScenarioError("--scenarios", "", "a comma list of scenario files or names")
-    if args.seeds < 1:
-        raise ScenarioError("--seeds", "", "an integer >= 1", args.seeds)
+    if not 1 <= args.seeds <= 10_000:
+        raise ScenarioError("--seeds", "", "an integer in [1, 10000]", args.seeds)
     if args.duration is not None and not args.duration > 0:
         raise ScenarioError("--duration", "", "a positive number of seconds", args.duration)
     sources = {resolve(n).stem: resolve(n) for n in names}
@@ -397,9 +397,14 @@ def experiments_main(argv: list[str] | None = None) -> int:
     except ScenarioError as e:
         return _error(str(e), EXIT_INPUT)
     out = args.out or Path("results") / "paper"
+    if out.exists() and not out.is_dir():
+        return _error(f"--out: expected a folder, got the file '{out}'", EXIT_INPUT)
     if out.exists() and not args.resume and any(out.iterdir()):
         return _error(f"--out: expected a new folder (or --resume), got '{out}'", EXIT_INPUT)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        return _error(f"--out: cannot create '{out}' ({e.strerror or e})", EXIT_INPUT)
     wall = time.perf_counter()
     progress = Progress([])
     try:

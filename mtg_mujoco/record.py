@@ -99,8 +99,9 @@ def load_run(folder: str | Path) -> dict[str, Result]:
 INCOMPLETE = "INCOMPLETE"
 
 
-class FolderTakenError(ValueError):
-    """The run folder (or its .incomplete) exists already: another run's, or a user's."""
+class RunFolderError(ValueError):
+    """The run folder cannot be had: it (or its .incomplete) exists already, another run's or
+    a user's, or it cannot be created there."""
 
 
 @contextmanager
@@ -112,16 +113,23 @@ def run_folder(out: Path) -> Iterator[Path]:
     error, and re-raises.
     """
     tmp = out.with_name(out.name + ".incomplete")
-    tmp.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        tmp.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:  # e.g. a file where a folder should be
+        raise RunFolderError(f"--out: cannot create '{tmp.parent}' ({e.strerror or e}); "
+                             "choose another --out") from None
     try:
         tmp.mkdir()
     except FileExistsError:
-        raise FolderTakenError(f"--out: '{tmp}' exists (another run is writing it, or an earlier "
-                          "one failed: its INCOMPLETE says why); move it away or choose "
-                          "another --out") from None
+        raise RunFolderError(f"--out: '{tmp}' exists (another run is writing it, or an earlier "
+                             "one failed: its INCOMPLETE says why); move it away or choose "
+                             "another --out") from None
+    except OSError as e:
+        raise RunFolderError(f"--out: cannot create '{tmp}' ({e.strerror or e}); choose "
+                             "another --out") from None
     if out.exists():
         tmp.rmdir()
-        raise FolderTakenError(f"--out: expected a folder that does not exist yet, got '{out}'")
+        raise RunFolderError(f"--out: expected a folder that does not exist yet, got '{out}'")
     marker = tmp / INCOMPLETE
     marker.write_text("this run has not finished\n")
     try:
@@ -131,5 +139,5 @@ def run_folder(out: Path) -> Iterator[Path]:
         raise
     marker.unlink()
     if out.exists():  # made by someone else meanwhile: keep both, overwrite neither
-        raise FolderTakenError(f"--out: '{out}' appeared while this run wrote '{tmp}'")
+        raise RunFolderError(f"--out: '{out}' appeared while this run wrote '{tmp}'")
     tmp.rename(out)

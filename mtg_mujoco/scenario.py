@@ -52,10 +52,17 @@ POSITIVE = (_positive, "a positive finite number")
 NONNEG = (lambda v: v >= 0 and math.isfinite(v), "a non-negative finite number")
 AT_LEAST_1 = (lambda v: v >= 1, "an integer >= 1")
 AT_LEAST_2 = (lambda v: v >= 2, "an integer >= 2")
+
+
+def between(lo: float, hi: float, what: str = "an integer"):
+    """A bound that keeps a run finite in memory and time (documented with each key)."""
+    return (lambda v: lo <= v <= hi, f"{what} in [{lo:g}, {hi:g}]")
 UNIT_OPEN_CLOSED = (lambda v: 0 < v <= 1, "a number in (0, 1]")
 UNIT_CLOSED_OPEN = (lambda v: 0 <= v < 1, "a number in [0, 1)")
 TAU_FORGET = (lambda v: v > 0, "a positive number of seconds, or .inf for no forgetting")
-MULTIPLE_16 = (lambda v: v >= 16 and v % 16 == 0, "a multiple of 16 (H.264 macroblocks)")
+def MULTIPLE_16_UP_TO(hi: int):  # noqa: N802 - reads like the other checks
+    return (lambda v: 16 <= v <= hi and v % 16 == 0,
+            f"a multiple of 16 (H.264 macroblocks) in [16, {hi}]")
 PAIR_POSITIVE = (lambda v: all(_positive(x) for x in v), "two positive numbers [Lx, Ly]")
 
 
@@ -87,12 +94,12 @@ def _f(default: Any, check=None, doc: str = ""):
 @dataclass(frozen=True)
 class Domain:
     size: tuple[float, float] = _f((20.0, 20.0), PAIR_POSITIVE, "[Lx, Ly] in m")
-    grid: int = _f(100, AT_LEAST_2, "G: cells per axis of the cell-centred evaluation grid")
+    grid: int = _f(100, between(2, 1000), "G: cells per axis of the cell-centred grid")
 
 
 @dataclass(frozen=True)
 class Team:
-    n_robots: int = _f(4, AT_LEAST_1, "N")
+    n_robots: int = _f(4, between(1, 256), "N")
     u_max: float = _f(1.0, POSITIVE, "speed limit |u_i| in m/s")
     initial_positions: tuple[tuple[float, float], ...] | None = _f(
         None, None, "explicit [[x, y], ...] in m, or null for seeded uniform random starts"
@@ -113,8 +120,8 @@ class Rates:
 @dataclass(frozen=True)
 class Bump:
     center: tuple[float, float] = _f((10.0, 10.0), None, "centre at t = 0 in m")
-    sigma: float = _f(2.0, POSITIVE, "standard deviation in m")
-    amplitude: float = _f(1.0, POSITIVE, "peak value A_j")
+    sigma: float = _f(2.0, between(1e-3, 1e3, "a number of metres"), "standard deviation in m")
+    amplitude: float = _f(1.0, between(1e-9, 1e9, "a number"), "peak value A_j")
     end: tuple[float, float] | None = _f(None, None, "centre at t = T (moving), or null (static)")
 
 
@@ -131,7 +138,8 @@ class Field:
 
 @dataclass(frozen=True)
 class Model:
-    n_basis: int = _f(10, AT_LEAST_2, "n_b: RBF centres per axis (m = n_b^2)")
+    n_basis: int = _f(10, between(2, 30), "n_b: RBF centres per axis (m = n_b^2; an m x m "
+                      "eigen-decomposition per sample)")
     width: float = _f(1.0, POSITIVE, "w_b: RBF width as a multiple of the centre spacing")
     alpha: float = _f(1.0, POSITIVE, "adaptation gain")
     tau_forget: float = _f(math.inf, TAU_FORGET, "tau_f: forgetting time constant in s")
@@ -146,7 +154,7 @@ class Target:
 
 @dataclass(frozen=True)
 class Ergodic:
-    n_coeffs: int = _f(10, AT_LEAST_1, "K: cosine wave numbers per axis")
+    n_coeffs: int = _f(10, between(1, 100), "K: cosine wave numbers per axis")
     s_k: Literal["paper", "integral"] = _f("paper", None, "S_k = C_k - N t mu_k | - N int mu_k")
     boundary: Literal["reflect", "none"] = _f("reflect", None, "outward u of a robot outside A")
 
@@ -166,14 +174,14 @@ class Dynamics:
 @dataclass(frozen=True)
 class Video:
     enabled: bool = _f(True, None, "write video_<method>.mp4")
-    width: int = _f(640, MULTIPLE_16, "pixels")
-    height: int = _f(480, MULTIPLE_16, "pixels")
-    fps: float = _f(15.0, POSITIVE, "video frames per second")
+    width: int = _f(640, MULTIPLE_16_UP_TO(3840), "pixels")
+    height: int = _f(480, MULTIPLE_16_UP_TO(2160), "pixels")
+    fps: float = _f(15.0, between(0.01, 240, "a number"), "video frames per second")
     speed: float = _f(15.0, POSITIVE, "simulated seconds per video second")
     shadows: bool = _f(False, None, "shadows (slow on a CPU)")
     floor: Literal["model", "target", "truth"] = _f("model", None, "what the floor shows")
     trail: float = _f(30.0, NONNEG, "trail and sample-marker length in s")
-    texture: int = _f(128, AT_LEAST_2, "heat-map texture size in texels")
+    texture: int = _f(128, between(2, 2048), "heat-map texture size in texels")
     layout: Literal["separate", "side_by_side"] = _f(
         "separate", None, "one video per method, or one with every method side by side")
 
@@ -375,6 +383,12 @@ def _check(s: Scenario, source: str) -> None:
                             + METHODS.choices(), list(s.methods))
     if not s.field.bumps:
         raise ScenarioError(source, "field.bumps", "at least one bump", [])
+    _check_bumps(s, source)
+    frames = s.duration * s.video.fps / s.video.speed
+    if s.video.enabled and frames > MAX_FRAMES:
+        raise ScenarioError(source, "video.speed", f"at most {MAX_FRAMES} frames (duration x "
+                            f"fps / speed; this is {frames:.3g}): a higher speed or a lower fps",
+                            s.video.speed)
     pos = s.team.initial_positions
     Lx, Ly = s.domain.size
     if pos is not None:
@@ -450,6 +464,26 @@ def read_text(path: Path) -> str:
         raise ScenarioError(source, "", f"a UTF-8 text file (byte {e.start} is not)") from None
     except OSError as e:
         raise ScenarioError(source, "", f"a readable file ({e.strerror})") from None
+
+
+MAX_FRAMES = 100_000
+
+
+def _check_bumps(s: Scenario, source: str) -> None:
+    """Finite centres, and a field that is not zero on A at t = 0 (every metric divides by it)."""
+    Lx, Ly = s.domain.size
+    peaks = []
+    for i, b in enumerate(s.field.bumps):
+        for name, c in (("center", b.center), ("end", b.end)):
+            if c is not None and not all(math.isfinite(v) for v in c):
+                raise ScenarioError(source, f"field.bumps[{i}].{name}", "finite coordinates",
+                                    list(c))
+        dx = max(0.0, -b.center[0], b.center[0] - Lx)  # distance from A
+        dy = max(0.0, -b.center[1], b.center[1] - Ly)
+        peaks.append(-(dx * dx + dy * dy) / (2 * b.sigma**2))  # log of its largest share on A
+    if max(peaks) < math.log(1e-9):
+        raise ScenarioError(source, "field.bumps", "a bump that reaches A at t = 0 (within "
+                            "about 6 sigma of it): phi is zero on A otherwise")
 
 
 def read_yaml(path: Path) -> dict:

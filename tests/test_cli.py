@@ -24,11 +24,12 @@ def run_bad(tmp_path, capsys, text=None, extra=(), scenario=None):
     ("field:\n  gama: 0.3\n", "field.gama", "one of the keys"),
     ("team:\n  n_robots: four\n", "team.n_robots", "an integer"),
     ("rates:\n  sample_rate: -2\n", "rates.sample_rate", "a positive finite number"),
-    ("ergodic:\n  n_coeffs: 0\n", "ergodic.n_coeffs", "an integer >= 1"),
+    ("ergodic:\n  n_coeffs: 0\n", "ergodic.n_coeffs", "an integer in [1, 100]"),
     ("field:\n  gamma: 1.5\n", "field.gamma", "a number in (0, 1]"),
     ("rates:\n  sample_rate: 20\n", "rates.sample_rate", "at most the control rate"),
     ("dynamics:\n  backend: bullet\n", "dynamics.backend", "one of 'mujoco', 'ideal'"),
-    ("field:\n  bumps:\n    - {center: [1, 2], sigma: -1}\n", "field.bumps[0].sigma", "positive"),
+    ("field:\n  bumps:\n    - {center: [1, 2], sigma: -1}\n", "field.bumps[0].sigma",
+     "a number of metres in"),
     ("team:\n  initial_positions: [[1, 2]]\n", "team.initial_positions", "4 positions"),
     ("model:\n  tau_forget: null\n", "model.tau_forget", "a number"),
     ("duration: 10.05\n", "duration", "a whole number of control periods"),
@@ -224,3 +225,32 @@ def test_two_runs_on_one_folder_never_mix(tmp_path):
     from mtg_mujoco import load_run
 
     assert {r.scenario.seed for r in load_run(out).values()} == {summary["seed"]}
+
+
+@pytest.mark.parametrize("extra, expected", [
+    (["--set", "team.n_robots=100000"], "team.n_robots: expected an integer in [1, 256]"),
+    (["--set", "ergodic.n_coeffs=10000"], "ergodic.n_coeffs: expected an integer in [1, 100]"),
+    (["--set", "video.width=16384"], "video.width: expected a multiple of 16"),
+    (["--set", "field.bumps=[{center: [-60.0, 10.0], end: [10.0, 10.0], sigma: 2.0}]"],
+     "field.bumps: expected a bump that reaches A at t = 0"),
+    (["--set", "field.bumps=[{center: [.inf, 10.0], sigma: 2.0}]"], "finite coordinates"),
+    (["--set", "field.bumps=[{center: [5.0, 10.0], sigma: 1e-300}]"], "sigma: expected"),
+    (["--set", "field.bumps=[{center: [5.0, 10.0], amplitude: 1e-300}]"], "amplitude: expected"),
+])
+def test_values_that_would_hang_or_give_nan_are_refused(tmp_path, capsys, extra, expected):
+    code, err, _ = run_bad(tmp_path, capsys, scenario=SCENARIOS / "static.yaml", extra=extra)
+    assert code == 2 and len(err.splitlines()) == 1 and expected in err, err
+
+
+def test_a_video_of_too_many_frames_is_refused():
+    from mtg_mujoco.scenario import ScenarioError, load_scenario
+
+    with pytest.raises(ScenarioError, match="video.speed: expected at most 100000 frames"):
+        load_scenario("static", [("video.speed", 1e-6)])
+
+
+@pytest.mark.parametrize("out", ["/etc/hostname/sub", "/proc/x"])
+def test_an_output_folder_that_cannot_be_made_is_one_line(out, capsys):
+    code = main(["static", "--no-video", "--set", "duration=2", "--out", out])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "cannot create" in err

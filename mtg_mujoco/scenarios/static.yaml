@@ -2,15 +2,15 @@
 # Every key is optional; omitted keys take the defaults of docs/method.md. Units: metres, seconds.
 name: static
 duration: 300.0            # T [s], a whole number of control periods
-seed: 0                    # seeds the random starts and the measurement noise
+seed: 0                    # seeds the random starts and the measurement noise, in [0, 2**63)
 methods: [adaptive, uniform]   # adaptive: mu from the learned model; uniform: fixed mu = 1/|A|
 
 domain:
   size: [20.0, 20.0]       # [Lx, Ly] [m]: A = [0, Lx] x [0, Ly]
-  grid: 100                # G: cells per axis of the cell-centred grid (mu_k, metrics) [-], >= 2
+  grid: 100                # G: cells per axis of the cell-centred grid (mu_k, metrics) [-], 2..1000
 
 team:
-  n_robots: 4              # N [-], >= 1; the MuJoCo team is built from models/robot.xml
+  n_robots: 4              # N [-], 1..256; the MuJoCo team is built from models/robot.xml
   u_max: 1.0               # speed limit |u_i| (Euclidean norm) [m/s], > 0
   initial_positions: null  # [[x, y], ...] [m], or null for seeded uniform random starts
   clearance: 0.03          # random starts keep this fraction of L from the symmetry lines [-]
@@ -29,7 +29,7 @@ field:                     # phi(x, t) = sum_j A_j exp(-|x - c_j(t)|^2 / (2 sigm
   noise_std: 0.0           # sigma_n of additive Gaussian measurement noise [phi units], >= 0
 
 model:                     # phi_hat = K(x)^T a_hat, Gaussian RBFs
-  n_basis: 10              # n_b: centres per axis on linspace(0, L, n_b); m = n_b^2 [-], >= 2
+  n_basis: 10              # n_b: centres per axis on linspace(0, L, n_b); m = n_b^2 [-], 2..30
   width: 1.0               # w_b: sigma_b = w_b * centre spacing [-], > 0
   alpha: 1.0               # adaptation gain alpha in a_hat_dot = -alpha (Gamma a_hat - lambda)
   tau_forget: .inf         # tau_f: forgetting time constant [s]; .inf = no forgetting
@@ -40,7 +40,7 @@ target:
   floor: 0.01              # eps in [0, 1): mu = max(phi_hat, eps max phi_hat) / integral
 
 ergodic:
-  n_coeffs: 10             # K: cosine wave numbers per axis, k in {0..K-1}^2 [-], >= 1
+  n_coeffs: 10             # K: cosine wave numbers per axis, k in {0..K-1}^2 [-], 1..100
   s_k: paper               # paper: S_k = C_k - N t mu_k | integral: C_k - N int_0^t mu_k
   boundary: reflect        # reflect: a robot outside A turns its outward velocity inward | none
 
@@ -55,11 +55,11 @@ dynamics:                  # the low-level controller (method §6)
 
 video:
   enabled: true            # write video_<method>.mp4 (or pass --no-video)
-  width: 640               # [px], multiple of 16
-  height: 480              # [px], multiple of 16
-  fps: 15                  # video frame rate [1/s]
+  width: 640               # [px], multiple of 16, <= 3840
+  height: 480              # [px], multiple of 16, <= 2160
+  fps: 15                  # video frame rate [1/s], <= 240; at most 100000 frames in all
   speed: 15.0              # simulated seconds per video second: 300 s -> 20 s of video
   shadows: false           # shadows are slow on a CPU renderer
   floor: model             # the floor heat-map: model (phi_hat) | target (mu) | truth (phi)
   trail: 30.0              # trail and sample-marker length [s]
-  texture: 128             # heat-map texture size [texels] (smooth fields need few)
+  texture: 128             # heat-map texture size [texels], 2..2048 (smooth fields need few)
