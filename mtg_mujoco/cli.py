@@ -387,7 +387,7 @@ def experiments_main(argv: list[str] | None = None) -> int:
     _on_sigterm()
     try:
         plan = _plan(args)
-        for r in plan.runs()[:len(plan.base) * len(plan.backends)]:
+        for r in {(r.scenario, r.backend): r for r in plan.runs()}.values():
             plan.scenario(r)  # --duration and --backends validated against each scenario
         sw = None
         if not args.no_sensitivity:
