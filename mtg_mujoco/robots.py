@@ -10,13 +10,15 @@ from __future__ import annotations
 
 from typing import Protocol
 
-import mujoco
 import numpy as np
 
 from . import scene
 from .core.metrics import Totals
+from .gl import mujoco as _mujoco
 from .registry import BACKENDS
 from .scenario import Scenario
+
+mujoco = _mujoco()
 
 
 class Team(Protocol):

@@ -11,10 +11,10 @@ import math
 from importlib import resources
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from .colors import robot_color
+from .gl import mujoco as _mujoco
 from .scenario import Scenario
 
 MODELS = Path(str(resources.files("mtg_mujoco") / "models"))
@@ -22,6 +22,8 @@ MODELS = Path(str(resources.files("mtg_mujoco") / "models"))
 def servo_gain(mass: float, tau: float) -> float:
     """kv of the velocity servo with time constant tau = m / kv."""
     return mass / tau
+
+mujoco = _mujoco()
 
 
 def _robot_spec(s: Scenario) -> mujoco.MjSpec:

@@ -254,3 +254,21 @@ def test_an_output_folder_that_cannot_be_made_is_one_line(out, capsys):
     code = main(["static", "--no-video", "--set", "duration=2", "--out", out])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "cannot create" in err
+
+
+@pytest.mark.parametrize("backend, commands", [
+    ("bogus", ("help", "no-video", "video")), ("osmesa", ("no-video",)), ("glfw", ("video",))])
+def test_help_and_no_video_need_no_gl_backend(backend, commands, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env["MUJOCO_GL"] = backend
+    if "help" in commands:
+        assert cli(["--help"], env).returncode == 0
+    if "no-video" in commands:
+        p = cli(["static", "--no-video", "--set", "duration=2", "--out", str(tmp_path / "a")],
+                env)
+        assert p.returncode == 0, p.stderr
+    if "video" in commands:  # refused before simulating, in one line
+        p = cli(["static", "--set", "duration=2", "--out", str(tmp_path / "b")], env)
+        assert p.returncode == 3 and p.stderr.strip().count("\n") == 0, p.stderr
+        assert "--no-video" in p.stderr and not (tmp_path / "b").exists()
+        assert not (tmp_path / "b.incomplete").exists()

@@ -13,7 +13,7 @@ from .conftest import ROOT
 PKG = ROOT / "mtg_mujoco"
 # Lowest first: a module may import its own layer or those below, never one above.
 LAYERS = [
-    {"version", "registry", "colors"},
+    {"version", "registry", "colors", "gl"},
     {"core"},
     {"scenario"},
     {"problem"},

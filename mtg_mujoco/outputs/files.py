@@ -60,9 +60,9 @@ def text_table(head: Sequence[str], rows: Sequence[Sequence[str]], title: str = 
 
 
 def versions() -> dict:
-    import mujoco
+    from ..gl import mujoco
 
-    return {"mtg_mujoco": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__,
+    return {"mtg_mujoco": __version__, "mujoco": mujoco().__version__, "numpy": np.__version__,
             "python": platform.python_version(), "platform": platform.platform()}
 
 

@@ -37,12 +37,24 @@ class RenderError(RuntimeError):
 
 def probe() -> str | None:
     """None if an off-screen GL context can be made here, else why not (one line)."""
-    try:
-        import mujoco
+    from .. import gl
 
-        ctx = mujoco.GLContext(16, 16)
-        ctx.make_current()
-        ctx.free()
+    mujoco = gl.mujoco()
+    if gl.GL_ERROR is not None:
+        return gl.GL_ERROR
+    import warnings
+
+    # A context, and MuJoCo's renderer on it (a context without GL fails only there); glfw
+    # reports a missing display as warnings as well, which the one-line answer replaces.
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ctx = mujoco.GLContext(16, 16)
+            ctx.make_current()
+            model = mujoco.MjModel.from_xml_string("<mujoco><visual><global offwidth='16' "
+                                                   "offheight='16'/></visual></mujoco>")
+            mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100).free()
+            ctx.free()
     except Exception as e:  # noqa: BLE001 - any failure means no rendering here
         return f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"
     return None
@@ -60,9 +72,10 @@ class Renderer:
     def __init__(self, s):
         import os
 
-        import mujoco
-
         from .. import scene
+        from ..gl import mujoco as load
+
+        mujoco = load()
 
         if os.environ.get("MUJOCO_GL", "egl") == "egl" and (why := probe()) is not None:
             raise RenderError(f"{EGL_HINT} ({why})")
