@@ -66,6 +66,13 @@ class Progress:
             self.stream.flush()
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2), like every other bad input."""
+
+    def error(self, message: str):
+        self.exit(EXIT_INPUT, f"error: {self.prog}: {message} (see --help)\n")
+
+
 class Terminated(BaseException):
     """SIGTERM, handled like an interrupt: recorded in INCOMPLETE, workers stopped, exit 143."""
 
@@ -182,7 +189,7 @@ def run_study(sw, out: Path, jobs: int | None, progress: Progress | None = None,
 
 
 def run_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mtg-run", description="Run every method of a scenario "
+    p = Parser(prog="mtg-run", description="Run every method of a scenario "
                                 "and write one complete run folder.")
     p.add_argument("scenario", help=HELP_SCENARIO)
     p.add_argument("--out", type=Path, help="run folder to create (default runs/NAME-seedN-TIME)")
@@ -272,7 +279,7 @@ def video_job(record: Path, out: Path, floor: str | None) -> str:
 
 
 def replay_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m mtg_mujoco.replay", description="Re-draw the "
+    p = Parser(prog="python -m mtg_mujoco.replay", description="Re-draw the "
                                 "figures and re-render the videos of a run folder from its run "
                                 "records, without simulating.")
     p.add_argument("folder", type=Path, help="a run folder (with run_<method>.npz)")
@@ -339,9 +346,9 @@ def _replay(args, results: dict, out: Path, layout: str | None, figures: bool) -
 def experiments_parser() -> argparse.ArgumentParser:
     from .studies.experiments import PAPER
 
-    p = argparse.ArgumentParser(prog="python -m mtg_mujoco.experiments",
+    p = Parser(prog="python -m mtg_mujoco.experiments",
                                 description="The paper's experiments across seeds.")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     q = sub.add_parser("paper", help="scenarios x backends x methods x seeds, figures, claims")
     q.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
     q.add_argument("--out", type=Path, default=None, help="results folder (default results/paper)")

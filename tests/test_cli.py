@@ -272,3 +272,11 @@ def test_help_and_no_video_need_no_gl_backend(backend, commands, tmp_path):
         assert p.returncode == 3 and p.stderr.strip().count("\n") == 0, p.stderr
         assert "--no-video" in p.stderr and not (tmp_path / "b").exists()
         assert not (tmp_path / "b.incomplete").exists()
+
+
+@pytest.mark.parametrize("args", [[], ["static", "--format", "jpg"], ["static", "--jobs", "x"]])
+def test_argument_errors_are_one_line(args, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and err.startswith("error: mtg-run")
