@@ -152,6 +152,15 @@ def test_a_packaged_scenario_runs_by_name_from_any_directory(tmp_path):
     (["--set", "seed=18446744073709551616"], "seed: expected an integer in [0, 2**63)"),
     (["--set", "name=../../escaped"], "name: expected a plain file name"),
     (["--set", 'name="a\\0b"'], "name: expected a plain file name"),
+    # values that would hang, or give NaN
+    (["--set", "team.n_robots=100000"], "team.n_robots: expected an integer in [1, 256]"),
+    (["--set", "ergodic.n_coeffs=10000"], "ergodic.n_coeffs: expected an integer in [1, 100]"),
+    (["--set", "video.width=16384"], "video.width: expected a multiple of 16"),
+    (["--set", "field.bumps=[{center: [-60.0, 10.0], end: [10.0, 10.0], sigma: 2.0}]"],
+     "field.bumps: expected a bump that reaches A at t = 0"),
+    (["--set", "field.bumps=[{center: [.inf, 10.0], sigma: 2.0}]"], "finite coordinates"),
+    (["--set", "field.bumps=[{center: [5.0, 10.0], sigma: 1e-300}]"], "sigma: expected"),
+    (["--set", "field.bumps=[{center: [5.0, 10.0], amplitude: 1e-300}]"], "amplitude: expected"),
 ])
 def test_values_that_cannot_run_are_refused_up_front(tmp_path, capsys, extra, expected):
     code, err, _ = run_bad(tmp_path, capsys, scenario=SCENARIOS / "static.yaml", extra=extra)
@@ -225,21 +234,6 @@ def test_two_runs_on_one_folder_never_mix(tmp_path):
     from mtg_mujoco import load_run
 
     assert {r.scenario.seed for r in load_run(out).values()} == {summary["seed"]}
-
-
-@pytest.mark.parametrize("extra, expected", [
-    (["--set", "team.n_robots=100000"], "team.n_robots: expected an integer in [1, 256]"),
-    (["--set", "ergodic.n_coeffs=10000"], "ergodic.n_coeffs: expected an integer in [1, 100]"),
-    (["--set", "video.width=16384"], "video.width: expected a multiple of 16"),
-    (["--set", "field.bumps=[{center: [-60.0, 10.0], end: [10.0, 10.0], sigma: 2.0}]"],
-     "field.bumps: expected a bump that reaches A at t = 0"),
-    (["--set", "field.bumps=[{center: [.inf, 10.0], sigma: 2.0}]"], "finite coordinates"),
-    (["--set", "field.bumps=[{center: [5.0, 10.0], sigma: 1e-300}]"], "sigma: expected"),
-    (["--set", "field.bumps=[{center: [5.0, 10.0], amplitude: 1e-300}]"], "amplitude: expected"),
-])
-def test_values_that_would_hang_or_give_nan_are_refused(tmp_path, capsys, extra, expected):
-    code, err, _ = run_bad(tmp_path, capsys, scenario=SCENARIOS / "static.yaml", extra=extra)
-    assert code == 2 and len(err.splitlines()) == 1 and expected in err, err
 
 
 def test_a_video_of_too_many_frames_is_refused():
