@@ -63,7 +63,7 @@ TAU_FORGET = (lambda v: v > 0, "a positive number of seconds, or .inf for no for
 def MULTIPLE_16_UP_TO(hi: int):  # noqa: N802 - reads like the other checks
     return (lambda v: 16 <= v <= hi and v % 16 == 0,
             f"a multiple of 16 (H.264 macroblocks) in [16, {hi}]")
-PAIR_POSITIVE = (lambda v: all(_positive(x) for x in v), "two positive numbers [Lx, Ly]")
+PAIR_SIZE = (lambda v: all(0.1 <= x <= 1e4 for x in v), "two numbers [Lx, Ly] in [0.1, 1e4] m")
 
 
 def _one_of(reg: Registry):
@@ -93,14 +93,14 @@ def _f(default: Any, check=None, doc: str = ""):
 
 @dataclass(frozen=True)
 class Domain:
-    size: tuple[float, float] = _f((20.0, 20.0), PAIR_POSITIVE, "[Lx, Ly] in m")
+    size: tuple[float, float] = _f((20.0, 20.0), PAIR_SIZE, "[Lx, Ly] in m")
     grid: int = _f(100, between(2, 1000), "G: cells per axis of the cell-centred grid")
 
 
 @dataclass(frozen=True)
 class Team:
     n_robots: int = _f(4, between(1, 256), "N")
-    u_max: float = _f(1.0, POSITIVE, "speed limit |u_i| in m/s")
+    u_max: float = _f(1.0, between(1e-3, 100, "a number"), "speed limit |u_i| in m/s")
     initial_positions: tuple[tuple[float, float], ...] | None = _f(
         None, None, "explicit [[x, y], ...] in m, or null for seeded uniform random starts"
     )
@@ -133,15 +133,17 @@ class Field:
     kind: str = _f("bumps", _one_of(FIELDS), "what phi is: a registered field kind")
     profile: Literal["scurve", "speed"] = _f("scurve", None, "reading of the s-curve")
     gamma: float = _f(0.2, UNIT_OPEN_CLOSED, "s-curve exponent")
-    noise_std: float = _f(0.0, NONNEG, "sigma_n of additive measurement noise")
+    noise_std: float = _f(0.0, between(0, 1e3, "a number"), "sigma_n of additive measurement "
+                          "noise")
 
 
 @dataclass(frozen=True)
 class Model:
     n_basis: int = _f(10, between(2, 30), "n_b: RBF centres per axis (m = n_b^2; an m x m "
                       "eigen-decomposition per sample)")
-    width: float = _f(1.0, POSITIVE, "w_b: RBF width as a multiple of the centre spacing")
-    alpha: float = _f(1.0, POSITIVE, "adaptation gain")
+    width: float = _f(1.0, between(1e-2, 100, "a number"),
+                      "w_b: RBF width as a multiple of the centre spacing")
+    alpha: float = _f(1.0, between(1e-6, 1e6, "a number"), "adaptation gain")
     tau_forget: float = _f(math.inf, TAU_FORGET, "tau_f: forgetting time constant in s")
     sharing: Literal["pooled", "per_robot"] = _f("pooled", None, "who shares Gamma, lambda")
     integrator: Literal["exact", "backward_euler"] = _f("exact", None, "a_hat ODE integrator")
@@ -162,10 +164,11 @@ class Ergodic:
 @dataclass(frozen=True)
 class Dynamics:
     backend: str = _f("mujoco", _one_of(BACKENDS), "robot dynamics: a registered backend")
-    tau: float = _f(0.05, POSITIVE, "servo time constant m / kv in s")
-    mass: float = _f(1.0, POSITIVE, "robot mass in kg")
-    radius: float = _f(0.25, POSITIVE, "robot radius in m")
-    force_limit: float | None = _f(None, _opt(POSITIVE), "actuator force bound per axis in N")
+    tau: float = _f(0.05, between(1e-4, 100, "a number"), "servo time constant m / kv in s")
+    mass: float = _f(1.0, between(1e-3, 1e3, "a number"), "robot mass in kg")
+    radius: float = _f(0.25, between(1e-3, 10, "a number"), "robot radius in m")
+    force_limit: float | None = _f(None, _opt(between(1e-6, 1e6, "a number")),
+                                   "actuator force bound per axis in N")
     contact: bool = _f(True, None, "robot-robot contact")
     delay: float = _f(0.0, NONNEG, "actuation delay of the servo command in s")
     wall_margin: float = _f(0.5, NONNEG, "slide-joint range beyond the domain in m")

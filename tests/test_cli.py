@@ -2,6 +2,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from mtg_mujoco.run import main
@@ -161,6 +162,8 @@ def test_a_packaged_scenario_runs_by_name_from_any_directory(tmp_path):
     (["--set", "field.bumps=[{center: [.inf, 10.0], sigma: 2.0}]"], "finite coordinates"),
     (["--set", "field.bumps=[{center: [5.0, 10.0], sigma: 1e-300}]"], "sigma: expected"),
     (["--set", "field.bumps=[{center: [5.0, 10.0], amplitude: 1e-300}]"], "amplitude: expected"),
+    (["--set", "model.width=1e-300"], "model.width: expected a number in [0.01, 100]"),
+    (["--set", "field.noise_std=1e200"], "field.noise_std: expected a number in [0, 1000]"),
 ])
 def test_values_that_cannot_run_are_refused_up_front(tmp_path, capsys, extra, expected):
     code, err, _ = run_bad(tmp_path, capsys, scenario=SCENARIOS / "static.yaml", extra=extra)
@@ -203,9 +206,13 @@ def test_a_left_over_incomplete_folder_is_never_deleted(tmp_path, capsys):
     assert (stale / "mine.txt").read_text() == "a user's file"
 
 
-def test_a_numeric_overflow_in_the_simulation_is_an_error_not_a_warning(tmp_path, capsys):
+def test_a_numeric_overflow_in_the_simulation_is_an_error_not_a_warning(tmp_path, capsys,
+                                                                         monkeypatch):
+    from mtg_mujoco.core.field import Bumps
+
+    monkeypatch.setattr(Bumps, "__call__", lambda self, x, t: np.full(len(x), 1e300) * 1e10)
     out = tmp_path / "out"
-    code = main(["static", "--no-video", "--set", "duration=5", "--set", "model.width=1e-300",
+    code = main(["static", "--no-video", "--set", "duration=5", "--set", "methods=[adaptive]",
                  "--out", str(out)])
     err = capsys.readouterr().err.strip()
     assert code == 1 and "FloatingPointError: overflow" in err and len(err.splitlines()) == 1
