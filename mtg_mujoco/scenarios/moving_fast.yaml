@@ -12,7 +12,7 @@ domain:
 
 team:
   n_robots: 4              # N [-], 1..256; the MuJoCo team is built from models/robot.xml
-  u_max: 1.0               # speed limit |u_i| (Euclidean norm) [m/s], > 0
+  u_max: 1.0               # speed limit |u_i| (Euclidean norm) [m/s], (0, 100]
   initial_positions: null  # [[x, y], ...] [m], or null for seeded uniform random starts
   clearance: 0.03          # random starts keep this fraction of L from the symmetry lines [-]
 
@@ -30,11 +30,11 @@ field:                     # phi(x, t) = sum_j A_j exp(-|x - c_j(t)|^2 / (2 sigm
   # speed: the same curve read as the speed profile, p = 2 int_0^s v_g.
   profile: scurve
   gamma: 0.3               # s-curve exponent in (0, 1]: 0.2 slow (Fig. 5a), 0.3 faster (Fig. 5b)
-  noise_std: 0.0           # sigma_n of additive Gaussian measurement noise [phi units], >= 0
+  noise_std: 0.0           # sigma_n of additive Gaussian measurement noise [phi units], 0..1000
 
 model:                     # phi_hat = K(x)^T a_hat, Gaussian RBFs
   n_basis: 10              # n_b: centres per axis on linspace(0, L, n_b); m = n_b^2 [-], 2..30
-  width: 1.0               # w_b: sigma_b = w_b * centre spacing [-], > 0
+  width: 1.0               # w_b: sigma_b = w_b * centre spacing [-], 0.01..100
   alpha: 1.0               # adaptation gain alpha in a_hat_dot = -alpha (Gamma a_hat - lambda)
   tau_forget: 20.0         # tau_f: forgetting time constant [s]; .inf = no forgetting
   sharing: pooled          # pooled: one model from all robots | per_robot: one model each
@@ -50,7 +50,7 @@ ergodic:
 
 dynamics:                  # the low-level controller (method §6)
   backend: mujoco          # mujoco: velocity servos with mass and contacts | ideal: x_dot = u
-  tau: 0.05                # servo time constant m / kv [s], > 0
+  tau: 0.05                # servo time constant m / kv [s], 1e-4..100
   mass: 1.0                # robot mass [kg]
   radius: 0.25             # robot radius [m]
   force_limit: null        # actuator force bound per axis [N] (acceleration bound F/m), or null
