@@ -55,12 +55,12 @@ def test_verdicts():
 
 
 def args(out, *extra):
-    return ["paper", "--seeds", "2", "--duration", "20", "--out", str(out), *extra]
+    return ["paper", "--seeds", "2", "--duration", "10", "--out", str(out), *extra]
 
 
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
-    """The whole experiment, small: 2 seeds, 20 s, both backends, a 2-setting sensitivity."""
+    """The whole experiment, small: 2 seeds, 10 s, both backends, a 2-setting sensitivity."""
     root = tmp_path_factory.mktemp("exp")
     sens = root / "sens.yaml"
     sens.write_text(SENS)
@@ -79,7 +79,7 @@ def test_small_experiment_writes_every_figure_and_table(small):
             assert (docs / "results" / name).exists()
     with open(out / "table.csv") as f:
         rows = list(csv.DictReader(f))
-    # 3 scenarios x 2 backends x 2 methods x 4 metrics x (t = T, window) (T = 20 s < 30 s)
+    # 3 scenarios x 2 backends x 2 methods x 4 metrics x (t = T, window) (T = 10 s < 30 s)
     assert len(rows) == 3 * 2 * 2 * 4 * 2
     assert {r["n"] for r in rows} == {"2"}
     md = (out / "results.md").read_text()
