@@ -101,6 +101,12 @@ def positive_int(text: str) -> int:
     return value
 
 
+def _first_line(e: BaseException) -> str:
+    """An exception's message on one line (MuJoCo's compile errors take two)."""
+    text = str(e).strip()
+    return text.splitlines()[0] if text else ""
+
+
 def _error(msg: str, code: int) -> int:
     print(f"error: {msg}", file=sys.stderr)
     return code
@@ -256,8 +262,8 @@ def run_main(argv: list[str] | None = None) -> int:
         print(f"\nterminated (SIGTERM); partial output in {out}.incomplete", file=sys.stderr)
         return 143
     except Exception as e:  # noqa: BLE001 - recorded in INCOMPLETE, one line here
-        print(f"\nerror: the run failed ({type(e).__name__}: {e}); partial output in "
-              f"{out}.incomplete", file=sys.stderr)
+        print(f"\nerror: the run failed ({type(e).__name__}: {_first_line(e)}); partial "
+              f"output in {out}.incomplete (its INCOMPLETE has the traceback)", file=sys.stderr)
         return EXIT_FAILED
     print(text)
     print(f"run folder: {out}")
@@ -316,7 +322,7 @@ def replay_main(argv: list[str] | None = None) -> int:
     except Terminated:
         return 143
     except Exception as e:  # noqa: BLE001 - each file is whole or absent: one line here
-        return _error(f"replay failed ({type(e).__name__}: {e})", EXIT_FAILED)
+        return _error(f"replay failed ({type(e).__name__}: {_first_line(e)})", EXIT_FAILED)
     return 0
 
 

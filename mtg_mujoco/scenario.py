@@ -170,7 +170,8 @@ class Dynamics:
     force_limit: float | None = _f(None, _opt(between(1e-6, 1e6, "a number")),
                                    "actuator force bound per axis in N")
     contact: bool = _f(True, None, "robot-robot contact")
-    delay: float = _f(0.0, NONNEG, "actuation delay of the servo command in s")
+    delay: float = _f(0.0, between(0, 10, "a number"), "actuation delay of the servo command "
+                      "in s (a history of delay / h commands)")
     wall_margin: float = _f(0.5, NONNEG, "slide-joint range beyond the domain in m")
 
 

@@ -281,3 +281,16 @@ def test_argument_errors_are_one_line(args, capsys):
         main(args)
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and len(err.splitlines()) == 1 and err.startswith("error: mtg-run")
+
+
+def test_a_multi_line_failure_is_still_one_line(tmp_path, capsys, monkeypatch):
+    from mtg_mujoco import scene
+
+    def broken(s):
+        raise ValueError("Error: repeated name 'r0_hull'\nElement name 'r0_hull', id 3")
+
+    monkeypatch.setattr(scene, "build_model", broken)
+    code = main(["static", "--no-video", "--set", "duration=2", "--set", "methods=[adaptive]",
+                 "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and len(err.splitlines()) == 1 and "repeated name" in err
