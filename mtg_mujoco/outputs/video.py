@@ -121,7 +121,7 @@ class Renderer:
 
         Where the floor is magnified (fewer texels than pixels across it, as at the default
         sizes) GL samples only the base level, so that level alone is replaced
-        (glTexSubImage2D, ~30 us); mjr_uploadTexture also rebuilds every mipmap level (~1 ms).
+        (glTexSubImage2D, ~30 us, against ~0.8 ms for mjr_uploadTexture, which re-sends it all).
         """
         self.tex[:] = rgb
         if self._sub is not None:
