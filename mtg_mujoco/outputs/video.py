@@ -196,6 +196,7 @@ class Floor:
         self.colors = np.array([robot_color(i) * 255 for i in range(s.team.n_robots)], np.uint8)
         self.shown: np.ndarray | None = None  # colour indices of the texture last uploaded
         self._px = None  # positions and samples in pixels, once projected
+        self._k = -1  # the sample whose heat-map was last looked at
 
     def heat(self, k: int, t: float) -> np.ndarray:
         """The heat-map on the texel grid in [0, 1]."""
@@ -210,6 +211,10 @@ class Floor:
     def texture(self, k: int, t: float, force: bool = False) -> np.ndarray | None:
         """The floor texture (n, n, 3) uint8 (row 0 the far edge y = Ly) if it changed visibly
         since the last one returned (or `force`), else None."""
+        still = self.kind != "truth" or not self.p.truth.moving  # changes with k alone
+        if not force and still and k == self._k:
+            return None
+        self._k = k
         idx = np.clip(self.heat(k, t) * 255, 0, 255).astype(np.uint8)
         if not force and self.shown is not None and \
                 np.abs(idx.astype(np.int16) - self.shown).max() <= TOLERANCE:
