@@ -48,7 +48,7 @@ class Plan:
     backends: list[str]
     seeds: int
     duration: float | None = None
-    base: dict[str, Scenario] = field(default_factory=dict)
+    base: dict[str, Scenario] = field(init=False)  # the scenario of each source, read once
 
     def __post_init__(self):
         self.base = {n: load_scenario(p) for n, p in self.sources.items()}
