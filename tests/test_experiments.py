@@ -138,3 +138,33 @@ def test_resume_reuses_only_runs_of_the_same_configuration(tmp_path, capsys):
     assert "2 runs, 0 already done" in err and err.count("stored for another configuration") == 2
     r = load(tmp_path / "res" / "runs" / "static" / "ideal" / "adaptive" / "seed000.npz")
     assert r.scenario.duration == 5.0
+
+
+def test_resume_after_sigkill_writes_the_same_tables(tmp_path):
+    """Kill the experiments mid-way, resume: every finished run is kept, the tables are the
+    uninterrupted run's to the byte."""
+    import subprocess
+    import sys
+    import time
+
+    from .conftest import ROOT
+
+    base = ["paper", "--seeds", "3", "--duration", "10", "--scenarios", "static", "--backends",
+            "ideal", "--no-sensitivity", "--jobs", "1"]
+    assert experiments_main([*base, "--out", str(tmp_path / "whole")]) == 0
+    out = tmp_path / "killed"
+    p = subprocess.Popen([sys.executable, "-m", "mtg_mujoco.experiments", *base, "--out",
+                          str(out)], cwd=ROOT, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(out.glob("runs/**/*.npz")):
+        time.sleep(0.05)
+    p.kill()
+    p.wait()
+    kept = sorted(out.glob("runs/**/*.npz"))
+    assert 0 < len(kept) < 6 and not (out / "table.csv").exists()
+    stamps = {q: q.stat().st_mtime_ns for q in kept}
+    assert experiments_main([*base, "--out", str(out), "--resume"]) == 0
+    assert all(q.stat().st_mtime_ns == stamps[q] for q in kept)  # reused, not rerun
+    for name in ("table.csv", "table.md"):  # results.md adds the command and what was kept
+        assert (out / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
