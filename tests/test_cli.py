@@ -257,6 +257,18 @@ def test_an_output_folder_that_cannot_be_made_is_one_line(out, capsys):
     assert code == 2 and len(err.splitlines()) == 1 and "cannot create" in err
 
 
+@pytest.mark.parametrize("module", ["run", "experiments"])
+def test_no_out_in_a_working_directory_that_takes_no_folder_is_one_line(module):
+    # /proc takes no new folder, even for root: the default runs/ or results/ cannot be made.
+    args = ["static", "--no-video", "--set", "duration=2"] if module == "run" else \
+        ["paper", "--seeds", "1", "--duration", "2"]
+    p = subprocess.run([sys.executable, "-m", f"mtg_mujoco.{module}", *args], cwd="/proc",
+                       capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    err = p.stderr.strip()
+    assert p.returncode == 2 and len(err.splitlines()) == 1 and "cannot create" in err, err
+
+
 @pytest.mark.parametrize("backend, commands", [
     ("bogus", ("help", "no-video", "video")), ("osmesa", ("no-video",)), ("glfw", ("video",))])
 def test_help_and_no_video_need_no_gl_backend(backend, commands, tmp_path):
