@@ -36,11 +36,13 @@ class Problem:
         put(self, "grid", grid)
         put(self, "basis", CosineBasis(grid, s.ergodic.n_coeffs))
         put(self, "rbf", RBFBasis(grid, s.model.n_basis, s.model.width))
-        put(self, "truth", FIELDS.get(s.field.kind)(s.field, s.duration))
+        put(self, "truth", FIELDS.get(s.field.kind)(s.field, s.duration, s.domain.size))
 
-    def method(self, name: str, grid: Grid | None = None) -> Method:
-        """The registered method `name`, on the problem's grid (or on another, e.g. texels)."""
-        return METHODS.get(name)(self.scenario.target, grid or self.grid)
+    def method(self, name: str, on: tuple[Grid, RBFBasis] | None = None) -> Method:
+        """A new instance of the registered method `name` (its state is one run's), on the
+        problem's grid (or on another grid with its RBFs, e.g. `texels`)."""
+        grid, rbf = on or (self.grid, self.rbf)
+        return METHODS.get(name)(self.scenario, grid, rbf)
 
     def phi(self, t: float) -> np.ndarray:
         """The true phi on the grid at time t -> (G, G)."""

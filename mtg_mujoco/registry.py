@@ -46,12 +46,20 @@ class Registry:
 
 
 # phi(x, t): the truth the robots sample (core/field.py).
-FIELDS = Registry("field kind", {"bumps": "mtg_mujoco.core.field:Bumps"})
+FIELDS = Registry("field kind", {
+    "bumps": "mtg_mujoco.core.field:Bumps",
+    "grid": "mtg_mujoco.fields:GridFile",
+    "random": "mtg_mujoco.core.field:RandomBumps",
+    "python": "mtg_mujoco.fields:PythonField",
+})
 
-# What the team steers toward: a target rule for the ergodic controller (core/methods.py).
+# How the team moves, given what the model believes (core/methods.py).
 METHODS = Registry("method", {
     "adaptive": "mtg_mujoco.core.methods:Adaptive",
     "uniform": "mtg_mujoco.core.methods:Uniform",
+    "gaps": "mtg_mujoco.core.methods:Gaps",
+    "lawnmower": "mtg_mujoco.core.methods:Lawnmower",
+    "voronoi": "mtg_mujoco.core.methods:Voronoi",
 })
 
 # How the robots realise the commands (robots.py).

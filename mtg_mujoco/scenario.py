@@ -130,11 +130,27 @@ class Field:
     bumps: tuple[Bump, ...] = _f(
         (Bump((15.0, 6.0), 2.0), Bump((8.0, 14.0), 2.2)), None, "the Gaussian bumps of phi"
     )
-    kind: str = _f("bumps", _one_of(FIELDS), "what phi is: a registered field kind")
+    kind: str = _f("bumps", _one_of(FIELDS), "what phi is: a registered field kind (bumps, "
+                   "grid, random, python)")
     profile: Literal["scurve", "speed"] = _f("scurve", None, "reading of the s-curve")
     gamma: float = _f(0.2, UNIT_OPEN_CLOSED, "s-curve exponent")
     noise_std: float = _f(0.0, between(0, 1e3, "a number"), "sigma_n of additive measurement "
                           "noise")
+    file: str | None = _f(None, None, "grid: a .npy, .csv, .png or .jpg file (relative to the "
+                          "scenario file)")
+    scale: float = _f(1.0, between(1e-9, 1e9, "a number"), "grid: peak value; random: amplitude "
+                      "scale")
+    frame_times: tuple[float, ...] | None = _f(None, None, "grid: the time [s] of each frame of "
+                                               "a (F, nx, ny) .npy")
+    seed: int = _f(0, SEED, "random: seed of the field (apart from the run's seed)")
+    count: int = _f(6, between(1, 100), "random: number of Gaussian bumps")
+    sigmas: tuple[float, float] = _f((1.5, 3.5), (lambda v: 1e-3 <= v[0] <= v[1] <= 1e3,
+                                     "[low, high] with 1e-3 <= low <= high <= 1e3 m"),
+                                     "random: range of the bumps' sigma [m]")
+    drift: float = _f(0.0, between(0, 1e4, "a number of metres"), "random: distance each "
+                      "centre moves over T [m] (0: static)")
+    callable: str | None = _f(None, None, 'python: "package.module:function", phi(x (P, 2), t) '
+                              "-> (P,) >= 0")
 
 
 @dataclass(frozen=True)
@@ -152,6 +168,28 @@ class Model:
 @dataclass(frozen=True)
 class Target:
     floor: float = _f(0.01, UNIT_CLOSED_OPEN, "eps: mu >= eps * max(phi_hat) before normalising")
+
+
+@dataclass(frozen=True)
+class Gaps:
+    beta: float = _f(1.0, between(0, 1e3, "a number"), "weight of the model's relative "
+                     "uncertainty in the target, a multiple of max phi_hat (0: adaptive)")
+    prior: float = _f(1.0, between(1e-6, 1e6, "a number of seconds"),
+                      "delta: the sampling time near x that halves the uncertainty there [s]")
+    tau: float | None = _f(None, _opt(TAU_FORGET),
+                           "forgetting time of the certainty [s] (null: model.tau_forget)")
+
+
+@dataclass(frozen=True)
+class Lawnmower:
+    spacing: float | None = _f(None, _opt(between(1e-3, 1e4, "a number of metres")),
+                               "lane spacing [m] (null: the RBF width sigma_b)")
+
+
+@dataclass(frozen=True)
+class Voronoi:
+    gain: float = _f(1.0, between(1e-3, 1e3, "a number"),
+                     "k in u_i = k (c_i - x_i), saturated at u_max [1/s]")
 
 
 @dataclass(frozen=True)
@@ -203,6 +241,9 @@ class Scenario:
     field: Field = _f(Field())
     model: Model = _f(Model())
     target: Target = _f(Target())
+    gaps: Gaps = _f(Gaps())
+    lawnmower: Lawnmower = _f(Lawnmower())
+    voronoi: Voronoi = _f(Voronoi())
     ergodic: Ergodic = _f(Ergodic())
     dynamics: Dynamics = _f(Dynamics())
     video: Video = _f(Video())
@@ -385,9 +426,7 @@ def _check(s: Scenario, source: str) -> None:
     if not s.methods or len(set(s.methods)) != len(s.methods):
         raise ScenarioError(source, "methods", "a non-empty list of distinct methods, each "
                             + METHODS.choices(), list(s.methods))
-    if not s.field.bumps:
-        raise ScenarioError(source, "field.bumps", "at least one bump", [])
-    _check_bumps(s, source)
+    _check_field(s, source)
     frames = s.duration * s.video.fps / s.video.speed
     if s.video.enabled and frames > MAX_FRAMES:
         raise ScenarioError(source, "video.speed", f"at most {MAX_FRAMES} frames (duration x "
@@ -490,6 +529,30 @@ def _check_bumps(s: Scenario, source: str) -> None:
                             "about 6 sigma of it): phi is zero on A otherwise")
 
 
+def _check_field(s: Scenario, source: str) -> None:
+    """Bumps are checked here; every other kind is built once, which reads and checks its input
+    (a file, a function) and names the key it rejects."""
+    if s.field.kind == "bumps":
+        if not s.field.bumps:
+            raise ScenarioError(source, "field.bumps", "at least one bump", [])
+        _check_bumps(s, source)
+        return
+    from .core.field import FieldError
+
+    try:
+        FIELDS.get(s.field.kind)(s.field, s.duration, s.domain.size)
+    except FieldError as e:
+        raise ScenarioError(source, f"field.{e.key}", e.expected,
+                            dataclasses.MISSING if e.got is None else e.got) from None
+
+
+def _field_paths(data: dict, base: Path) -> None:
+    """Make a relative `field.file` absolute, from `base` (a resolved scenario re-runs anywhere)."""
+    f = data.get("field")
+    if isinstance(f, dict) and isinstance(f.get("file"), str) and f["file"]:
+        f["file"] = str((base / Path(f["file"]).expanduser()).resolve())
+
+
 def read_yaml(path: Path) -> dict:
     source = str(path)
     data = parse_yaml(read_text(path), source)
@@ -551,8 +614,10 @@ def load_scenario(
     path = resolve(path)
     data = read_yaml(path)
     data.setdefault("name", path.stem)
+    _field_paths(data, path.parent)  # the file's paths are relative to the file
     for key, value in overrides or []:
         _set_key(data, key, value)
+    _field_paths(data, Path.cwd())  # and those given with --set to the working directory
     if seed is not None:
         data["seed"] = seed
     return from_dict(data, str(path))

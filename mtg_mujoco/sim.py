@@ -1,7 +1,7 @@
 """The simulation loop: the whole feedback cycle of the paper's Fig. 2 at three rates.
 
     physics (h)       robots track the held command (MuJoCo servos or ideal integrators)
-    control (dt)      C_k from the actual positions -> u_i = -u_max B_i / |B_i|
+    control (dt)      C_k from the actual positions -> the method's u (SMC: -u_max B_i / |B_i|)
     sampling (1/f_s)  measure phi(x_i) -> Gamma, lambda -> a_hat -> mu -> mu_k
 
 The recorder watches (it alone sees the truth, for the metrics); nothing flows back upstream.
@@ -137,7 +137,8 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
     rec = Recorder(p, model.M)
     noise = np.random.default_rng([s.seed, 1])
     # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
-    mu_k = p.basis.project(rule.density(model.phi_hat()))
+    mu = rule.density(model.phi_hat())
+    mu_k = p.basis.project(mu)
     team.reset(p.initial_positions())
     n, every = s.n_ticks, s.ticks_per_sample
     for j in range(n + 1):
@@ -152,16 +153,18 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
             if s.field.noise_std > 0:
                 phi_i = phi_i + noise.normal(0.0, s.field.noise_std, N)
             model.measure(x, phi_i)
+            rule.measure(x)
             phi_hat = model.phi_hat()
             if rule.adaptive:
-                mu_k = p.basis.project(rule.density(phi_hat))
+                mu = rule.density(phi_hat)
+                mu_k = p.basis.project(mu)
             rec.sample(k, t, x, phi_i, model.a_hat, phi_hat, smc, mu_k, team.totals.err_sq)
             if progress is not None:
                 progress(j / n)
         if j == n:
             rec.tick(j, x, team.velocities, None)
             break
-        u = smc.command(x, mu_k, model.owner)
+        u = rule.command(x, mu, mu_k, smc, model.owner)
         rec.tick(j, x, team.velocities, u)
         team.step(u)
     return _result(p, method, rec, team)

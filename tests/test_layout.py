@@ -15,7 +15,7 @@ PKG = ROOT / "mtg_mujoco"
 LAYERS = [
     {"version", "registry", "colors", "gl"},
     {"core"},
-    {"scenario"},
+    {"scenario", "fields"},
     {"problem"},
     {"scene", "robots"},
     {"sim"},

@@ -1,8 +1,9 @@
 """The sensory function phi(x, t): the truth that the robots only sample.
 
-A field kind is a class built as `Kind(cfg, duration)` from the scenario's `field` section and
-registered by name in `mtg_mujoco.registry.FIELDS`. It gives phi at points (`__call__`) and on a
-grid (`on_grid`), says whether it moves, and which paths its features take (for figures).
+A field kind is a class built as `Kind(cfg, duration, size)` from the scenario's `field` section,
+T and the domain's [Lx, Ly], and registered by name in `mtg_mujoco.registry.FIELDS`. It gives phi
+at points (`__call__`) and on a grid (`on_grid`), says whether it moves, and which paths its
+features take (for figures). Bad input raises `FieldError` naming the key of `field`.
 """
 
 from __future__ import annotations
@@ -16,6 +17,14 @@ from .basis import Grid
 
 if TYPE_CHECKING:
     from ..scenario import Field
+
+
+class FieldError(ValueError):
+    """A field that cannot be built: `key` of the field section, what was expected, what was got."""
+
+    def __init__(self, key: str, expected: str, got: object = None):
+        self.key, self.expected, self.got = key, expected, got
+        super().__init__(f"field.{key}: expected {expected}")
 
 
 class PhiField(Protocol):
@@ -41,12 +50,15 @@ class Bumps:
     gamma L / T at mid-run); `speed` reads it as the speed profile, p(s) = 2 int_0^s v_g.
     """
 
-    def __init__(self, cfg: Field, duration: float):
+    def __init__(self, cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)):
+        ends = [b.end if b.end is not None else b.center for b in cfg.bumps]
+        self._set(cfg, duration, np.array([b.center for b in cfg.bumps], float),
+                  np.array(ends, float), np.array([b.sigma for b in cfg.bumps], float),
+                  np.array([b.amplitude for b in cfg.bumps], float))
+
+    def _set(self, cfg, duration: float, c0, c1, sigma, amp) -> None:
         self.cfg, self.T = cfg, duration
-        self.c0 = np.array([b.center for b in cfg.bumps], dtype=float)  # (J, 2)
-        self.c1 = np.array([b.end if b.end is not None else b.center for b in cfg.bumps], float)
-        self.sigma = np.array([b.sigma for b in cfg.bumps])
-        self.amp = np.array([b.amplitude for b in cfg.bumps])
+        self.c0, self.c1, self.sigma, self.amp = c0, c1, sigma, amp  # (J, 2), (J, 2), (J,), (J,)
         self.moving = bool(np.any(self.c0 != self.c1))
 
     def fraction(self, t: float) -> float:
@@ -81,3 +93,80 @@ class Bumps:
         ex = np.exp(-0.5 * ((xs[None, :] - c[:, :1]) / self.sigma[:, None]) ** 2)  # (J, Gx)
         ey = np.exp(-0.5 * ((ys[None, :] - c[:, 1:]) / self.sigma[:, None]) ** 2)
         return np.einsum("j,jx,jy->xy", self.amp, ex, ey)
+
+
+class RandomBumps(Bumps):
+    """A seeded random field: `field.count` Gaussian bumps with centres uniform in A (a tenth of
+    L from the walls), sigma uniform in `field.sigmas`, amplitudes uniform in [0.3, 1] times
+    `field.scale`; with `field.drift` > 0 each centre moves that far over T (in a random
+    direction, kept in A) on the s-curve of `field.profile` and `field.gamma`.
+
+    Seeded by `field.seed` alone, so one random field serves every run seed.
+    """
+
+    def __init__(self, cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)):
+        rng = np.random.default_rng([cfg.seed, 7])
+        L = np.array(size, float)
+        J = cfg.count
+        c0 = rng.uniform(0.1 * L, 0.9 * L, (J, 2))
+        sigma = rng.uniform(*cfg.sigmas, J)
+        amp = cfg.scale * rng.uniform(0.3, 1.0, J)
+        angle = rng.uniform(0.0, 2 * np.pi, J)
+        c1 = c0 + cfg.drift * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+        self._set(cfg, duration, c0, np.clip(c1, 0.0, L), sigma, amp)
+
+
+def _lerp_weights(c: np.ndarray, n: int, L: float) -> np.ndarray:
+    """Linear interpolation weights (P, n) between cell centres (i + 0.5) L / n, clamped to the
+    edge values beyond the first and last centre."""
+    W = np.zeros((len(c), n))
+    if n == 1:
+        W[:, 0] = 1.0
+        return W
+    q = np.clip(c * n / L - 0.5, 0.0, n - 1.0)
+    i = np.minimum(q.astype(int), n - 2)
+    w = q - i
+    rows = np.arange(len(c))
+    W[rows, i] = 1.0 - w
+    W[rows, i + 1] += w
+    return W
+
+
+class Gridded:
+    """phi from an array of frames (F, nx, ny), [f, ix, iy], stretched over A: the value [i, j] at
+    the cell centre ((i + 0.5) Lx / nx, (j + 0.5) Ly / ny), bilinear between centres, clamped to
+    the edge values beyond them, and linear in time between the frames' `times` (F,) (held
+    before the first and after the last). Scaled so that its peak over all frames is `scale`.
+    """
+
+    def __init__(self, values: np.ndarray, times: np.ndarray | None, size: tuple[float, float],
+                 scale: float = 1.0):
+        self.values = values * (scale / values.max())
+        self.times = np.zeros(1) if times is None else np.asarray(times, float)
+        self.size = size
+        self.moving = len(values) > 1
+
+    def frame(self, t: float) -> np.ndarray:
+        """The (nx, ny) array at time t."""
+        if not self.moving:
+            return self.values[0]
+        f = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0,
+                        len(self.times) - 2))
+        a = float(np.clip((t - self.times[f]) / (self.times[f + 1] - self.times[f]), 0, 1))
+        return (1.0 - a) * self.values[f] + a * self.values[f + 1]
+
+    def _weights(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        _, nx, ny = self.values.shape
+        return _lerp_weights(xs, nx, self.size[0]), _lerp_weights(ys, ny, self.size[1])
+
+    def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
+        Wx, Wy = self._weights(x[:, 0], x[:, 1])
+        return ((Wx @ self.frame(t)) * Wy).sum(axis=1)
+
+    def on_grid(self, grid: Grid, t: float, xs: np.ndarray | None = None,
+                ys: np.ndarray | None = None) -> np.ndarray:
+        Wx, Wy = self._weights(grid.xs if xs is None else xs, grid.ys if ys is None else ys)
+        return Wx @ self.frame(t) @ Wy.T
+
+    def paths(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        return []

@@ -1,49 +1,221 @@
-"""Coverage methods: what the team steers toward, given what the model believes.
+"""Coverage methods: how the team moves, given what the model believes.
 
-A method is built as `Method(target_cfg, grid)` and registered by name in
-`mtg_mujoco.registry.METHODS`. Its `density(phi_hat)` maps the model on the grid
-(M, G, G) to the target density mu (M, G, G) that the ergodic controller covers; every method
-shares the sampling, the model, the controller and the metrics, so runs compare one to one.
+A method is built once per run as `Method(scenario, grid, rbf)` and registered by name in
+`mtg_mujoco.registry.METHODS`. Every method shares the sampling, the model, the coverage record
+C_k and the metrics, so runs compare one to one; a method says only
+
+- `density(phi_hat)`: the density mu (M, G, G) it covers, from the model on the grid
+  (M, G, G): the ergodic controller's target, and what videos show as the target floor;
+- `measure(x)`: where the team just sampled (for methods that keep their own information);
+- `command(x, mu, mu_k, smc, owner)`: the velocities u (N, 2), |u_i| <= u_max.
+
+`adaptive` says whether `density` follows the model (it is then re-evaluated at every sample).
 """
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
-from .basis import Grid
+from .basis import Grid, RBFBasis
+from .ergodic import SMC
 from .target import target_density, uniform_density
 
 if TYPE_CHECKING:
-    from ..scenario import Target
+    from ..scenario import Scenario
 
 
 class Method(Protocol):
     adaptive: bool  # does the target follow the model?
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray: ...
+    def measure(self, x: np.ndarray) -> None: ...
+    def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
+                owner: np.ndarray) -> np.ndarray: ...
 
 
-class Adaptive:
-    """The paper's method: mu = phi_hat / int phi_hat, floored (eq. target_distribution_def)."""
+class Ergodic:
+    """A target density covered by the SMC feedback law u_i = -u_max B_i / |B_i|."""
 
     adaptive = True
 
-    def __init__(self, cfg: Target, grid: Grid):
-        self.floor, self.grid = cfg.floor, grid
+    def measure(self, x: np.ndarray) -> None:
+        pass
+
+    def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
+                owner: np.ndarray) -> np.ndarray:
+        return smc.command(x, mu_k, owner)
+
+
+class Adaptive(Ergodic):
+    """The paper's method: mu = phi_hat / int phi_hat, floored (eq. target_distribution_def)."""
+
+    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
+        self.floor, self.grid = s.target.floor, grid
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         return target_density(phi_hat, self.grid, self.floor)
 
 
-class Uniform:
+class Uniform(Ergodic):
     """The baseline: mu = 1 / |A| whatever the model says (the model is still fitted)."""
 
     adaptive = False
 
-    def __init__(self, cfg: Target, grid: Grid):
+    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
         self.mu = uniform_density(grid)
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self.mu, phi_hat.shape)
+
+
+class Gaps(Ergodic):
+    """Mind the gaps: mu proportional to phi_hat + beta max(phi_hat) u(x), floored as `adaptive`.
+
+    u(x) = K(x)^T (I / delta + 1)^-1 K(x) / |K(x)|^2 in (0, 1] is the model's relative
+    uncertainty at x: 1 where no sample has informed the features of x, falling towards 0 as
+    samples near x add to the information I = sum w dts K(x_i) K(x_i)^T (the model's Gamma,
+    with its own forgetting time `gaps.tau`, so that old certainty fades on moving fields).
+    delta (`gaps.prior`, s) is the sampling time that halves it. beta = 0 is `adaptive`.
+    """
+
+    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
+        self.grid, self.rbf, self.floor = grid, rbf, s.target.floor
+        self.beta, self.delta = s.gaps.beta, s.gaps.prior
+        tau = s.model.tau_forget if s.gaps.tau is None else s.gaps.tau
+        self.dts = 1.0 / s.rates.sample_rate
+        self.rho = 1.0 if math.isinf(tau) else math.exp(-self.dts / tau)
+        M = 1 if s.model.sharing == "pooled" else s.team.n_robots
+        self.info = np.zeros((M, rbf.m, rbf.m))
+        # Per-axis feature products on the grid, (G, n_b * n_b): u factors into two products.
+        gx, gy = rbf.axis_x(grid.xs), rbf.axis_y(grid.ys)
+        self._Xx = (gx[:, :, None] * gx[:, None, :]).reshape(len(gx), -1)
+        self._Yy = (gy[:, :, None] * gy[:, None, :]).reshape(len(gy), -1)
+        self._norm = np.outer((gx**2).sum(1), (gy**2).sum(1))  # |K(x)|^2 on the grid
+
+    def measure(self, x: np.ndarray) -> None:
+        Kx = self.rbf.features(x)
+        self.info *= self.rho
+        if len(self.info) == 1:
+            self.info[0] += self.dts * Kx.T @ Kx
+        else:
+            self.info += self.dts * Kx[:, :, None] * Kx[:, None, :]
+
+    def uncertainty(self) -> np.ndarray:
+        """u on the grid -> (M, G, G)."""
+        m, n = self.rbf.m, self.rbf.n_b
+        P = np.linalg.inv(self.info / self.delta + np.eye(m))  # (M, m, m), [a1 a2, b1 b2]
+        # sum_{a, b} Kx_a1 Kx_b1 Ky_a2 Ky_b2 P[a1 a2, b1 b2]: regroup P as [a1 b1, a2 b2].
+        Q = P.reshape(-1, n, n, n, n).transpose(0, 1, 3, 2, 4).reshape(-1, n * n, n * n)
+        return (self._Xx @ Q @ self._Yy.T) / self._norm
+
+    def density(self, phi_hat: np.ndarray) -> np.ndarray:
+        if self.beta == 0:
+            return target_density(phi_hat, self.grid, self.floor)
+        peak = np.maximum(phi_hat.max(axis=(-2, -1), keepdims=True), 0.0)
+        return target_density(phi_hat + self.beta * peak * self.uncertainty(), self.grid,
+                              self.floor)
+
+
+class Lawnmower:
+    """The survey baseline: the team splits A into N strips along x, and each robot sweeps
+    boustrophedon lanes along y in its strip at u_max, back and forth for ever.
+
+    Lanes are `lawnmower.spacing` apart (default: the RBF width sigma_b, so that every feature
+    is sampled near its centre); each robot takes the strip whose first lane end is the
+    cheapest in a minimum-total-distance assignment of robots to strips.
+    """
+
+    adaptive = False
+
+    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
+        self.mu = uniform_density(grid)
+        self.u_max, self.dt, N = s.team.u_max, s.rates.control_dt, s.team.n_robots
+        d = s.lawnmower.spacing or rbf.sx
+        Lx, Ly = grid.Lx, grid.Ly
+        width = Lx / N
+        n = max(1, math.ceil(width / d - 1e-9))
+        margin = min(0.5 * d, 0.25 * Ly)
+        self.lanes = [x0 + (np.arange(n) + 0.5) * width / n for x0 in np.arange(N) * width]
+        self.routes = []  # per strip: the lane ends in sweep order, (2 n, 2)
+        for xs in self.lanes:
+            ends = [(x, y) for k, x in enumerate(xs)
+                    for y in ((margin, Ly - margin) if k % 2 == 0 else (Ly - margin, margin))]
+            self.routes.append(np.array(ends))
+        self.route: list[np.ndarray] | None = None  # per robot, once assigned
+        self.next = np.zeros(N, int)
+        self.step = np.ones(N, int)  # +1 forward, -1 back along the route
+
+    def density(self, phi_hat: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(self.mu, phi_hat.shape)
+
+    def measure(self, x: np.ndarray) -> None:
+        pass
+
+    def _assign(self, x: np.ndarray) -> None:
+        starts = np.array([r[0] for r in self.routes])
+        cost = np.linalg.norm(x[:, None] - starts[None], axis=-1)
+        _, strip = linear_sum_assignment(cost)
+        self.route = [self.routes[k] for k in strip]
+
+    def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
+                owner: np.ndarray) -> np.ndarray:
+        if self.route is None:
+            self._assign(x)
+        reach = self.u_max * self.dt
+        u = np.zeros_like(x)
+        for i, route in enumerate(self.route):
+            gap = route[self.next[i]] - x[i]
+            if np.linalg.norm(gap) <= reach and len(route) > 1:  # at the lane end: turn
+                k = self.next[i] + self.step[i]
+                if not 0 <= k < len(route):
+                    self.step[i] *= -1
+                    k = self.next[i] + self.step[i]
+                self.next[i] = k
+                gap = route[k] - x[i]
+            dist = np.linalg.norm(gap)
+            u[i] = gap * min(self.u_max / dist, 1.0 / self.dt) if dist > 0 else 0.0
+        return u
+
+
+class Voronoi:
+    """Adaptive Lloyd coverage (Cortes et al. 2004; Schwager, Rus and Slotine 2009): each robot
+    moves toward the centroid of its Voronoi cell weighted by the model, u_i = k (c_i - x_i)
+    saturated at u_max (k = `voronoi.gain`).
+
+    The weight is the `adaptive` target mu (phi_hat_+ floored at eps max phi_hat), so that
+    every cell has mass; cells are the grid's cells nearest to each robot.
+    """
+
+    adaptive = True
+
+    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
+        self.grid, self.floor = grid, s.target.floor
+        self.u_max, self.gain = s.team.u_max, s.voronoi.gain
+        X, Y = np.meshgrid(grid.xs, grid.ys, indexing="ij")
+        self.cells = np.stack([X.ravel(), Y.ravel()], axis=1)  # (G * G, 2), [ix, iy] order
+
+    def density(self, phi_hat: np.ndarray) -> np.ndarray:
+        return target_density(phi_hat, self.grid, self.floor)
+
+    def measure(self, x: np.ndarray) -> None:
+        pass
+
+    def centroids(self, x: np.ndarray, mu: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        """Mass centroids of the robots' Voronoi cells on the grid under mu[owner[i]] -> (N, 2)."""
+        d2 = ((self.cells[:, None, :] - x[None]) ** 2).sum(-1)  # (G * G, N)
+        near = d2.argmin(axis=1)
+        w = mu.reshape(len(mu), -1)[owner[near], np.arange(len(near))]
+        mass = np.bincount(near, weights=w, minlength=len(x))
+        c = np.stack([np.bincount(near, weights=w * self.cells[:, a], minlength=len(x))
+                      for a in range(2)], axis=1)
+        return np.where(mass[:, None] > 0, c / np.where(mass > 0, mass, 1.0)[:, None], x)
+
+    def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
+                owner: np.ndarray) -> np.ndarray:
+        u = self.gain * (self.centroids(x, mu, owner) - x)
+        speed = np.linalg.norm(u, axis=1, keepdims=True)
+        return u * np.minimum(1.0, self.u_max / np.where(speed > 0, speed, 1.0))

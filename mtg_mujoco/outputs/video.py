@@ -191,7 +191,8 @@ class Floor:
         s = p.scenario
         self.p, self.r, self.kind = p, r, floor
         self.texels, self.rbf = p.texels(s.video.texture)
-        self.rule = p.method(r.method, self.texels)
+        self.rule = p.method(r.method, (self.texels, self.rbf))
+        self._measured = -1  # the last sample the rule has seen
         self.lut = _colormap()
         self.colors = np.array([robot_color(i) * 255 for i in range(s.team.n_robots)], np.uint8)
         self.shown: np.ndarray | None = None  # colour indices of the texture last uploaded
@@ -205,6 +206,11 @@ class Floor:
         phi_hat = self.rbf.evaluate(self.r.a_hat[k]).mean(axis=0)
         if self.kind == "model":
             return phi_hat / self.p.phi_max
+        if k < self._measured:  # back in time: a fresh rule sees the samples again
+            self.rule, self._measured = self.p.method(self.r.method, (self.texels, self.rbf)), -1
+        for q in range(self._measured + 1, k + 1):
+            self.rule.measure(self.r.samples[q])
+        self._measured = k
         mu = self.rule.density(phi_hat[None])[0]
         return mu / mu.max()
 

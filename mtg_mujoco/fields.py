@@ -1,0 +1,140 @@
+"""Field kinds that come from outside: an array or image file (`grid`), a Python function
+(`python`). They read and check their input here, at the edge, and raise `FieldError` naming
+the key; the pure arithmetic is in core/field.py.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .core.basis import Grid
+from .core.field import FieldError, Gridded
+
+if TYPE_CHECKING:
+    from .scenario import Field
+
+MAX_VALUES = 20_000_000  # elements of a grid field, all frames (160 MB as float64)
+IMAGES = (".png", ".jpg", ".jpeg")
+
+
+def read_array(path: Path) -> np.ndarray:
+    """A .npy, .csv or grayscale image as a float array; an image as [ix, iy] (its top row is the
+    far edge y = Ly, light is high; colour is read as its luminance)."""
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".npy":
+            return np.asarray(np.load(path, allow_pickle=False), dtype=float)
+        if suffix == ".csv":
+            return np.loadtxt(path, delimiter=",", ndmin=2, dtype=float)
+        if suffix in IMAGES:
+            import imageio.v3 as iio
+
+            img = np.asarray(iio.imread(path, plugin="pillow"), dtype=float)
+            if img.ndim == 3:  # RGB(A): luminance, alpha dropped
+                img = img[..., :3] @ np.array([0.299, 0.587, 0.114]) if img.shape[2] >= 3 \
+                    else img[..., 0]
+            return np.flipud(img).T.copy()  # rows top to bottom -> [ix, iy], iy up
+    except (OSError, ValueError) as e:
+        raise FieldError("file", f"a readable {suffix} file ({_first(e)})", str(path)) from None
+    raise FieldError("file", "a .npy, .csv, .png or .jpg file", str(path))
+
+
+def _first(e: BaseException) -> str:
+    text = str(e).strip().splitlines()
+    return text[0] if text else type(e).__name__
+
+
+class GridFile(Gridded):
+    """`field.kind: grid`: a 2-D array (or a .npy of frames (F, nx, ny) with `field.frame_times`)
+    from `field.file`, stretched over A (core.field.Gridded says how)."""
+
+    def __init__(self, cfg: Field, duration: float, size: tuple[float, float]):
+        if cfg.file is None:
+            raise FieldError("file", "a path to a .npy, .csv, .png or .jpg file (kind grid)")
+        path = Path(cfg.file)
+        if not path.is_file():
+            raise FieldError("file", "an existing file", str(path))
+        values = read_array(path)
+        rank3 = values.ndim == 3 and path.suffix.lower() == ".npy"
+        if values.ndim != 2 and not rank3:
+            raise FieldError("file", "a 2-D array (or a .npy of frames (F, nx, ny))",
+                             f"shape {values.shape}")
+        frames = values if rank3 else values[None]
+        if frames.size == 0 or frames.size > MAX_VALUES:
+            raise FieldError("file", f"between 1 and {MAX_VALUES} values", frames.size)
+        if not np.all(np.isfinite(frames)):
+            raise FieldError("file", "finite values (no NaN or inf)")
+        if frames.min() < 0:
+            raise FieldError("file", "values >= 0", float(frames.min()))
+        if frames.max() <= 0:
+            raise FieldError("file", "an array that is not all zero")
+        super().__init__(frames, _times(cfg, len(frames)), size, cfg.scale)
+
+
+def _times(cfg: Field, F: int) -> np.ndarray | None:
+    times = cfg.frame_times
+    if F == 1:
+        if times is not None and len(times) != 1:
+            raise FieldError("frame_times", "null (or one time) for a single-frame field",
+                             list(times))
+        return None
+    if times is None or len(times) != F:
+        raise FieldError("frame_times", f"{F} times in s, one per frame of the file",
+                         None if times is None else list(times))
+    t = np.array(times, float)
+    if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
+        raise FieldError("frame_times", "finite, strictly increasing times", list(times))
+    return t
+
+
+class PythonField:
+    """`field.kind: python`: phi(x, t) = f(x, t) for `field.callable` "package.module:function",
+    called with x of shape (P, 2) in metres and t in seconds, returning (P,) values >= 0.
+
+    The field moves if f differs on a 16 x 16 probe grid at five times in [0, T].
+    """
+
+    def __init__(self, cfg: Field, duration: float, size: tuple[float, float]):
+        self.name = cfg.callable
+        if not self.name or ":" not in self.name:
+            raise FieldError("callable", '"package.module:function" (kind python)', self.name)
+        module, _, attr = self.name.partition(":")
+        try:
+            self.f = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as e:
+            raise FieldError("callable", f"an importable function ({_first(e)})",
+                             self.name) from None
+        if not callable(self.f):
+            raise FieldError("callable", "a callable", self.name)
+        probe = Grid(size[0], size[1], 16)
+        first = self.on_grid(probe, 0.0)
+        if first.max() <= 0:
+            raise FieldError("callable", "a function that is not zero everywhere on A at t = 0")
+        self.moving = any(not np.array_equal(first, self.on_grid(probe, t))
+                          for t in np.linspace(0.0, duration, 5)[1:])
+
+    def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
+        try:
+            v = np.asarray(self.f(x.copy(), float(t)), dtype=float)
+        except Exception as e:  # noqa: BLE001 - the user's code: say where it failed
+            raise FieldError("callable", f"a function that runs ({type(e).__name__}: "
+                             f"{_first(e)})", self.name) from None
+        if v.shape != (len(x),):
+            raise FieldError("callable", f"values of shape ({len(x)},)", f"shape {v.shape}")
+        if not np.all(np.isfinite(v)) or v.min(initial=0.0) < 0:
+            raise FieldError("callable", "finite values >= 0")
+        return v
+
+    def on_grid(self, grid: Grid, t: float, xs: np.ndarray | None = None,
+                ys: np.ndarray | None = None) -> np.ndarray:
+        xs = grid.xs if xs is None else xs
+        ys = grid.ys if ys is None else ys
+        X, Y = np.meshgrid(xs, ys, indexing="ij")
+        return self(np.stack([X.ravel(), Y.ravel()], axis=1), t).reshape(len(xs), len(ys))
+
+    def paths(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        return []
