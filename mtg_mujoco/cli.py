@@ -349,48 +349,82 @@ def _replay(args, results: dict, out: Path, layout: str | None, figures: bool) -
 # --- experiments -------------------------------------------------------------------------
 
 
-def experiments_parser() -> argparse.ArgumentParser:
-    from .studies.experiments import PAPER
-
-    p = Parser(prog="python -m mtg_mujoco.experiments",
-                                description="The paper's experiments across seeds.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
-    q = sub.add_parser("paper", help="scenarios x backends x methods x seeds, figures, claims")
+def _common(q, default_out: str, scenarios: str) -> None:
     q.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
-    q.add_argument("--out", type=Path, default=None, help="results folder (default results/paper)")
+    q.add_argument("--out", type=Path, default=None, help=f"results folder (default {default_out})")
     q.add_argument("--duration", type=float, default=None, help="override T [s] (quick looks)")
     q.add_argument("--backends", default="ideal,mujoco", help="comma list of ideal, mujoco")
-    q.add_argument("--scenarios", default=",".join(PAPER),
+    q.add_argument("--scenarios", default=scenarios,
                    help="comma list of scenario files or packaged names")
     q.add_argument("--jobs", type=positive_int, default=None, help="local worker processes")
     q.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
     q.add_argument("--resume", action="store_true", help="keep finished runs in OUT, run the rest")
+    q.add_argument("--docs", type=Path, default=None, help="also write the report and its "
+                   "figures into DOCS (RESULTS.md and results/, or METHODS.md and methods/)")
+    q.add_argument("--format", choices=FORMATS, default="png", help="figure format")
+
+
+def experiments_parser() -> argparse.ArgumentParser:
+    from .studies.benchmark import SCENARIOS
+    from .studies.experiments import PAPER
+
+    p = Parser(prog="python -m mtg_mujoco.experiments",
+                                description="The paper's experiments, and the methods benchmark, "
+                                "across seeds.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
+    q = sub.add_parser("paper", help="scenarios x backends x methods x seeds, figures, claims")
+    _common(q, "results/paper", ",".join(PAPER))
     q.add_argument("--sensitivity", default="sensitivity", help="sweep file of the sensitivity "
                    "study (default: the packaged one)")
     q.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity study")
-    q.add_argument("--docs", type=Path, default=None,
-                   help="also write DOCS/RESULTS.md and DOCS/results/*.png")
-    q.add_argument("--format", choices=FORMATS, default="png", help="figure format")
+    q = sub.add_parser("methods", help="every method on the paper's and random fields: ranking, "
+                       "Pareto plots, NRMSE(t)")
+    _common(q, "results/methods", ",".join(SCENARIOS))
+    q.add_argument("--fields", type=int, default=10, help="random fields drawn from --random "
+                   "(field seeds 0..N-1; default 10, 0 for none)")
+    q.add_argument("--random", default="random", help="the scenario of the random fields "
+                   "(default: the packaged one)")
+    q.add_argument("--methods", default=None, help="comma list of methods (default: every "
+                   "registered one)")
     return p
 
 
+def _names(text: str, flag: str, what: str) -> list[str]:
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    if not names:
+        raise ScenarioError(flag, "", f"a comma list of {what}")
+    return names
+
+
 def _plan(args):
-    from .registry import BACKENDS
+    from .registry import BACKENDS, METHODS
     from .studies.experiments import Plan
 
     backends = [b.strip() for b in args.backends.split(",") if b.strip()]
-    names = [x.strip() for x in args.scenarios.split(",") if x.strip()]
     bad = [b for b in backends if b not in BACKENDS]
     if bad or not backends:
         raise ScenarioError("--backends", "", BACKENDS.choices() + " (comma list)", bad)
-    if not names:
-        raise ScenarioError("--scenarios", "", "a comma list of scenario files or names")
     if not 1 <= args.seeds <= 10_000:
         raise ScenarioError("--seeds", "", "an integer in [1, 10000]", args.seeds)
     if args.duration is not None and not args.duration > 0:
         raise ScenarioError("--duration", "", "a positive number of seconds", args.duration)
-    sources = {resolve(n).stem: resolve(n) for n in names}
-    return Plan(sources, backends, args.seeds, args.duration)
+    if args.command == "paper":
+        names = _names(args.scenarios, "--scenarios", "scenario files or names")
+        sources = {resolve(n).stem: resolve(n) for n in names}
+        return Plan(sources, backends, args.seeds, args.duration)
+    from .studies.benchmark import make_plan
+
+    names = _names(args.scenarios, "--scenarios", "scenario files or names") \
+        if args.scenarios.strip() or not args.fields else []
+    methods = _names(args.methods, "--methods", "methods") if args.methods is not None \
+        else list(METHODS.names())
+    bad = [m for m in methods if m not in METHODS]
+    if bad or len(set(methods)) != len(methods):
+        raise ScenarioError("--methods", "", "distinct " + METHODS.choices(), bad or methods)
+    if not 0 <= args.fields <= 1000:
+        raise ScenarioError("--fields", "", "an integer in [0, 1000]", args.fields)
+    return make_plan(names, args.fields, backends, args.seeds, args.duration, tuple(methods),
+                     args.random)
 
 
 def experiments_main(argv: list[str] | None = None) -> int:
@@ -403,13 +437,13 @@ def experiments_main(argv: list[str] | None = None) -> int:
         for r in {(r.scenario, r.backend): r for r in plan.runs()}.values():
             plan.scenario(r)  # --duration and --backends validated against each scenario
         sw = None
-        if not args.no_sensitivity:
+        if args.command == "paper" and not args.no_sensitivity:
             from .studies.sweep import load_sweep
 
             sw = load_sweep(args.sensitivity)
     except ScenarioError as e:
         return _error(str(e), EXIT_INPUT)
-    out = args.out or Path("results") / "paper"
+    out = args.out or Path("results") / args.command
     if out.exists() and not out.is_dir():
         return _error(f"--out: expected a folder, got the file '{out}'", EXIT_INPUT)
     if out.exists() and not args.resume and any(out.iterdir()):
@@ -435,9 +469,12 @@ def experiments_main(argv: list[str] | None = None) -> int:
         (out / "failures.log").write_text("".join(f"== {r.name}\n{f.trace}\n" for r, f in failed))
     cmd = "python -m mtg_mujoco.experiments " + " ".join(
         a for a in (argv if argv is not None else sys.argv[1:]) if a != "--resume")
-    verdicts = _report(ex, plan, done, out, args, sw, cmd, wall, reused)
-    for c, v, why in verdicts:
-        print(f"{v:>14}  {c}: {why}")
+    if args.command == "methods":
+        for line in _methods_report(plan, done, out, args, cmd, wall, reused):
+            print(line)
+    else:
+        for c, v, why in _report(ex, plan, done, out, args, sw, cmd, wall, reused):
+            print(f"{v:>14}  {c}: {why}")
     print(f"results folder: {out}")
     return EXIT_FAILED if failed else 0
 
@@ -471,6 +508,31 @@ def _report(ex, plan, done, out, args, sw, cmd, start, reused):
         (args.docs / "RESULTS.md").write_text(ex.results_md(
             cmd, plan, done, table_md, verdicts, fig_names, "results/", sens, wall, reused))
     return verdicts
+
+
+def _methods_report(plan, done, out, args, cmd, start, reused) -> list[str]:
+    """ranking.csv / .md, Pareto and NRMSE(t) figures, METHODS.md (and the docs copy)."""
+    from .studies import benchmark as bm
+
+    values = bm.collect(done)
+    rows = bm.aggregate(values)
+    order = bm.group_order(plan)
+    table = bm.write_ranking(out, rows, order)
+    names = bm.figures(out, plan, done, rows, values, args.format)
+    wall = time.perf_counter() - start
+    (out / "METHODS.md").write_text(bm.methods_md(cmd, plan, rows, values, table, names, "",
+                                                  wall, reused))
+    if args.docs is not None:
+        from .outputs.style import resolution
+
+        img = args.docs / "methods"
+        img.mkdir(parents=True, exist_ok=True)
+        with resolution(100):  # lighter copies for the repository
+            bm.figures(img, plan, done, rows, values, args.format)
+        (args.docs / "METHODS.md").write_text(bm.methods_md(
+            cmd, plan, rows, values, table, names, "methods/", wall, reused))
+    return [s.replace("**", "") for s in bm.verdicts(rows, order)] + \
+        [s for b in plan.backends for s in bm.gaps_goal(values, b)]
 
 
 def _shown(path: str | Path) -> str:

@@ -29,9 +29,11 @@ PACKAGED = Path(str(resources.files("mtg_mujoco") / "scenarios"))
 class ScenarioError(ValueError):
     """Bad scenario input: `file: key: expected ..., got ...`."""
 
-    def __init__(self, source: str, key: str, expected: str, got: Any = dataclasses.MISSING):
-        self.source, self.key, self.expected = source, key, expected
-        where = key or ("" if source.startswith("--") else "<top>")  # a flag has no keys
+    def __init__(self, source: str, key: str | None, expected: str,
+                 got: Any = dataclasses.MISSING):
+        self.source, self.key, self.expected = source, key or "", expected
+        # "" is the top level of a file; None the file itself (and a flag has no keys)
+        where = key or ("" if key is None or source.startswith("--") else "<top>")
         msg = f"{source}: {where + ': ' if where else ''}expected {expected}"
         if got is not dataclasses.MISSING:
             msg += f", got {_show(got)}"
@@ -172,7 +174,7 @@ class Target:
 
 @dataclass(frozen=True)
 class Gaps:
-    beta: float = _f(1.0, between(0, 1e3, "a number"), "weight of the model's relative "
+    beta: float = _f(4.0, between(0, 1e3, "a number"), "weight of the model's relative "
                      "uncertainty in the target, a multiple of max phi_hat (0: adaptive)")
     prior: float = _f(1.0, between(1e-6, 1e6, "a number of seconds"),
                       "delta: the sampling time near x that halves the uncertainty there [s]")
@@ -427,6 +429,7 @@ def _check(s: Scenario, source: str) -> None:
         raise ScenarioError(source, "methods", "a non-empty list of distinct methods, each "
                             + METHODS.choices(), list(s.methods))
     _check_field(s, source)
+    _check_methods(s, source)
     frames = s.duration * s.video.fps / s.video.speed
     if s.video.enabled and frames > MAX_FRAMES:
         raise ScenarioError(source, "video.speed", f"at most {MAX_FRAMES} frames (duration x "
@@ -499,14 +502,14 @@ def read_text(path: Path) -> str:
     """A configuration file's text (UTF-8); raises ScenarioError otherwise."""
     source = str(path)
     if not path.is_file():
-        raise ScenarioError(source, "", "an existing scenario file, or one of the names "
+        raise ScenarioError(source, None, "an existing scenario file, or one of the names "
                             + ", ".join(packaged()))
     try:
         return path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as e:
-        raise ScenarioError(source, "", f"a UTF-8 text file (byte {e.start} is not)") from None
+        raise ScenarioError(source, None, f"a UTF-8 text file (byte {e.start} is not)") from None
     except OSError as e:
-        raise ScenarioError(source, "", f"a readable file ({e.strerror})") from None
+        raise ScenarioError(source, None, f"a readable file ({e.strerror})") from None
 
 
 MAX_FRAMES = 100_000
@@ -544,6 +547,24 @@ def _check_field(s: Scenario, source: str) -> None:
     except FieldError as e:
         raise ScenarioError(source, f"field.{e.key}", e.expected,
                             dataclasses.MISSING if e.got is None else e.got) from None
+
+
+MAX_LANES = 10_000  # lawnmower lanes over A
+MAX_CELL_ROBOTS = 50_000_000  # voronoi: G^2 N distances at every control tick
+
+
+def _check_methods(s: Scenario, source: str) -> None:
+    """What a method's own keys cost: the lawnmower's lanes, Voronoi's distances per tick."""
+    if "lawnmower" in s.methods and s.lawnmower.spacing is not None:
+        lanes = s.team.n_robots * math.ceil(s.domain.size[0] / s.team.n_robots
+                                            / s.lawnmower.spacing)
+        if lanes > MAX_LANES:
+            raise ScenarioError(source, "lawnmower.spacing", f"at most {MAX_LANES} lanes over A "
+                                f"(this is {lanes}): a wider spacing", s.lawnmower.spacing)
+    if "voronoi" in s.methods and s.domain.grid**2 * s.team.n_robots > MAX_CELL_ROBOTS:
+        raise ScenarioError(source, "domain.grid", f"G^2 N <= {MAX_CELL_ROBOTS:g} for voronoi "
+                            "(the distances of every cell to every robot, each tick)",
+                            s.domain.grid)
 
 
 def _field_paths(data: dict, base: Path) -> None:

@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mtg_mujoco import simulate
+from mtg_mujoco.registry import METHODS
 from mtg_mujoco.scenario import ScenarioError, load_scenario
 
 EXAMPLES = int(os.environ.get("MTG_FUZZ_EXAMPLES", "200"))
@@ -59,6 +60,19 @@ KEYS = {
     "dynamics.backend": mostly(st.sampled_from(["ideal", "mujoco"]), st.just("bullet")),
     "dynamics.tau": mostly(st.floats(1e-3, 2), NUMBER),
     "dynamics.force_limit": mostly(st.one_of(st.none(), st.floats(0.1, 50)), NUMBER),
+    "methods": mostly(st.sampled_from([[m] for m in METHODS.names()]),
+                      st.just(["bogus"]), st.just([]), ODD),
+    "field.kind": mostly(st.sampled_from(["bumps", "random"]), st.just("nope"), ODD),
+    "field.seed": mostly(st.integers(0, 2**63 - 1), st.integers(-5, 2**64), ODD),
+    "field.count": mostly(st.integers(1, 12), st.integers(-2, 200), ODD),
+    "field.sigmas": mostly(st.lists(st.floats(0.2, 5), min_size=2, max_size=2).map(sorted),
+                           st.lists(NUMBER, min_size=2, max_size=2), ODD),
+    "field.drift": mostly(st.floats(0, 30), NUMBER),
+    "gaps.beta": mostly(st.floats(0, 20), NUMBER),
+    "gaps.prior": mostly(st.floats(0.01, 10), NUMBER),
+    "gaps.tau": mostly(st.one_of(st.none(), st.floats(0.1, 100)), NUMBER),
+    "lawnmower.spacing": mostly(st.one_of(st.none(), st.floats(0.05, 30)), NUMBER),
+    "voronoi.gain": mostly(st.floats(0.01, 10), NUMBER),
 }
 
 
@@ -77,7 +91,7 @@ def test_random_scenarios_refuse_in_one_line_or_run_clean(changes):
     except ScenarioError as e:
         assert "\n" not in str(e) and ": expected " in str(e), str(e)
         return
-    r = simulate(s, "adaptive")
+    r = simulate(s, s.methods[0])
     for name, v in r.metrics.items():
         v = v[1:] if name.startswith("erg_") else v  # undefined at t = 0 (no coverage yet)
         assert np.all(np.isfinite(v)), (name, changes)

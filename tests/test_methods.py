@@ -97,3 +97,23 @@ def test_every_method_runs_on_both_backends_without_warnings(method, backend):
         r = simulate(s, method)
     assert r.warnings == [] and np.all(np.isfinite(r.metrics["nrmse"]))
     assert np.linalg.norm(r.commands, axis=-1).max() <= s.team.u_max + 1e-9
+
+
+def test_the_videos_target_floor_of_gaps_replays_its_information_in_any_order():
+    from mtg_mujoco.outputs.video import Floor
+
+    s = scenario("static", **{"duration": 10.0, "dynamics.backend": "ideal",
+                              "video.texture": 32})
+    p = Problem(s)
+    r = simulate(p, "gaps")
+    floor = Floor(p, r, "target")
+
+    def fresh(k):
+        rule = p.method("gaps", (floor.texels, floor.rbf))
+        for q in range(k + 1):
+            rule.measure(r.samples[q])
+        mu = rule.density(floor.rbf.evaluate(r.a_hat[k]).mean(axis=0)[None])[0]
+        return mu / mu.max()
+
+    for k in (5, 12, 3):  # forward, then back in time
+        np.testing.assert_allclose(floor.heat(k, r.t_s[k]), fresh(k), rtol=1e-12)

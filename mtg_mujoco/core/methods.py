@@ -206,9 +206,10 @@ class Voronoi:
 
     def centroids(self, x: np.ndarray, mu: np.ndarray, owner: np.ndarray) -> np.ndarray:
         """Mass centroids of the robots' Voronoi cells on the grid under mu[owner[i]] -> (N, 2)."""
-        d2 = ((self.cells[:, None, :] - x[None]) ** 2).sum(-1)  # (G * G, N)
-        near = d2.argmin(axis=1)
-        w = mu.reshape(len(mu), -1)[owner[near], np.arange(len(near))]
+        # argmin_i |c - x_i|^2 = argmin_i (|x_i|^2 - 2 c . x_i): one (G * G, N) product
+        near = ((x * x).sum(1) - 2.0 * self.cells @ x.T).argmin(axis=1)
+        flat = mu.reshape(len(mu), -1)
+        w = flat[0] if len(flat) == 1 else flat[owner[near], np.arange(len(near))]
         mass = np.bincount(near, weights=w, minlength=len(x))
         c = np.stack([np.bincount(near, weights=w * self.cells[:, a], minlength=len(x))
                       for a in range(2)], axis=1)

@@ -79,16 +79,26 @@ def colorbar(fig, im, axes, label: str) -> None:
     fig.colorbar(im, ax=list(np.ravel(axes)), shrink=0.9, label=label)
 
 
-def band(ax, t: np.ndarray, curves: Sequence[np.ndarray], label: str, color=None, **kw):
-    """Mean over seeds with a +-1 std band (a plain line for one seed); returns the line."""
+def band(ax, t: np.ndarray, curves: Sequence[np.ndarray], label: str, color=None,
+         counted: bool = True, **kw):
+    """Mean over seeds with a +-1 std band (a plain line for one seed); returns the line.
+    `counted` puts the number of seeds in the label (else the caller says it)."""
     c = np.asarray(curves, float)
     mean = np.nanmean(c, axis=0)
-    (line,) = ax.plot(t, mean, label=label if len(c) == 1 else f"{label} (mean ± std, "
-                      f"{len(c)} seeds)", color=color, **kw)
+    (line,) = ax.plot(t, mean, label=label if len(c) == 1 or not counted else
+                      f"{label} (mean ± std, {len(c)} seeds)", color=color, **kw)
     if len(c) > 1:
         std = np.nanstd(c, axis=0, ddof=1)
         ax.fill_between(t, mean - std, mean + std, color=line.get_color(), alpha=0.25, lw=0)
     return line
+
+
+def plain_log(axis) -> None:
+    """Tick labels of a log axis as plain numbers (0.05, not 5 x 10^-2)."""
+    from matplotlib.ticker import FormatStrFormatter
+
+    axis.set_major_formatter(FormatStrFormatter("%g"))
+    axis.set_minor_formatter(FormatStrFormatter("%g"))
 
 
 def metric_axes(ax, metric: str, log: bool = False) -> None:

@@ -42,16 +42,26 @@ class Run:
 
 @dataclass
 class Plan:
-    """What an experiment runs: scenario files by name, backends, seeds, an optional T."""
+    """What an experiment runs: scenario files by name, backends, seeds, an optional T; every
+    scenario runs its own `methods` unless `methods` names them, and `changes` holds dotted
+    changes per name (a random field's seed, say)."""
 
     sources: dict[str, Path]
     backends: list[str]
     seeds: int
     duration: float | None = None
+    methods: tuple[str, ...] | None = None
+    changes: dict[str, dict] = field(default_factory=dict)
     base: dict[str, Scenario] = field(init=False)  # the scenario of each source, read once
 
     def __post_init__(self):
-        self.base = {n: load_scenario(p) for n, p in self.sources.items()}
+        self.base = {}
+        for n, p in self.sources.items():
+            changes = dict(self.changes.get(n, {}))
+            if self.methods is not None:
+                changes["methods"] = list(self.methods)
+            s = load_scenario(p)
+            self.base[n] = replace(s, **changes) if changes else s
 
     def scenario(self, run: Run) -> Scenario:
         changes = {"dynamics.backend": run.backend, "video.enabled": False, "seed": run.seed}

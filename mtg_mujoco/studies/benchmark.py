@@ -1,0 +1,282 @@
+"""Which method should a team run? Every coverage method on the paper's fields and on seeded
+random fields, on both robot backends, over seeds: a ranking, Pareto plots and NRMSE(t).
+
+Runs go through the experiments' plan, store and workers (resumable, Dask or local). Random
+fields are the scenario `random` with `field.seed` 0..F-1 (names random00, random01, ...) and are
+ranked as one group: a pair is one (field, seed), so the paired wins count over F x seeds.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..core.metrics import WINDOW
+from ..outputs import style
+from ..outputs.files import versions, write_csv
+from ..scenario import resolve
+from ..sim import Result
+from .experiments import Plan, Run, fmt, value_at
+
+SCENARIOS = ("static", "moving", "moving_fast")
+RANDOM = "random"  # the packaged scenario the random fields are drawn from
+GOOD = 0.1  # time until the model is this good: NRMSE <= GOOD
+# metric -> (label, higher is better)
+METRICS = {
+    "nrmse": ("NRMSE, window mean", False),
+    "nrmse_hi": ("NRMSE where phi >= 0.1 max, window mean", False),
+    "efficiency": ("share of samples at phi >= 0.5 max (at T)", True),
+    "t_good": (f"time until NRMSE <= {GOOD:g} [s]", False),
+    "distance": ("distance per robot [m]", False),
+    "contact": ("share of time in contact", False),
+}
+
+
+def make_plan(scenarios: list[str], fields: int, backends: list[str], seeds: int,
+              duration: float | None, methods: tuple[str, ...],
+              random_file: str = RANDOM) -> Plan:
+    sources = {resolve(n).stem: resolve(n) for n in scenarios}
+    changes = {}
+    for k in range(fields):
+        sources[f"random{k:02d}"] = resolve(random_file)
+        changes[f"random{k:02d}"] = {"field.seed": k}
+    return Plan(sources, backends, seeds, duration, methods, changes)
+
+
+def group(scenario: str) -> str:
+    """The random fields rank together; every other scenario by itself."""
+    tail = scenario.removeprefix("random")
+    return "random" if scenario != tail and tail.isdigit() else scenario
+
+
+def run_values(r: Result) -> dict[str, float]:
+    T = r.scenario.duration
+    good = np.nonzero(r.metrics["nrmse"] <= GOOD)[0]
+    return {
+        "nrmse": value_at(r.t_s, r.metrics["nrmse"], "window", T),
+        "nrmse_hi": value_at(r.t_s, r.metrics["nrmse_hi"], "window", T),
+        "efficiency": float(r.metrics["efficiency"][-1]),
+        "t_good": float(r.t_s[good[0]]) if len(good) else math.inf,
+        "distance": r.tracking["path_length"],
+        "contact": r.tracking["contact"],
+    }
+
+
+def collect(done: dict[Run, Result]) -> dict[tuple, dict[tuple, float]]:
+    """values[(group, backend, method, metric)] = {(scenario, seed): value}."""
+    values: dict[tuple, dict[tuple, float]] = {}
+    for run, r in done.items():
+        for metric, v in run_values(r).items():
+            key = (group(run.scenario), run.backend, run.method, metric)
+            values.setdefault(key, {})[(run.scenario, run.seed)] = v
+    return values
+
+
+def _wins(values, key, pairs) -> int:
+    g, b, m, metric = key
+    higher = METRICS[metric][1]
+    rivals = [v for (g2, b2, m2, k2), v in values.items()
+              if (g2, b2, k2) == (g, b, metric) and m2 != m]
+    wins = 0
+    for pair, x in pairs.items():
+        others = [o[pair] for o in rivals if pair in o]
+        if others and not math.isnan(x):
+            wins += bool(x > max(others) if higher else x < min(others))
+    return wins
+
+
+def aggregate(values: dict[tuple, dict[tuple, float]]) -> list[dict]:
+    """Per (group, backend, method, metric): n, mean, std, median, the share of finite values
+    (t_good is inf where NRMSE never reached GOOD) and the paired wins (strictly best)."""
+    rows = []
+    for key, pairs in sorted(values.items()):
+        v = np.array(list(pairs.values()), float)
+        fin = v[np.isfinite(v)]
+        rows.append({"group": key[0], "backend": key[1], "method": key[2], "metric": key[3],
+                     "n": len(v), "mean": float(fin.mean()) if len(fin) else math.inf,
+                     "std": float(fin.std(ddof=1)) if len(fin) > 1 else 0.0,
+                     "median": float(np.median(v)), "reached": len(fin) / len(v),
+                     "wins": _wins(values, key, pairs)})
+    return rows
+
+
+COLS = ["group", "backend", "method", "metric", "n", "mean", "std", "median", "reached", "wins"]
+
+
+def blocks(rows: list[dict], order: list[str]) -> list[tuple[str, str]]:
+    keys = {(r["group"], r["backend"]) for r in rows}
+    return sorted(keys, key=lambda b: (order.index(b[0]) if b[0] in order else len(order), b))
+
+
+def ranking(rows: list[dict], g: str, b: str) -> list[str]:
+    """Methods of (group, backend) from the lowest window NRMSE up."""
+    sub = [r for r in rows if (r["group"], r["backend"], r["metric"]) == (g, b, "nrmse")]
+    return [r["method"] for r in sorted(sub, key=lambda r: r["mean"])]
+
+
+def _cell(r: dict) -> str:
+    if r["metric"] == "t_good":
+        if r["reached"] < 0.5:
+            return f"never in {r['n'] - round(r['reached'] * r['n'])} of {r['n']} ({r['wins']})"
+        return f"{r['median']:.0f} median ({r['wins']})"
+    return f"{fmt(r['mean'])} ± {fmt(r['std'])} ({r['wins']})"
+
+
+def write_ranking(out: Path, rows: list[dict], order: list[str]) -> str:
+    """ranking.csv (long format) and ranking.md (one table per group and backend)."""
+    write_csv(out / "ranking.csv", COLS, [[r[k] for k in COLS] for r in rows])
+    lines = []
+    for g, b in blocks(rows, order):
+        cell = {(r["method"], r["metric"]): r for r in rows if (r["group"], r["backend"]) == (g, b)}
+        n = cell[(ranking(rows, g, b)[0], "nrmse")]["n"]
+        lines += [f"#### {g}, {b} ({n} runs per method: mean ± std (paired wins))", "",
+                  "| rank | method | " + " | ".join(v[0] for v in METRICS.values()) + " |",
+                  "| --- " * (len(METRICS) + 2) + "|"]
+        for i, m in enumerate(ranking(rows, g, b), 1):
+            lines.append(f"| {i} | {m} | " + " | ".join(_cell(cell[(m, k)]) for k in METRICS)
+                         + " |")
+        lines.append("")
+    text = "\n".join(lines)
+    (out / "ranking.md").write_text(text)
+    return text
+
+
+def pareto(points: dict[str, tuple[float, float]]) -> list[str]:
+    """Methods no other beats on both lower NRMSE and higher efficiency."""
+    return [m for m, (e, n) in points.items()
+            if not any(e2 >= e and n2 <= n and (e2, n2) != (e, n)
+                       for m2, (e2, n2) in points.items() if m2 != m)]
+
+
+def _mean(rows, g, b, m, metric) -> float:
+    return next(r["mean"] for r in rows
+                if (r["group"], r["backend"], r["method"], r["metric"]) == (g, b, m, metric))
+
+
+def verdicts(rows: list[dict], order: list[str]) -> list[str]:
+    """Plain sentences from the data: who is best where, the Pareto set, the gaps goal."""
+    out = []
+    for g, b in blocks(rows, order):
+        rank = ranking(rows, g, b)
+        r0 = next(r for r in rows if (r["group"], r["backend"], r["method"], r["metric"])
+                  == (g, b, rank[0], "nrmse"))
+        eff = max(rank, key=lambda m: _mean(rows, g, b, m, "efficiency"))
+        front = pareto({m: (_mean(rows, g, b, m, "efficiency"), _mean(rows, g, b, m, "nrmse"))
+                        for m in rank})
+        out.append(f"**{g}, {b}**: lowest window NRMSE **{rank[0]}** ({fmt(r0['mean'])}, "
+                   f"strictly best in {r0['wins']} of {r0['n']} paired runs), then "
+                   f"{', '.join(rank[1:])}; most samples where phi is high: {eff} "
+                   f"({fmt(_mean(rows, g, b, eff, 'efficiency'))}); Pareto set (NRMSE vs "
+                   f"efficiency): {', '.join(front)}.")
+    return out
+
+
+def gaps_goal(values: dict, backend: str) -> list[str]:
+    """gaps against uniform on static and moving: paired NRMSE wins and the efficiency ratio."""
+    out = []
+    for g in ("static", "moving"):
+        gp = values.get((g, backend, "gaps", "nrmse"))
+        up = values.get((g, backend, "uniform", "nrmse"))
+        ge = values.get((g, backend, "gaps", "efficiency"))
+        ue = values.get((g, backend, "uniform", "efficiency"))
+        if not (gp and up and ge and ue):
+            continue
+        pairs = [k for k in gp if k in up]
+        below = sum(gp[k] < up[k] for k in pairs)
+        ratio = np.mean(list(ge.values())) / np.mean(list(ue.values()))
+        met = below >= 0.8 * len(pairs) and ratio >= 3.0
+        out.append(f"{g}, {backend}: gaps' window NRMSE below uniform's in {below} of "
+                   f"{len(pairs)} seeds, sampling where phi >= 0.5 max phi {ratio:.2f}x as often "
+                   f"as uniform: goal (8 of 10 and 3x) {'met' if met else 'not met'}.")
+    return out
+
+
+# --- figures -----------------------------------------------------------------------------
+
+
+def pareto_figure(out: Path, rows: list[dict], values: dict, backend: str, order: list[str],
+                  fmt_: str) -> str:
+    """NRMSE (window mean) against efficiency per group: each run faint, the means with +-1 std."""
+    groups = [g for g, b in blocks(rows, order) if b == backend]
+    fig, axes = style.figure(len(groups), width=4.0, height=3.6)
+    for ax, g in zip(axes[0], groups):
+        for i, m in enumerate(ranking(rows, g, backend)):
+            n, e = values[(g, backend, m, "nrmse")], values[(g, backend, m, "efficiency")]
+            pairs = list(n)
+            color = f"C{i}"
+            ax.scatter([e[k] for k in pairs], [n[k] for k in pairs], s=6, alpha=0.25,
+                       color=color, lw=0)
+            row = {r["metric"]: r for r in rows
+                   if (r["group"], r["backend"], r["method"]) == (g, backend, m)}
+            ax.errorbar(row["efficiency"]["mean"], row["nrmse"]["mean"],
+                        xerr=row["efficiency"]["std"], yerr=row["nrmse"]["std"], fmt="o",
+                        color=color, capsize=3, label=m)
+        ax.set(title=f"{g} ({len(pairs)} runs per method)", xlabel=METRICS["efficiency"][0],
+               ylabel=METRICS["nrmse"][0] + " [-]", yscale="log")
+        style.plain_log(ax.yaxis)
+    style.legend(axes[0, -1])
+    fig.suptitle(f"{backend}: lower left is worse sampling, lower right the goal "
+                 "(a good model from samples where phi is high)")
+    return style.save(fig, out, f"pareto_{backend}", fmt_)
+
+
+def nrmse_figure(out: Path, done: dict[Run, Result], rows: list[dict], backend: str,
+                 order: list[str], fmt_: str) -> str:
+    groups = [g for g, b in blocks(rows, order) if b == backend]
+    fig, axes = style.figure(len(groups), width=4.0, height=3.4)
+    for ax, g in zip(axes[0], groups):
+        for i, m in enumerate(ranking(rows, g, backend)):
+            rs = [r for run, r in sorted(done.items(), key=lambda kv: kv[0].name)
+                  if (group(run.scenario), run.backend, run.method) == (g, backend, m)]
+            style.band(ax, rs[0].t_s, [r.metrics["nrmse"] for r in rs], m, color=f"C{i}",
+                       counted=False)
+        style.metric_axes(ax, "nrmse")
+        ax.set_title(f"{g}: mean ± std of {len(rs)} runs per method")
+    style.legend(axes[0, -1])
+    return style.save(fig, out, f"nrmse_{backend}", fmt_)
+
+
+def figures(out: Path, plan: Plan, done, rows, values, fmt_: str = "png") -> list[str]:
+    order = group_order(plan)
+    names = []
+    for b in plan.backends:
+        if any(r["backend"] == b for r in rows):
+            names.append(pareto_figure(out, rows, values, b, order, fmt_))
+            names.append(nrmse_figure(out, done, rows, b, order, fmt_))
+    return names
+
+
+def group_order(plan: Plan) -> list[str]:
+    return list(dict.fromkeys(group(n) for n in plan.base))
+
+
+def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
+               fig_names: list[str], img_prefix: str, wall: float, reused: int) -> str:
+    v = versions()
+    order = group_order(plan)
+    n_runs = len(plan.runs())
+    took = f"in {wall / 60:.1f} min" + (f" ({reused} of {n_runs} runs kept from an earlier, "
+                                       "identical invocation with --resume)" if reused else "")
+    fields = sum(group(n) == "random" for n in plan.base)
+    lo, hi = WINDOW
+    lines = ["# Methods: which one should a team run?", "",
+             f"Made by `{cmd}` on {time.strftime('%Y-%m-%d')} {took} (mtg_mujoco "
+             f"{v['mtg_mujoco']}, MuJoCo {v['mujoco']}, numpy {v['numpy']}, Python "
+             f"{v['python']}): {n_runs} runs.", "",
+             f"Methods {', '.join(next(iter(plan.base.values())).methods)} on "
+             f"{', '.join(g for g in order if g != 'random')}"
+             + (f" and {fields} random fields (`scenarios/random.yaml`, field seeds 0.."
+                f"{fields - 1}, ranked together)" if fields else "")
+             + f"; seeds 0..{plan.seeds - 1}; backends {', '.join(plan.backends)}. Window means "
+             f"are over [{lo:g} T, {hi:g} T]; a paired win is a (field, seed) on which the method "
+             "is strictly better than every other.", "", "## Verdicts", ""]
+    lines += [f"- {s}" for s in verdicts(rows, order)]
+    goal = [s for b in plan.backends for s in gaps_goal(values, b)]
+    if goal:
+        lines += ["", "## The goal for `gaps`", ""] + [f"- {s}" for s in goal]
+    lines += ["", "## Figures", ""] + [f"![{n}]({img_prefix}{n})" for n in fig_names]
+    lines += ["", "## Ranking", "", table]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,68 @@
+"""The methods benchmark: the ranking's arithmetic, the Pareto set, and a small run end to end."""
+
+import csv
+import math
+
+import pytest
+
+from mtg_mujoco.cli import experiments_main
+from mtg_mujoco.registry import METHODS
+from mtg_mujoco.studies import benchmark as bm
+
+
+def test_random_fields_rank_as_one_group():
+    assert bm.group("random03") == "random" and bm.group("random") == "random"
+    assert bm.group("static") == "static" and bm.group("randomly") == "randomly"
+
+
+def test_paired_wins_count_pairs_of_field_and_seed_and_ignore_ties():
+    values = {
+        ("random", "ideal", "a", "nrmse"): {("r0", 0): 0.1, ("r0", 1): 0.3, ("r1", 0): 0.2},
+        ("random", "ideal", "b", "nrmse"): {("r0", 0): 0.2, ("r0", 1): 0.1, ("r1", 0): 0.2},
+        ("random", "ideal", "a", "t_good"): {("r0", 0): 10.0, ("r0", 1): math.inf,
+                                             ("r1", 0): math.inf},
+        ("random", "ideal", "b", "t_good"): {("r0", 0): 20.0, ("r0", 1): 30.0,
+                                             ("r1", 0): math.inf},
+    }
+    rows = {(r["method"], r["metric"]): r for r in bm.aggregate(values)}
+    assert rows[("a", "nrmse")]["wins"] == 1 and rows[("b", "nrmse")]["wins"] == 1
+    assert rows[("a", "nrmse")]["mean"] == pytest.approx(0.2)
+    a = rows[("a", "t_good")]  # never reaching GOOD is inf: the median says so, the mean skips
+    assert a["reached"] == pytest.approx(1 / 3) and a["median"] == math.inf and a["mean"] == 10
+    assert a["wins"] == 1 and rows[("b", "t_good")]["wins"] == 1
+
+
+def test_the_pareto_set_keeps_what_nothing_beats_on_both():
+    pts = {"a": (0.5, 0.3), "b": (0.1, 0.1), "c": (0.4, 0.4), "d": (0.5, 0.3)}
+    assert bm.pareto(pts) == ["a", "b", "d"]  # c is beaten by a; a and d tie
+
+
+def test_a_small_benchmark_writes_the_ranking_figures_and_report(tmp_path):
+    out, docs = tmp_path / "res", tmp_path / "docs"
+    assert experiments_main(["methods", "--seeds", "2", "--duration", "10", "--fields", "2",
+                             "--scenarios", "static", "--backends", "ideal", "--out", str(out),
+                             "--docs", str(docs)]) == 0
+    with open(out / "ranking.csv") as f:
+        rows = list(csv.DictReader(f))
+    n_methods = len(METHODS.names())
+    assert len(rows) == 2 * n_methods * len(bm.METRICS)  # (static, random) x methods x metrics
+    assert {r["n"] for r in rows if r["group"] == "random"} == {"4"}  # 2 fields x 2 seeds
+    md = (docs / "METHODS.md").read_text()
+    for part in ("## Verdicts", "## Ranking", "lowest window NRMSE", "Pareto set",
+                 "](methods/pareto_ideal.png)", "## The goal for `gaps`"):
+        assert part in md
+    for name in ("pareto_ideal.png", "nrmse_ideal.png"):
+        assert (out / name).stat().st_size > 10_000 and (docs / "methods" / name).exists()
+    assert len(list((out / "runs").rglob("*.npz"))) == 3 * n_methods * 2
+
+
+@pytest.mark.parametrize("extra, expected", [
+    (["--methods", "adaptive,bogus"], "--methods: expected distinct one of"),
+    (["--methods", "uniform,uniform"], "--methods: expected distinct"),
+    (["--fields", "-1"], "--fields: expected an integer in [0, 1000]"),
+    (["--random", "nowhere.yaml"], "nowhere.yaml: expected an existing scenario file"),
+])
+def test_bad_benchmark_options_are_one_line(tmp_path, capsys, extra, expected):
+    code = experiments_main(["methods", "--out", str(tmp_path / "x"), *extra])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and expected in err, err
