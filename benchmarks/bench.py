@@ -82,6 +82,23 @@ def video(s, frames: int, repeat: int) -> tuple[float, float]:
     return n / pipeline, frames / best(bare, repeat)
 
 
+def teams(s) -> None:
+    """Cost per control tick against N, MuJoCo robots, with and without the safety filter
+    (one run each of the full T: the filter's cost depends on how the team crowds)."""
+    wall = {}
+    for N in (4, 16, 64):
+        for kind in ("none", "cbf"):
+            r = simulate(replace(s, **{"team.n_robots": N, "safety.kind": kind,
+                                       "dynamics.backend": "mujoco"}), s.methods[0])
+            wall[N, kind] = r.wall_time
+            extra = (f"   filter {1e3 * r.tracking['qp_time_mean']:.2f} ms / tick, closest "
+                     f"{r.tracking['min_distance']:.3f} m, contact {r.tracking['contact']:.3f}"
+                     if kind == "cbf" else f"   contact {r.tracking['contact']:.3f}")
+            print(f"  N = {N:2d} {kind:4s} {r.wall_time:6.2f} s wall   "
+                  f"{1e3 * r.wall_time / s.n_ticks:6.2f} ms / control tick{extra}")
+    print(f"N=64 cbf / N=4: {wall[64, 'cbf'] / wall[4, 'none']:.1f}")
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("scenario", nargs="?", default="moving")
@@ -97,6 +114,7 @@ def main() -> None:
         for method in s.methods:
             w = best(lambda sb=sb, method=method: simulate(sb, method), args.repeat)
             print(f"  {backend:6s} {method:8s} {w:6.2f} s wall   {s.duration / w:7.1f} sim s / s")
+    teams(s)
     c, m = kernels(Problem(s), args.repeat)
     print(f"  controller (C_k + feedback law)    {c:7.1f} us / control tick")
     print(f"  model update (adapt, measure, mu_k) {m:7.1f} us / sample")

@@ -386,7 +386,36 @@ def experiments_parser() -> argparse.ArgumentParser:
                    "(default: the packaged one)")
     q.add_argument("--methods", default=None, help="comma list of methods (default: every "
                    "registered one)")
+    q.add_argument("--report", default="METHODS", type=_report_name,
+                   help="the report's name: OUT/NAME.md, and DOCS/NAME.md with its figures in "
+                   "DOCS/name/ (default METHODS)")
+    q.add_argument("--variant", action="append", default=[], metavar="NAME:KEY=VALUE[;...]",
+                   help="also run every method with these changes, labelled METHOD+NAME, e.g. "
+                   "cbf:safety.kind=cbf (repeatable)")
     return p
+
+
+def _report_name(text: str) -> str:
+    from .scenario import NAME
+
+    if not NAME[0](text) or "." in text:
+        raise argparse.ArgumentTypeError(f"expected a plain name without '.', got {text!r}")
+    return text
+
+
+def _variants(items: list[str]) -> dict[str, dict]:
+    from .scenario import NAME, parse_overrides
+
+    out: dict[str, dict] = {}
+    for item in items:
+        name, sep, rest = item.partition(":")
+        if not sep or not NAME[0](name) or "+" in name or name in out:
+            raise ScenarioError("--variant", "", "NAME:KEY=VALUE[;KEY=VALUE], NAME a new plain "
+                                "name", item)
+        out[name] = dict(parse_overrides([x for x in rest.split(";") if x.strip()]))
+        if not out[name]:
+            raise ScenarioError("--variant", "", "at least one KEY=VALUE after NAME:", item)
+    return out
 
 
 def _names(text: str, flag: str, what: str) -> list[str]:
@@ -424,7 +453,7 @@ def _plan(args):
     if not 0 <= args.fields <= 1000:
         raise ScenarioError("--fields", "", "an integer in [0, 1000]", args.fields)
     return make_plan(names, args.fields, backends, args.seeds, args.duration, tuple(methods),
-                     args.random)
+                     args.random, _variants(args.variant))
 
 
 def experiments_main(argv: list[str] | None = None) -> int:
@@ -434,7 +463,7 @@ def experiments_main(argv: list[str] | None = None) -> int:
     _on_sigterm()
     try:
         plan = _plan(args)
-        for r in {(r.scenario, r.backend): r for r in plan.runs()}.values():
+        for r in {(r.scenario, r.backend, r.variant): r for r in plan.runs()}.values():
             plan.scenario(r)  # --duration and --backends validated against each scenario
         sw = None
         if args.command == "paper" and not args.no_sensitivity:
@@ -520,17 +549,20 @@ def _methods_report(plan, done, out, args, cmd, start, reused) -> list[str]:
     table = bm.write_ranking(out, rows, order)
     names = bm.figures(out, plan, done, rows, values, args.format)
     wall = time.perf_counter() - start
-    (out / "METHODS.md").write_text(bm.methods_md(cmd, plan, rows, values, table, names, "",
-                                                  wall, reused))
+    title = {} if args.report == "METHODS" else {
+        "title": f"{args.report}: every method and variant across seeds"}
+    (out / f"{args.report}.md").write_text(bm.methods_md(cmd, plan, rows, values, table, names,
+                                                         "", wall, reused, **title))
     if args.docs is not None:
         from .outputs.style import resolution
 
-        img = args.docs / "methods"
+        folder = args.report.lower()
+        img = args.docs / folder
         img.mkdir(parents=True, exist_ok=True)
         with resolution(100):  # lighter copies for the repository
             bm.figures(img, plan, done, rows, values, args.format)
-        (args.docs / "METHODS.md").write_text(bm.methods_md(
-            cmd, plan, rows, values, table, names, "methods/", wall, reused))
+        (args.docs / f"{args.report}.md").write_text(bm.methods_md(
+            cmd, plan, rows, values, table, names, f"{folder}/", wall, reused, **title))
     return [s.replace("**", "") for s in bm.verdicts(rows, order)] + \
         [s for b in plan.backends for s in bm.gaps_goal(values, b)]
 

@@ -14,4 +14,12 @@ SAMPLE = np.array([0.84, 0.15, 0.16])  # samples, in every figure and video
 
 
 def robot_color(i: int) -> np.ndarray:
-    return COLORS[i % len(COLORS)]
+    """tab10 (without red) for the first nine robots; beyond, golden-angle hues that keep clear
+    of red, at three saturation and value levels, so that large teams stay distinguishable."""
+    if i < len(COLORS):
+        return COLORS[i]
+    import colorsys
+
+    hue = 0.06 + 0.88 * ((i * 0.6180339887) % 1.0)  # red (hue ~ 0) is the samples'
+    sat, val = ((0.85, 0.95), (0.55, 0.80), (0.95, 0.60))[i % 3]
+    return np.array(colorsys.hsv_to_rgb(hue, sat, val))

@@ -83,6 +83,8 @@ def initial_positions(s: Scenario) -> np.ndarray:
     rng = np.random.default_rng([s.seed, 0])
     gap = s.team.clearance * min(Lx, Ly)
     spacing = 2.5 * s.dynamics.radius
+    if s.safety.kind != "none":  # start where the barriers hold
+        spacing = max(spacing, 1.05 * s.safe_distance)
     x = np.empty((s.team.n_robots, 2))
     for i in range(s.team.n_robots):
         for _ in range(10_000):

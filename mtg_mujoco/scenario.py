@@ -195,6 +195,18 @@ class Voronoi:
 
 
 @dataclass(frozen=True)
+class Safety:
+    kind: Literal["none", "cbf"] = _f("none", None, "the filter between a method's commands "
+                                      "and the servos: none | cbf (control barrier functions)")
+    distance: float | None = _f(None, _opt(between(1e-3, 100, "a number of metres")),
+                                "d: the closest centre-to-centre distance allowed [m] (null: "
+                                "2 dynamics.radius + 0.1)")
+    gamma: float = _f(5.0, between(1e-3, 1e3, "a number"), "barrier rate: h_dot >= -gamma h "
+                      "[1/s], at most 1 / rates.control_dt")
+    walls: bool = _f(True, None, "the domain's walls are barriers too (centres stay in A)")
+
+
+@dataclass(frozen=True)
 class Ergodic:
     n_coeffs: int = _f(10, between(1, 100), "K: cosine wave numbers per axis")
     s_k: Literal["paper", "integral"] = _f("paper", None, "S_k = C_k - N t mu_k | - N int mu_k")
@@ -246,9 +258,16 @@ class Scenario:
     gaps: Gaps = _f(Gaps())
     lawnmower: Lawnmower = _f(Lawnmower())
     voronoi: Voronoi = _f(Voronoi())
+    safety: Safety = _f(Safety())
     ergodic: Ergodic = _f(Ergodic())
     dynamics: Dynamics = _f(Dynamics())
     video: Video = _f(Video())
+
+    @property
+    def safe_distance(self) -> float:
+        """d of the safety filter (and of the minimum-distance statistics of every run)."""
+        d = self.safety.distance
+        return 2 * self.dynamics.radius + 0.1 if d is None else d
 
     # Derived counts; validation guarantees they are exact integers.
     @property
@@ -430,6 +449,10 @@ def _check(s: Scenario, source: str) -> None:
                             + METHODS.choices(), list(s.methods))
     _check_field(s, source)
     _check_methods(s, source)
+    if s.safety.kind == "cbf" and s.safety.gamma * r.control_dt > 1 + 1e-9:
+        raise ScenarioError(source, "safety.gamma", "at most 1 / rates.control_dt = "
+                            f"{1 / r.control_dt:g} (a barrier never crosses zero between ticks)",
+                            s.safety.gamma)
     frames = s.duration * s.video.fps / s.video.speed
     if s.video.enabled and frames > MAX_FRAMES:
         raise ScenarioError(source, "video.speed", f"at most {MAX_FRAMES} frames (duration x "
@@ -644,12 +667,16 @@ def load_scenario(
     return from_dict(data, str(path))
 
 
-def replace(scenario: Scenario, **changes: Any) -> Scenario:
-    """A copy with nested changes, e.g. replace(s, **{"dynamics.backend": "ideal"}); validated."""
+def replace(scenario: Scenario, source: str = "<replace>", /, **changes: Any) -> Scenario:
+    """A copy with nested changes, e.g. replace(s, **{"dynamics.backend": "ideal"}); validated,
+    with errors naming `source` (where the changes came from)."""
     data = dataclasses.asdict(scenario)
     for key, value in changes.items():
-        _set_key(data, key, value)
-    return from_dict(data, "<replace>")
+        try:
+            _set_key(data, key, value)
+        except ScenarioError as e:
+            raise ScenarioError(source, e.key, e.expected) from None
+    return from_dict(data, source)
 
 
 # For other configuration files built the same way (sweeps): fields with checks, and the builder.

@@ -19,6 +19,7 @@ from threadpoolctl import threadpool_limits
 from .core import metrics
 from .core.ergodic import SMC
 from .core.model import EnvModel
+from .core.safety import CBF, pair_distances
 from .problem import Problem
 from .registry import METHODS
 from .robots import make_team
@@ -134,6 +135,8 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
                      sharing=s.model.sharing, integrator=s.model.integrator)
     smc = SMC(p.basis, N, s.team.u_max, s.ergodic.s_k, s.ergodic.boundary)
     team = make_team(s, record_steps)
+    safe = CBF(N, s.team.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
+               s.safety.walls) if s.safety.kind == "cbf" else None
     rec = Recorder(p, model.M)
     noise = np.random.default_rng([s.seed, 1])
     # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
@@ -165,12 +168,14 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
             rec.tick(j, x, team.velocities, None)
             break
         u = rule.command(x, mu, mu_k, smc, model.owner)
+        if safe is not None:
+            u = safe.filter(x, u)
         rec.tick(j, x, team.velocities, u)
         team.step(u)
-    return _result(p, method, rec, team)
+    return _result(p, method, rec, team, safe)
 
 
-def _result(p: Problem, method: str, rec: Recorder, team) -> Result:
+def _result(p: Problem, method: str, rec: Recorder, team, safe: CBF | None) -> Result:
     s = p.scenario
     dt = s.rates.control_dt
     result = Result(method, s, np.arange(s.n_ticks + 1) * dt, rec.positions, rec.velocities,
@@ -178,6 +183,12 @@ def _result(p: Problem, method: str, rec: Recorder, team) -> Result:
                     warnings=team.warnings())
     result.tracking = metrics.tracking(rec.positions, rec.velocities, rec.commands, dt,
                                        s.team.u_max, team.totals)
+    if s.team.n_robots > 1:  # the closest approach, at the control ticks
+        closest = pair_distances(rec.positions)
+        result.tracking["min_distance"] = float(closest.min())
+        result.tracking["below_time"] = float(np.count_nonzero(closest < s.safe_distance) * dt)
+    if safe is not None:
+        result.tracking.update(safe.stats.summary())
     if team.steps is not None:
         result.step_velocities = np.concatenate(team.steps)
     return result

@@ -99,19 +99,20 @@ def summary(s: Scenario, results: Sequence[Result], wall_time: float) -> dict:
 def run_table(summary: dict) -> str:
     """The one-screen summary of a run: final and window-mean values per method."""
     head = ("method", "nrmse(T)", "nrmse~", "nrmse_hi~", "erg_true~", "effic.(T)", "track rms",
-            "contact", "wall s")
+            "contact", "min d", "wall s")
     rows = []
     for name, m in summary["methods"].items():
         f, w, tr = m["final"], m["window_mean"], m["tracking"]
         rows.append((name, _g(f["nrmse"], ".4f"), _g(w["nrmse"], ".4f"),
                      _g(w["nrmse_hi"], ".4f"), _g(w["erg_true"], ".3g"),
                      _g(f["efficiency"], ".3f"), _g(tr["tracking_rms"], ".3f"),
-                     _g(tr["contact"], ".3f"), _g(m["wall_time_s"], ".1f")))
+                     _g(tr["contact"], ".3f"), _g(tr.get("min_distance"), ".2f"),  # none with one robot
+                     _g(m["wall_time_s"], ".1f")))
     oracle = summary["oracle_floor"]["final"]
     title = (f"scenario {summary['scenario']}  seed {summary['seed']}  target floor "
              f"{summary['target_floor']}  oracle nrmse {_g(oracle, '.4f')}")
     return text_table(head, rows, title, "~ = mean over [0.1 T, 0.9 T]; contact = fraction of "
-                      "time in robot-robot contact")
+                      "time in robot-robot contact; min d = closest centres [m]")
 
 
 def _g(v: float | None, spec: str) -> str:

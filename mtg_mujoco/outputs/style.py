@@ -94,11 +94,15 @@ def band(ax, t: np.ndarray, curves: Sequence[np.ndarray], label: str, color=None
 
 
 def plain_log(axis) -> None:
-    """Tick labels of a log axis as plain numbers (0.05, not 5 x 10^-2)."""
-    from matplotlib.ticker import FormatStrFormatter
+    """Tick labels of a log axis as plain numbers (0.05, not 5 x 10^-2); minor ticks labelled
+    only where the axis spans less than a decade (else they crowd)."""
+    from matplotlib.ticker import FormatStrFormatter, NullFormatter
 
+    ax = axis.axes
+    lo, hi = sorted(ax.get_ylim() if axis is ax.yaxis else ax.get_xlim())  # autoscaled now
     axis.set_major_formatter(FormatStrFormatter("%g"))
-    axis.set_minor_formatter(FormatStrFormatter("%g"))
+    axis.set_minor_formatter(FormatStrFormatter("%g") if lo > 0 and hi / lo < 10
+                             else NullFormatter())
 
 
 def metric_axes(ax, metric: str, log: bool = False) -> None:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.metrics import WINDOW
+from ..core.safety import pair_distances
 from ..outputs import style
 from ..outputs.files import versions, write_csv
 from ..scenario import resolve
@@ -24,26 +25,27 @@ from .experiments import Plan, Run, fmt, value_at
 SCENARIOS = ("static", "moving", "moving_fast")
 RANDOM = "random"  # the packaged scenario the random fields are drawn from
 GOOD = 0.1  # time until the model is this good: NRMSE <= GOOD
-# metric -> (label, higher is better)
+# metric -> (label, higher is better; None: a cost or a fact, not ranked by wins)
 METRICS = {
     "nrmse": ("NRMSE, window mean", False),
     "nrmse_hi": ("NRMSE where phi >= 0.1 max, window mean", False),
     "efficiency": ("share of samples at phi >= 0.5 max (at T)", True),
     "t_good": (f"time until NRMSE <= {GOOD:g} [s]", False),
-    "distance": ("distance per robot [m]", False),
+    "distance": ("distance per robot [m]", None),
     "contact": ("share of time in contact", False),
+    "min_distance": ("closest centres [m]", None),
 }
 
 
 def make_plan(scenarios: list[str], fields: int, backends: list[str], seeds: int,
               duration: float | None, methods: tuple[str, ...],
-              random_file: str = RANDOM) -> Plan:
+              random_file: str = RANDOM, variants: dict[str, dict] | None = None) -> Plan:
     sources = {resolve(n).stem: resolve(n) for n in scenarios}
     changes = {}
     for k in range(fields):
         sources[f"random{k:02d}"] = resolve(random_file)
         changes[f"random{k:02d}"] = {"field.seed": k}
-    return Plan(sources, backends, seeds, duration, methods, changes)
+    return Plan(sources, backends, seeds, duration, methods, changes, variants or {})
 
 
 def group(scenario: str) -> str:
@@ -62,6 +64,8 @@ def run_values(r: Result) -> dict[str, float]:
         "t_good": float(r.t_s[good[0]]) if len(good) else math.inf,
         "distance": r.tracking["path_length"],
         "contact": r.tracking["contact"],
+        "min_distance": r.tracking.get("min_distance",  # records made before it was kept
+                                       float(pair_distances(r.positions).min())),
     }
 
 
@@ -70,7 +74,7 @@ def collect(done: dict[Run, Result]) -> dict[tuple, dict[tuple, float]]:
     values: dict[tuple, dict[tuple, float]] = {}
     for run, r in done.items():
         for metric, v in run_values(r).items():
-            key = (group(run.scenario), run.backend, run.method, metric)
+            key = (group(run.scenario), run.backend, run.label, metric)
             values.setdefault(key, {})[(run.scenario, run.seed)] = v
     return values
 
@@ -78,6 +82,8 @@ def collect(done: dict[Run, Result]) -> dict[tuple, dict[tuple, float]]:
 def _wins(values, key, pairs) -> int:
     g, b, m, metric = key
     higher = METRICS[metric][1]
+    if higher is None:
+        return 0
     rivals = [v for (g2, b2, m2, k2), v in values.items()
               if (g2, b2, k2) == (g, b, metric) and m2 != m]
     wins = 0
@@ -118,11 +124,12 @@ def ranking(rows: list[dict], g: str, b: str) -> list[str]:
 
 
 def _cell(r: dict) -> str:
+    wins = f" ({r['wins']})" if METRICS[r["metric"]][1] is not None else ""
     if r["metric"] == "t_good":
         if r["reached"] < 0.5:
-            return f"never in {r['n'] - round(r['reached'] * r['n'])} of {r['n']} ({r['wins']})"
-        return f"{r['median']:.0f} median ({r['wins']})"
-    return f"{fmt(r['mean'])} ± {fmt(r['std'])} ({r['wins']})"
+            return f"never in {r['n'] - round(r['reached'] * r['n'])} of {r['n']}{wins}"
+        return f"{r['median']:.0f} s median{wins}"
+    return f"{fmt(r['mean'])} ± {fmt(r['std'])}{wins}"
 
 
 def write_ranking(out: Path, rows: list[dict], order: list[str]) -> str:
@@ -132,7 +139,8 @@ def write_ranking(out: Path, rows: list[dict], order: list[str]) -> str:
     for g, b in blocks(rows, order):
         cell = {(r["method"], r["metric"]): r for r in rows if (r["group"], r["backend"]) == (g, b)}
         n = cell[(ranking(rows, g, b)[0], "nrmse")]["n"]
-        lines += [f"#### {g}, {b} ({n} runs per method: mean ± std (paired wins))", "",
+        lines += [f"#### {g}, {b} ({n} runs per method: mean ± std (paired wins; distance "
+                  "and closest approach are not ranked))", "",
                   "| rank | method | " + " | ".join(v[0] for v in METRICS.values()) + " |",
                   "| --- " * (len(METRICS) + 2) + "|"]
         for i, m in enumerate(ranking(rows, g, b), 1):
@@ -197,16 +205,22 @@ def gaps_goal(values: dict, backend: str) -> list[str]:
 # --- figures -----------------------------------------------------------------------------
 
 
+def palette(rows: list[dict]) -> dict[str, str]:
+    """One colour per method (and variant) in every panel and figure."""
+    return {m: f"C{k % 10}" for k, m in enumerate(dict.fromkeys(r["method"] for r in rows))}
+
+
 def pareto_figure(out: Path, rows: list[dict], values: dict, backend: str, order: list[str],
                   fmt_: str) -> str:
     """NRMSE (window mean) against efficiency per group: each run faint, the means with +-1 std."""
     groups = [g for g, b in blocks(rows, order) if b == backend]
+    colors = palette(rows)
     fig, axes = style.figure(len(groups), width=4.0, height=3.6)
     for ax, g in zip(axes[0], groups):
-        for i, m in enumerate(ranking(rows, g, backend)):
+        for m in ranking(rows, g, backend):
             n, e = values[(g, backend, m, "nrmse")], values[(g, backend, m, "efficiency")]
             pairs = list(n)
-            color = f"C{i}"
+            color = colors[m]
             ax.scatter([e[k] for k in pairs], [n[k] for k in pairs], s=6, alpha=0.25,
                        color=color, lw=0)
             row = {r["metric"]: r for r in rows
@@ -226,12 +240,13 @@ def pareto_figure(out: Path, rows: list[dict], values: dict, backend: str, order
 def nrmse_figure(out: Path, done: dict[Run, Result], rows: list[dict], backend: str,
                  order: list[str], fmt_: str) -> str:
     groups = [g for g, b in blocks(rows, order) if b == backend]
+    colors = palette(rows)
     fig, axes = style.figure(len(groups), width=4.0, height=3.4)
     for ax, g in zip(axes[0], groups):
-        for i, m in enumerate(ranking(rows, g, backend)):
+        for m in ranking(rows, g, backend):
             rs = [r for run, r in sorted(done.items(), key=lambda kv: kv[0].name)
-                  if (group(run.scenario), run.backend, run.method) == (g, backend, m)]
-            style.band(ax, rs[0].t_s, [r.metrics["nrmse"] for r in rs], m, color=f"C{i}",
+                  if (group(run.scenario), run.backend, run.label) == (g, backend, m)]
+            style.band(ax, rs[0].t_s, [r.metrics["nrmse"] for r in rs], m, color=colors[m],
                        counted=False)
         style.metric_axes(ax, "nrmse")
         ax.set_title(f"{g}: mean ± std of {len(rs)} runs per method")
@@ -254,7 +269,8 @@ def group_order(plan: Plan) -> list[str]:
 
 
 def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
-               fig_names: list[str], img_prefix: str, wall: float, reused: int) -> str:
+               fig_names: list[str], img_prefix: str, wall: float, reused: int,
+               title: str = "Methods: which one should a team run?") -> str:
     v = versions()
     order = group_order(plan)
     n_runs = len(plan.runs())
@@ -262,11 +278,15 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
                                        "identical invocation with --resume)" if reused else "")
     fields = sum(group(n) == "random" for n in plan.base)
     lo, hi = WINDOW
-    lines = ["# Methods: which one should a team run?", "",
+    lines = [f"# {title}", "",
              f"Made by `{cmd}` on {time.strftime('%Y-%m-%d')} {took} (mtg_mujoco "
              f"{v['mtg_mujoco']}, MuJoCo {v['mujoco']}, numpy {v['numpy']}, Python "
              f"{v['python']}): {n_runs} runs.", "",
-             f"Methods {', '.join(next(iter(plan.base.values())).methods)} on "
+             f"Methods {', '.join(next(iter(plan.base.values())).methods)}"
+             + "".join(f", each also as METHOD+{v} ("
+                       + ", ".join(f"{k} = {x}" for k, x in c.items()) + ")"
+                       for v, c in plan.variants.items())
+             + " on "
              f"{', '.join(g for g in order if g != 'random')}"
              + (f" and {fields} random fields (`scenarios/random.yaml`, field seeds 0.."
                 f"{fields - 1}, ranked together)" if fields else "")

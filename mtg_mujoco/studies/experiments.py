@@ -34,10 +34,16 @@ class Run:
     backend: str
     method: str
     seed: int
+    variant: str = ""  # a named set of changes (Plan.variants), "" for none
+
+    @property
+    def label(self) -> str:
+        """The method as tables show it: 'adaptive', or 'adaptive+cbf' for a variant."""
+        return f"{self.method}+{self.variant}" if self.variant else self.method
 
     @property
     def name(self) -> str:
-        return f"{self.scenario}/{self.backend}/{self.method}/seed{self.seed:03d}"
+        return f"{self.scenario}/{self.backend}/{self.label}/seed{self.seed:03d}"
 
 
 @dataclass
@@ -52,6 +58,7 @@ class Plan:
     duration: float | None = None
     methods: tuple[str, ...] | None = None
     changes: dict[str, dict] = field(default_factory=dict)
+    variants: dict[str, dict] = field(default_factory=dict)  # name -> changes, for every method
     base: dict[str, Scenario] = field(init=False)  # the scenario of each source, read once
 
     def __post_init__(self):
@@ -67,11 +74,15 @@ class Plan:
         changes = {"dynamics.backend": run.backend, "video.enabled": False, "seed": run.seed}
         if self.duration is not None:
             changes["duration"] = self.duration
-        return replace(self.base[run.scenario], **changes)
+        changes.update(self.variants.get(run.variant, {}))
+        flags = ["--duration"] * (self.duration is not None) + \
+            [f"--variant {run.variant}"] * bool(run.variant)
+        source = f"{self.sources[run.scenario]}" + (f" with {' '.join(flags)}" if flags else "")
+        return replace(self.base[run.scenario], source, **changes)
 
     def runs(self) -> list[Run]:
-        return [Run(n, b, m, k) for n, s in self.base.items() for b in self.backends
-                for m in s.methods for k in range(self.seeds)]
+        return [Run(n, b, m, k, v) for n, s in self.base.items() for b in self.backends
+                for v in ["", *self.variants] for m in s.methods for k in range(self.seeds)]
 
 
 def execute(plan: Plan, out: Path, jobs: int | None = None, scheduler=None, progress=None,

@@ -1,0 +1,176 @@
+"""A safety filter between a method's commands and the servos: control barrier functions.
+
+Each control tick, the team's commands u_nom (N, 2) are replaced by the closest u (least squares
+over the whole team) that keeps every barrier from falling faster than -gamma h:
+
+    pairs  h_ij = |x_i - x_j|^2 - d^2:    2 (x_i - x_j)^T (u_i - u_j) >= -gamma h_ij
+    walls  h = x_a, L_a - x_a (the centre stays in A):
+           u_a >= -gamma x_a,  -u_a >= -gamma (L_a - x_a)
+    speed  |u_i| <= u_max: for a robot the barriers alone leave faster, the circumscribed
+           K-gon n_k^T u_i <= u_max, then one common scale per group s = min(1, u_max /
+           max_i |u_i|) >= cos(pi / K): a uniform scale in [0, 1] keeps every barrier
+           constraint (their right-hand sides are <= 0 where h >= 0).
+
+This is the barrier certificate of Wang, Ames and Egerstedt (2017), as the Robotarium runs it.
+The QP separates over the groups of robots that near pairs connect (pairs and walls that no
+command within u_max can make active are left out), and only a group whose commands break a
+barrier is solved. Each group's QP is small and dense, so it goes to quadprog (Goldfarb and
+Idnani's dual active-set method): exact to round-off, so the barriers hold exactly rather than to
+a tolerance, deterministic, and 4-10x faster here than OSQP's ADMM at the accuracy they need.
+With x_dot = u held over dt and gamma dt <= 1, h never turns negative at a tick:
+h(t + dt) = h + dt h_dot + dt^2 |u_i - u_j|^2 >= (1 - gamma dt) h.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+SIDES = 16  # the speed polygon: |u| <= u_max to within cos(pi / 16) = 0.981
+MARGIN = 1e-9  # added to every barrier's lower bound (units of h_dot): round-off
+
+
+@dataclass
+class FilterStats:
+    """What the filter did over a run."""
+
+    solves: int = 0  # ticks filtered
+    qps: int = 0  # QPs solved: one per group of robots whose commands break a barrier
+    failures: int = 0  # QPs without a solution (that group stopped for the tick)
+    solve_time: float = 0.0  # s, summed
+    solve_time_max: float = 0.0
+    du_sum: float = 0.0  # sum over ticks and robots of |u - u_nom|
+    robot_ticks: int = 0
+
+    def summary(self) -> dict[str, float]:
+        return {"qp_time_mean": self.solve_time / max(self.solves, 1),
+                "qp_time_max": self.solve_time_max, "qps_per_tick": self.qps / max(self.solves, 1),
+                "qp_failures": float(self.failures),
+                "filter_du": self.du_sum / max(self.robot_ticks, 1)}
+
+
+class CBF:
+    """min sum_i |u_i - u_nom_i|^2 subject to the barriers of the module's docstring."""
+
+    def __init__(self, n_robots: int, u_max: float, distance: float, gamma: float,
+                 size: tuple[float, float], walls: bool = True):
+        self.N, self.u_max, self.d, self.gamma = n_robots, u_max, distance, gamma
+        self.size = np.array(size, float)
+        self.walls = walls
+        k = np.arange(SIDES) * 2 * np.pi / SIDES
+        self.normals = np.stack([np.cos(k), np.sin(k)], axis=1)  # (K, 2)
+        # A pair can be active only if 4 u_max |x_ij| > gamma (|x_ij|^2 - d^2).
+        g, r = gamma, 4 * u_max
+        self.pair_reach = (r + math.sqrt(r * r + 4 * g * g * distance**2)) / (2 * g)
+        self.wall_reach = u_max / gamma
+        self.stats = FilterStats()
+
+    def barriers(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The barrier constraints at positions x (N, 2) that can bind, as
+        pairs (i, j, a (P, 2), low): a^T (u_i - u_j) >= low, and
+        walls (robot, axis, sign, low): sign u_robot,axis >= low."""
+        i, j = np.triu_indices(self.N, 1)
+        dx = x[i] - x[j]
+        near = np.einsum("pk,pk->p", dx, dx) < self.pair_reach**2
+        i, j, dx = i[near], j[near], dx[near]
+        low = -self.gamma * (np.einsum("pk,pk->p", dx, dx) - self.d**2) + MARGIN
+        walls = [np.empty(0, int), np.empty(0, int), np.empty(0), np.empty(0)]
+        if self.walls:
+            gap = np.concatenate([x, self.size - x], axis=1)  # (N, 4): x, y, Lx - x, Ly - y
+            r, c = np.nonzero(gap < self.wall_reach)
+            walls = [r, c % 2, np.where(c < 2, 1.0, -1.0), -self.gamma * gap[r, c] + MARGIN]
+        return i, j, 2.0 * dx, low, *walls
+
+    def filter(self, x: np.ndarray, u_nom: np.ndarray) -> np.ndarray:
+        """The safe commands (N, 2) closest to u_nom at positions x (N, 2).
+
+        The QP separates over the groups of robots that near pairs connect: only a group with a
+        barrier u_nom breaks is solved, on its own (and u_nom is kept everywhere else).
+        """
+        start = time.perf_counter()
+        speed = np.linalg.norm(u_nom, axis=1, keepdims=True)  # methods keep it; be sure
+        u_nom = u_nom * np.minimum(1.0, self.u_max / np.maximum(speed, 1e-300))
+        i, j, a, low, wr, wc, ws, wlow = self.barriers(x)
+        bad_pair = np.einsum("pk,pk->p", a, u_nom[i] - u_nom[j]) < low
+        bad_wall = ws * u_nom[wr, wc] < wlow
+        u = u_nom
+        if bad_pair.any() or bad_wall.any():
+            _, label = connected_components(
+                sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(self.N, self.N)), directed=False)
+            u = u_nom.copy()
+            for g in np.unique(np.concatenate([label[i[bad_pair]], label[wr[bad_wall]]])):
+                robots = np.nonzero(label == g)[0]
+                keep_p, keep_w = label[i] == g, label[wr] == g
+                u[robots] = self._solve(robots, u_nom[robots], i[keep_p], j[keep_p], a[keep_p],
+                                        low[keep_p], wr[keep_w], wc[keep_w], ws[keep_w],
+                                        wlow[keep_w])
+        self._count(time.perf_counter() - start, float(np.linalg.norm(u - u_nom, axis=1).sum()))
+        return u
+
+    def _solve(self, robots, u_nom, i, j, a, low, wr, wc, ws, wlow) -> np.ndarray:
+        """One group's QP, min 1/2 |u - u_nom|^2 s.t. C^T u >= b, by quadprog: first with the
+        barriers alone, then, only if that leaves a robot above u_max, with the speed polygon of
+        those robots (a relaxation's optimum that is feasible is the optimum). If it has no
+        solution the group stops (every barrier that holds now keeps holding at u = 0)."""
+        import quadprog
+
+        n = len(robots)
+        local = np.full(self.N, -1)
+        local[robots] = np.arange(n)
+        li, lj, lr = local[i], local[j], local[wr]
+        P, W = len(i), len(wr)
+        C = np.zeros((2 * n, P + W))
+        k = np.arange(P)
+        for c in range(2):
+            C[2 * li + c, k] = a[:, c]
+            C[2 * lj + c, k] = -a[:, c]
+        C[2 * lr + wc, P + np.arange(W)] = ws
+        b = np.concatenate([low, wlow])
+        fast = np.zeros(n, bool)
+        for _ in range(2):
+            self.stats.qps += 1
+            try:
+                u = quadprog.solve_qp(np.eye(2 * n), u_nom.ravel(), C, b)[0].reshape(n, 2)
+            except ValueError:  # "constraints are inconsistent"
+                self.stats.failures += 1
+                return np.zeros_like(u_nom)
+            over = np.linalg.norm(u, axis=1) > self.u_max * (1 + 1e-12)
+            if not (over & ~fast).any():
+                break
+            fast |= over
+            C, b = self._with_speed(C[:, : P + W], b[: P + W], np.nonzero(fast)[0])
+        speed = np.linalg.norm(u, axis=1).max()
+        return u * (self.u_max / speed) if speed > self.u_max else u
+
+    def _with_speed(self, C, b, fast) -> tuple[np.ndarray, np.ndarray]:
+        """Add -n_k^T u_r >= -u_max for the robots `fast` (local indices)."""
+        S = np.zeros((C.shape[0], SIDES * len(fast)))
+        for q, r in enumerate(fast):
+            S[2 * r: 2 * r + 2, SIDES * q: SIDES * (q + 1)] = -self.normals.T
+        return np.hstack([C, S]), np.concatenate([b, np.full(SIDES * len(fast), -self.u_max)])
+
+    def _count(self, elapsed: float, du: float) -> None:
+        st = self.stats
+        st.solves += 1
+        st.solve_time += elapsed
+        st.solve_time_max = max(st.solve_time_max, elapsed)
+        st.du_sum += du
+        st.robot_ticks += self.N
+
+
+def pair_distances(positions: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """The smallest centre-to-centre distance of the team at each tick: (n, N, 2) -> (n,)."""
+    N = positions.shape[1]
+    if N < 2:
+        return np.full(len(positions), np.inf)
+    i, j = np.triu_indices(N, 1)
+    out = np.empty(len(positions))
+    for s in range(0, len(positions), chunk):  # (chunk, pairs, 2) at a time: small temporaries
+        d = positions[s: s + chunk, i] - positions[s: s + chunk, j]
+        out[s: s + chunk] = np.sqrt(np.einsum("tpk,tpk->tp", d, d).min(axis=1))
+    return out

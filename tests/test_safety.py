@@ -1,0 +1,119 @@
+"""The safety filter: the QP against the closed form, head-on robots on both backends, the
+statistics every run reports, and its keys' validation."""
+
+import numpy as np
+import pytest
+
+from mtg_mujoco import simulate
+from mtg_mujoco.core.methods import Uniform
+from mtg_mujoco.core.safety import CBF, MARGIN, pair_distances
+from mtg_mujoco.registry import METHODS
+from mtg_mujoco.scenario import ScenarioError
+
+from .conftest import scenario
+
+
+def closed_form(x, u_nom, d, gamma):
+    """Two robots, one pair barrier: u* = u_nom + max(0, b - a.u_nom) a / |a|^2."""
+    dx = x[0] - x[1]
+    a = np.concatenate([2 * dx, -2 * dx])
+    b = -gamma * (dx @ dx - d * d) + MARGIN
+    u = u_nom.ravel()
+    return (u + max(0.0, b - a @ u) * a / (a @ a)).reshape(2, 2)
+
+
+@pytest.mark.parametrize("x, u_nom", [
+    ([[9.0, 10.0], [10.0, 10.05]], [[1.0, 0.0], [-1.0, 0.0]]),   # head-on, slightly offset
+    ([[5.0, 5.0], [5.5, 5.8]], [[0.3, 0.6], [-0.2, -0.1]]),       # converging, slow
+    ([[5.0, 5.0], [8.0, 5.0]], [[-0.5, 0.5], [0.5, 0.0]]),        # diverging: nothing to do
+])
+def test_the_qp_equals_the_closed_form_two_robot_solution(x, u_nom):
+    x, u_nom = np.array(x), np.array(u_nom)
+    f = CBF(2, 1.0, 0.6, 5.0, (20.0, 20.0))
+    np.testing.assert_allclose(f.filter(x, u_nom), closed_form(x, u_nom, 0.6, 5.0), atol=1e-6)
+
+
+def test_walls_and_the_speed_limit_hold():
+    f = CBF(3, 1.0, 0.6, 5.0, (20.0, 20.0))
+    x = np.array([[0.05, 10.0], [19.95, 19.99], [10.0, 10.0]])
+    u = f.filter(x, np.array([[-1.0, 0.0], [0.7, 0.7], [2.0, 0.0]]))
+    assert u[0, 0] >= -5.0 * 0.05 - 1e-9 and u[1, 0] <= 5.0 * 0.05 + 1e-9
+    assert u[1, 1] <= 5.0 * 0.01 + 1e-9
+    assert np.linalg.norm(u, axis=1).max() <= 1.0 + 1e-12
+
+
+class HeadOn(Uniform):
+    """Robot i drives at u_max toward where robot 1 - i started: a head-on collision course."""
+
+    def __init__(self, s, grid, rbf):
+        super().__init__(s, grid, rbf)
+        self.u_max, self.goal = s.team.u_max, None
+
+    def command(self, x, mu, mu_k, smc, owner):
+        if self.goal is None:
+            self.goal = x[::-1].copy()
+        gap = self.goal - x
+        n = np.linalg.norm(gap, axis=1, keepdims=True)
+        return self.u_max * gap / np.maximum(n, 1e-9) * (n > 0.05)
+
+
+@pytest.fixture
+def head_on():
+    METHODS.register("head_on", HeadOn)
+    yield
+    METHODS._entries.pop("head_on")
+
+
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+def test_robots_driven_head_on_keep_their_distance(head_on, backend):
+    changes = {"duration": 20.0, "team.n_robots": 2, "methods": ["head_on"],
+               "team.initial_positions": [[4.0, 10.0], [16.0, 10.02]],
+               "dynamics.backend": backend}
+    free = simulate(scenario("static", **changes), "head_on")
+    safe = simulate(scenario("static", **changes, **{"safety.kind": "cbf"}), "head_on")
+    d = safe.scenario.safe_distance
+    if backend == "ideal":
+        assert free.tracking["min_distance"] < 0.1  # they would pass through each other
+        assert safe.tracking["min_distance"] >= d and safe.tracking["below_time"] == 0
+    else:
+        assert free.tracking["contact"] > 0
+        assert safe.tracking["contact"] == 0 and safe.tracking["min_distance"] > 0.95 * d
+    # and they still get past each other (CBFs slow a symmetric crossing down a great deal)
+    assert safe.positions[-1, 0, 0] > safe.positions[-1, 1, 0] + d
+    assert safe.tracking["filter_du"] > 0 and safe.tracking["qp_failures"] == 0
+
+
+def test_every_run_reports_its_closest_approach():
+    r = simulate(scenario("static", **{"duration": 10.0, "dynamics.backend": "ideal"}),
+                 "adaptive")
+    assert r.tracking["min_distance"] == pytest.approx(pair_distances(r.positions).min())
+    assert "qp_time_mean" not in r.tracking  # no filter, no filter statistics
+
+
+@pytest.mark.parametrize("key, value, expected", [
+    ("safety.kind", "qp", "one of 'none', 'cbf'"),
+    ("safety.gamma", 20.0, "at most 1 / rates.control_dt"),
+    ("safety.gamma", 0.0, "a number in"),
+    ("safety.distance", -1.0, "a number of metres"),
+])
+def test_bad_safety_keys_are_one_line(key, value, expected):
+    with pytest.raises(ScenarioError, match=f"{key}: expected {expected}"):
+        scenario("static", **{"safety.kind": "cbf", key: value})
+
+
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+def test_a_team_of_64_starts_apart_and_the_filter_keeps_it_apart(backend):
+    from mtg_mujoco.colors import robot_color
+    from mtg_mujoco.problem import Problem
+
+    s = scenario("moving", **{"duration": 10.0, "team.n_robots": 64, "safety.kind": "cbf",
+                              "dynamics.backend": backend})
+    x0 = Problem(s).initial_positions()
+    assert pair_distances(x0[None])[0] >= 1.05 * s.safe_distance
+    r = simulate(s, "adaptive")
+    assert r.positions.shape == (101, 64, 2) and r.warnings == []
+    assert r.tracking["contact"] == 0 and r.tracking["qp_failures"] == 0
+    if backend == "ideal":
+        assert r.tracking["min_distance"] >= s.safe_distance
+    colors = {tuple(np.round(robot_color(i), 3)) for i in range(64)}
+    assert len(colors) == 64
