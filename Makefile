@@ -22,7 +22,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	MUJOCO_GL=egl $(BIN)/python -m pytest -q
+	MUJOCO_GL=egl $(BIN)/python -m pytest -q -n 2
 
 bench: $(STAMP)
 	MUJOCO_GL=egl $(BIN)/python benchmarks/bench.py
