@@ -552,7 +552,7 @@ def _methods_report(plan, done, out, args, cmd, start, reused) -> list[str]:
     title = {} if args.report == "METHODS" else {
         "title": f"{args.report}: every method and variant across seeds"}
     (out / f"{args.report}.md").write_text(bm.methods_md(cmd, plan, rows, values, table, names,
-                                                         "", wall, reused, **title))
+                                                         "", wall, reused, done, **title))
     if args.docs is not None:
         from .outputs.style import resolution
 
@@ -562,7 +562,7 @@ def _methods_report(plan, done, out, args, cmd, start, reused) -> list[str]:
         with resolution(100):  # lighter copies for the repository
             bm.figures(img, plan, done, rows, values, args.format)
         (args.docs / f"{args.report}.md").write_text(bm.methods_md(
-            cmd, plan, rows, values, table, names, f"{folder}/", wall, reused, **title))
+            cmd, plan, rows, values, table, names, f"{folder}/", wall, reused, done, **title))
     return [s.replace("**", "") for s in bm.verdicts(rows, order)] + \
         [s for b in plan.backends for s in bm.gaps_goal(values, b)]
 

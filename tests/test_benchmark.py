@@ -66,3 +66,18 @@ def test_bad_benchmark_options_are_one_line(tmp_path, capsys, extra, expected):
     code = experiments_main(["methods", "--out", str(tmp_path / "x"), *extra])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and expected in err, err
+
+
+def test_a_safety_variant_is_reported_against_its_unfiltered_twin(tmp_path):
+    out = tmp_path / "res"
+    assert experiments_main(["methods", "--seeds", "1", "--duration", "10", "--fields", "0",
+                             "--scenarios", "static", "--backends", "ideal", "--methods",
+                             "adaptive", "--variant", "n6:team.n_robots=6", "--variant",
+                             "n6cbf:team.n_robots=6;safety.kind=cbf", "--report", "SAFETY",
+                             "--out", str(out)]) == 0
+    md = (out / "SAFETY.md").read_text()
+    assert md.startswith("# SAFETY: every method and variant across seeds")
+    assert "| static | ideal | adaptive+n6cbf vs adaptive+n6 |" in md
+    with open(out / "ranking.csv") as f:
+        methods = {r["method"] for r in csv.DictReader(f)}
+    assert methods == {"adaptive", "adaptive+n6", "adaptive+n6cbf"}

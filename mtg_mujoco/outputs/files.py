@@ -106,7 +106,7 @@ def run_table(summary: dict) -> str:
         rows.append((name, _g(f["nrmse"], ".4f"), _g(w["nrmse"], ".4f"),
                      _g(w["nrmse_hi"], ".4f"), _g(w["erg_true"], ".3g"),
                      _g(f["efficiency"], ".3f"), _g(tr["tracking_rms"], ".3f"),
-                     _g(tr["contact"], ".3f"), _g(tr.get("min_distance"), ".2f"),  # none with one robot
+                     _g(tr["contact"], ".3f"), _g(tr.get("min_distance"), ".2f"),
                      _g(m["wall_time_s"], ".1f")))
     oracle = summary["oracle_floor"]["final"]
     title = (f"scenario {summary['scenario']}  seed {summary['seed']}  target floor "

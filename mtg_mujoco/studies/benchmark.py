@@ -31,6 +31,7 @@ METRICS = {
     "nrmse_hi": ("NRMSE where phi >= 0.1 max, window mean", False),
     "efficiency": ("share of samples at phi >= 0.5 max (at T)", True),
     "t_good": (f"time until NRMSE <= {GOOD:g} [s]", False),
+    "erg_true": ("ergodic metric vs phi, window mean", False),
     "distance": ("distance per robot [m]", None),
     "contact": ("share of time in contact", False),
     "min_distance": ("closest centres [m]", None),
@@ -61,6 +62,7 @@ def run_values(r: Result) -> dict[str, float]:
         "nrmse": value_at(r.t_s, r.metrics["nrmse"], "window", T),
         "nrmse_hi": value_at(r.t_s, r.metrics["nrmse_hi"], "window", T),
         "efficiency": float(r.metrics["efficiency"][-1]),
+        "erg_true": value_at(r.t_s, r.metrics["erg_true"], "window", T),
         "t_good": float(r.t_s[good[0]]) if len(good) else math.inf,
         "distance": r.tracking["path_length"],
         "contact": r.tracking["contact"],
@@ -270,7 +272,8 @@ def group_order(plan: Plan) -> list[str]:
 
 def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
                fig_names: list[str], img_prefix: str, wall: float, reused: int,
-               title: str = "Methods: which one should a team run?") -> str:
+               done: dict[Run, Result], title: str = "Methods: which one should a team run?"
+               ) -> str:
     v = versions()
     order = group_order(plan)
     n_runs = len(plan.runs())
@@ -297,6 +300,66 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
     goal = [s for b in plan.backends for s in gaps_goal(values, b)]
     if goal:
         lines += ["", "## The goal for `gaps`", ""] + [f"- {s}" for s in goal]
+    lines += filtered_md(plan, values, done)
     lines += ["", "## Figures", ""] + [f"![{n}]({img_prefix}{n})" for n in fig_names]
     lines += ["", "## Ranking", "", table]
     return "\n".join(lines) + "\n"
+
+
+def filtered(plan: Plan, values: dict, done: dict[Run, Result]) -> list[dict]:
+    """Each variant that turns the safety filter on against the same runs without it (the base,
+    or the variant with the same other changes): closest approach, contact, and the ratio of
+    the coverage metrics' means (filtered / unfiltered)."""
+    rows = []
+    d = {run.label: r.scenario.safe_distance for run, r in done.items()}
+    for v, changes in plan.variants.items():
+        if changes.get("safety.kind") != "cbf":
+            continue
+        rest = {k: x for k, x in changes.items() if k != "safety.kind"}
+        ref = "" if not rest else next((w for w, c in plan.variants.items() if c == rest), None)
+        if ref is None:  # no unfiltered twin to compare with
+            continue
+        for g, b, label, metric in values:
+            method, _, var = label.partition("+")
+            if var != v or metric != "nrmse":
+                continue
+            ref_label = f"{method}+{ref}" if ref else method
+            closest = values[(g, b, label, "min_distance")].values()
+            rows.append({"group": g, "backend": b, "method": label, "reference": ref_label,
+                         "d": d[label], "closest": min(closest), "contact_max": max(
+                             values[(g, b, label, "contact")].values()),
+                         **{f"{k}_ratio": _finite_mean(values[(g, b, label, k)])
+                            / _finite_mean(values[(g, b, ref_label, k)])
+                            for k in ("nrmse", "efficiency", "erg_true")}})
+    return rows
+
+
+def _finite_mean(pairs: dict) -> float:
+    x = np.array(list(pairs.values()), float)
+    return float(np.mean(x[np.isfinite(x)])) if np.isfinite(x).any() else math.nan
+
+
+def filtered_md(plan: Plan, values: dict, done) -> list[str]:
+    rows = filtered(plan, values, done)
+    if not rows:
+        return []
+    ok = [r for r in rows if r["closest"] >= r["d"] - 1e-9 or r["backend"] != "ideal"]
+    out = ["", "## The safety filter", "",
+           "Filtered runs against the same runs without the filter: the closest approach of any "
+           "two centres over every run (d the filter's distance), the largest share of time in "
+           "contact, and the ratios of the means (filtered / unfiltered). Goal: never closer than "
+           "d on the ideal backend, no contact on MuJoCo, NRMSE and ergodic metric at most 1.1x "
+           "and efficiency at least 0.9x.", "",
+           "| group | backend | method | closest / d | contact | NRMSE ratio | efficiency ratio "
+           "| ergodic metric ratio | goal |", "| --- " * 9 + "|"]
+    for r in rows:
+        met = (r["closest"] >= r["d"] - 1e-9 if r["backend"] == "ideal" else
+               r["contact_max"] == 0) and r["nrmse_ratio"] <= 1.1 and \
+            r["erg_true_ratio"] <= 1.1 and r["efficiency_ratio"] >= 0.9
+        out.append(f"| {r['group']} | {r['backend']} | {r['method']} vs {r['reference']} | "
+                   f"{r['closest']:.3f} / {r['d']:.2f} m | {r['contact_max']:.3f} | "
+                   f"{r['nrmse_ratio']:.3f} | {r['efficiency_ratio']:.3f} | "
+                   f"{r['erg_true_ratio']:.3f} | {'met' if met else 'not met'} |")
+    out += ["", f"{len(ok)} of {len(rows)} rows keep the distance (ideal) or avoid all contact "
+            "(MuJoCo)." if len(ok) < len(rows) else ""]
+    return out
