@@ -100,6 +100,19 @@ class Domain:
 
 
 @dataclass(frozen=True)
+class Comm:
+    kind: Literal["all", "none", "disk"] | None = _f(
+        None, None, "who hears whom: all | none | disk (null: model.sharing decides, pooled = "
+        "all, per_robot = none, without the message model)")
+    radius: float = _f(5.0, between(0, 1e5, "a number of metres"), "disk: range [m]")
+    period: float | None = _f(None, _opt(POSITIVE), "seconds between messages, a whole number "
+                              "of sample periods (null: every sample)")
+    delay: float = _f(0.0, between(0, 1e3, "a number of seconds"), "message latency [s], a "
+                      "whole number of sample periods")
+    drop: float = _f(0.0, UNIT_CLOSED_OPEN, "probability that a message is lost (seeded)")
+
+
+@dataclass(frozen=True)
 class Team:
     n_robots: int = _f(4, between(1, 256), "N")
     u_max: float = _f(1.0, between(1e-3, 100, "a number"), "speed limit |u_i| in m/s")
@@ -110,6 +123,7 @@ class Team:
         0.03, (lambda v: 0 <= v < 0.25, "a number in [0, 0.25)"),
         "random starts keep this fraction of L away from the symmetry lines",
     )
+    comm: Comm = _f(Comm())
 
 
 @dataclass(frozen=True)
@@ -268,6 +282,19 @@ class Scenario:
         """d of the safety filter (and of the minimum-distance statistics of every run)."""
         d = self.safety.distance
         return 2 * self.dynamics.radius + 0.1 if d is None else d
+
+    @property
+    def pooled(self) -> bool:
+        """Does every robot hold every sample the moment it is taken (one model for the team)?
+        model.sharing pooled, team.comm.kind all, or a disk over all of A without delay, drop
+        or a period longer than the samples'."""
+        c = self.team.comm
+        if c.kind is None:
+            return self.model.sharing == "pooled" or self.team.n_robots == 1
+        Lx, Ly = self.domain.size
+        return c.kind == "all" or self.team.n_robots == 1 or (
+            c.kind == "disk" and c.radius**2 >= Lx**2 + Ly**2 and c.delay == 0 and
+            c.drop == 0 and (c.period is None or round(c.period * self.rates.sample_rate) == 1))
 
     # Derived counts; validation guarantees they are exact integers.
     @property
@@ -449,6 +476,7 @@ def _check(s: Scenario, source: str) -> None:
                             + METHODS.choices(), list(s.methods))
     _check_field(s, source)
     _check_methods(s, source)
+    _check_comm(s, source)
     if s.safety.kind == "cbf" and s.safety.gamma * r.control_dt > 1 + 1e-9:
         raise ScenarioError(source, "safety.gamma", "at most 1 / rates.control_dt = "
                             f"{1 / r.control_dt:g} (a barrier never crosses zero between ticks)",
@@ -570,6 +598,19 @@ def _check_field(s: Scenario, source: str) -> None:
     except FieldError as e:
         raise ScenarioError(source, f"field.{e.key}", e.expected,
                             dataclasses.MISSING if e.got is None else e.got) from None
+
+
+def _check_comm(s: Scenario, source: str) -> None:
+    c, dts = s.team.comm, 1.0 / s.rates.sample_rate
+    if c.kind is not None and s.model.sharing != "pooled":
+        raise ScenarioError(source, "model.sharing", "pooled (the default) with team.comm.kind "
+                            "set: team.comm.kind none is each robot alone", s.model.sharing)
+    if c.period is not None and not _is_multiple(c.period, dts):
+        raise ScenarioError(source, "team.comm.period", f"a whole number of sample periods "
+                            f"({dts:g} s)", c.period)
+    if c.delay > 0 and not _is_multiple(c.delay, dts):
+        raise ScenarioError(source, "team.comm.delay", f"0 or a whole number of sample periods "
+                            f"({dts:g} s)", c.delay)
 
 
 MAX_LANES = 10_000  # lawnmower lanes over A

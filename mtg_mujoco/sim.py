@@ -17,6 +17,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .core import metrics
+from .core.comm import Network
 from .core.ergodic import SMC
 from .core.model import EnvModel
 from .core.safety import CBF, pair_distances
@@ -131,13 +132,12 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
     s = p.scenario
     N, dt, dts = s.team.n_robots, s.rates.control_dt, 1.0 / s.rates.sample_rate
     rule = p.method(method)
-    model = EnvModel(p.rbf, N, alpha=s.model.alpha, tau_forget=s.model.tau_forget, dts=dts,
-                     sharing=s.model.sharing, integrator=s.model.integrator)
+    model = make_model(p)
     smc = SMC(p.basis, N, s.team.u_max, s.ergodic.s_k, s.ergodic.boundary)
     team = make_team(s, record_steps)
     safe = CBF(N, s.team.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
                s.safety.walls) if s.safety.kind == "cbf" else None
-    rec = Recorder(p, model.M)
+    rec = Recorder(p, model.M_max)
     noise = np.random.default_rng([s.seed, 1])
     # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
     mu = rule.density(model.phi_hat())
@@ -172,7 +172,24 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
             u = safe.filter(x, u)
         rec.tick(j, x, team.velocities, u)
         team.step(u)
-    return _result(p, method, rec, team, safe)
+    result = _result(p, method, rec, team, safe)
+    if isinstance(model, Network):
+        result.tracking.update(comm_messages=float(model.messages), comm_lost=float(model.lost))
+    return result
+
+
+def make_model(p: Problem) -> EnvModel | Network:
+    """The team's environment model: pooled or per robot, or each robot's own over a network."""
+    s = p.scenario
+    N, dts, c = s.team.n_robots, 1.0 / s.rates.sample_rate, s.team.comm
+    common = dict(alpha=s.model.alpha, tau_forget=s.model.tau_forget, dts=dts,
+                  integrator=s.model.integrator)
+    if c.kind is None:
+        return EnvModel(p.rbf, N, sharing=s.model.sharing, **common)
+    period = 1 if c.period is None else round(c.period / dts)
+    return Network(p.rbf, N, kind=c.kind, radius=c.radius, period=period,
+                   delay=round(c.delay / dts), drop=c.drop, seed=s.seed, complete=s.pooled,
+                   **common)
 
 
 def _result(p: Problem, method: str, rec: Recorder, team, safe: CBF | None) -> Result:

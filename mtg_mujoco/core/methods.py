@@ -88,7 +88,9 @@ class Gaps(Ergodic):
         tau = s.model.tau_forget if s.gaps.tau is None else s.gaps.tau
         self.dts = 1.0 / s.rates.sample_rate
         self.rho = 1.0 if math.isinf(tau) else math.exp(-self.dts / tau)
-        M = 1 if s.model.sharing == "pooled" else s.team.n_robots
+        # Whose samples inform whose uncertainty: the team's when the model is pooled, else
+        # each robot's own (over a disk graph that is conservative: heard samples not counted).
+        M = 1 if s.pooled else s.team.n_robots
         self.info = np.zeros((M, rbf.m, rbf.m))
         # Per-axis feature products on the grid, (G, n_b * n_b): u factors into two products.
         gx, gy = rbf.axis_x(grid.xs), rbf.axis_y(grid.ys)

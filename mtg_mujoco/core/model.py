@@ -55,6 +55,7 @@ class EnvModel:
                  dts: float, sharing: str = "pooled", integrator: str = "exact"):
         self.rbf, self.alpha, self.dts = rbf, alpha, dts
         self.M = 1 if sharing == "pooled" else n_robots
+        self.M_max = self.M  # the number of models a run record keeps
         self.owner = np.zeros(n_robots, int) if self.M == 1 else np.arange(n_robots)
         self.rho = 1.0 if math.isinf(tau_forget) else math.exp(-dts / tau_forget)
         self._step = exact_step if integrator == "exact" else backward_euler_step

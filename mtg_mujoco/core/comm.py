@@ -1,0 +1,128 @@
+"""Limited communication: each robot's own model, from the samples it has heard of.
+
+Every robot i keeps its own Gamma_i, lambda_i and a_hat_i (section 3 of docs/method.md) and a
+record known[i, r] of the last sample of robot r it holds. At every sample instant it measures
+(known[i, i] = k), and at every comm period each robot j sends its record to every robot within
+`radius` (each message lost with probability `drop`, seeded); a message arrives `delay` later and
+raises the receiver's record to the sender's (so samples travel further hop by hop). A robot
+folds in each sample it newly holds with the weight its age has earned, rho^(k - q):
+
+    Gamma_i <- rho Gamma_i + dts sum_new rho^(k - q) K(x_rq) K(x_rq)^T,   lambda_i likewise,
+
+in the order (q, r), so that a robot that hears everyone at once computes exactly the pooled
+model's sums. `kind: all` is every robot hearing every other at every sample instant, `none`
+no messages at all (today's `pooled` and `per_robot` as special cases of the same arithmetic).
+While all robots hold the same state, the team is stored as one model (M = 1), so that the
+controller takes the same path as the pooled model; otherwise as N (M = N, robot i owns model i).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .basis import RBFBasis
+from .model import backward_euler_step, exact_step
+
+
+class Network:
+    """The environment models of a team that talks over a disk graph (an EnvModel's interface:
+    measure, adapt, phi_hat, a_hat (M, m), owner (N,), M)."""
+
+    def __init__(self, rbf: RBFBasis, n_robots: int, *, alpha: float, tau_forget: float,
+                 dts: float, integrator: str, kind: str, radius: float, period: int,
+                 delay: int, drop: float, seed: int, complete: bool):
+        self.rbf, self.alpha, self.dts, self.N = rbf, alpha, dts, n_robots
+        self.kind, self.radius, self.drop = kind, radius, drop
+        self.period, self.delay = period, delay  # in sample periods
+        self.rho = 1.0 if math.isinf(tau_forget) else math.exp(-dts / tau_forget)
+        self._step = exact_step if integrator == "exact" else backward_euler_step
+        m, N = rbf.m, n_robots
+        self.Gamma = np.zeros((N, m, m))
+        self.lam = np.zeros((N, m))
+        self._a = np.zeros((N, m))
+        self.known = np.full((N, N), -1)
+        self.k = -1
+        self._K: list[np.ndarray] = []  # features (N, m) and values (N,) of each sample instant
+        self._phi: list[np.ndarray] = []
+        self._queue: list[tuple[int, int, np.ndarray]] = []  # (arrival k, receiver, record)
+        self.rng = np.random.default_rng([seed, 5])
+        self.M_max = N
+        self._shared = complete  # one model for the team until the robots differ
+        self.messages = self.lost = 0
+
+    @property
+    def M(self) -> int:
+        return 1 if self._shared else self.N
+
+    @property
+    def owner(self) -> np.ndarray:
+        return np.zeros(self.N, int) if self._shared else np.arange(self.N)
+
+    @property
+    def a_hat(self) -> np.ndarray:
+        return self._a[:1] if self._shared else self._a
+
+    def _send(self, x: np.ndarray, record: np.ndarray) -> None:
+        """Messages of this instant: record[j] from each j to each i in range."""
+        if self.kind == "none":
+            return
+        if self.kind == "all":
+            links = ~np.eye(self.N, dtype=bool)
+        else:
+            d2 = ((x[:, None] - x[None]) ** 2).sum(-1)
+            links = (d2 <= self.radius**2) & ~np.eye(self.N, dtype=bool)  # [i receives from j]
+        i, j = np.nonzero(links)
+        if self.drop > 0:
+            kept = self.rng.random(len(i)) >= self.drop
+            self.lost += int(np.count_nonzero(~kept))
+            i, j = i[kept], j[kept]
+        self.messages += len(i)
+        self._queue += [(self.k + self.delay, a, record[b].copy()) for a, b in zip(i, j)]
+
+    def measure(self, x: np.ndarray, phi: np.ndarray) -> None:
+        """Sample instant k: own samples, messages sent and delivered, models updated."""
+        self.k += 1
+        k = self.k
+        self._K.append(self.rbf.features(x))
+        self._phi.append(np.asarray(phi, float))
+        new = self.known.copy()
+        new[np.arange(self.N), np.arange(self.N)] = k
+        if k % self.period == 0:
+            self._send(x, new)
+        due = [q for q in self._queue if q[0] <= k]
+        self._queue = [q for q in self._queue if q[0] > k]
+        for _, i, record in due:
+            np.maximum(new[i], record, out=new[i])
+        self.Gamma *= self.rho
+        self.lam *= self.rho
+        for i in range(self.N):
+            self._fold(i, self.known[i], new[i])
+        self.known = new
+        self._shared = bool(np.all(self.Gamma == self.Gamma[:1]) and
+                            np.all(self.lam == self.lam[:1]) and np.all(self._a == self._a[:1]))
+
+    def _fold(self, i: int, old: np.ndarray, new: np.ndarray) -> None:
+        """Add to robot i's sums the samples (r, q), old[r] < q <= new[r], in (q, r) order."""
+        if not np.any(new > old):
+            return
+        pairs = [(q, r) for q in range(int(old.min()) + 1, int(new.max()) + 1)
+                 for r in range(self.N) if old[r] < q <= new[r]]
+        q = np.array([p[0] for p in pairs])
+        K = np.stack([self._K[a][b] for a, b in pairs])
+        phi = np.array([self._phi[a][b] for a, b in pairs])
+        w = self.rho ** (self.k - q) if np.any(q < self.k) else None
+        Kw = K if w is None else K * w[:, None]
+        self.Gamma[i] += (self.dts * Kw.T) @ K
+        self.lam[i] += (self.dts * Kw.T) @ phi
+
+    def adapt(self, duration: float) -> None:
+        if self._shared:
+            a = self._step(self._a[:1], self.Gamma[:1], self.lam[:1], self.alpha, duration)
+            self._a[:] = a
+        else:
+            self._a = self._step(self._a, self.Gamma, self.lam, self.alpha, duration)
+
+    def phi_hat(self) -> np.ndarray:
+        return self.rbf.evaluate(self.a_hat)

@@ -1,0 +1,80 @@
+"""Limited communication: the network model against today's pooled and per-robot models, the
+weights of late samples, seeded drops and delays, and the keys' validation."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mtg_mujoco import simulate
+from mtg_mujoco.core.basis import Grid, RBFBasis
+from mtg_mujoco.core.comm import Network
+from mtg_mujoco.scenario import ScenarioError
+
+from .conftest import scenario
+
+BASE = {"duration": 40.0, "dynamics.backend": "ideal"}
+
+
+def same(a, b):
+    return np.array_equal(a.positions, b.positions) and \
+        np.array_equal(a.metrics["nrmse"], b.metrics["nrmse"])
+
+
+@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps"])
+def test_a_disk_wider_than_the_domain_is_exactly_the_pooled_model(method):
+    pooled = simulate(scenario("moving", **BASE), method)
+    for comm in ({"team.comm.kind": "all"},
+                 {"team.comm.kind": "disk", "team.comm.radius": 28.3}):  # diagonal 28.28 m
+        assert same(simulate(scenario("moving", **BASE, **comm), method), pooled), comm
+
+
+@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps"])
+def test_a_disk_of_radius_zero_is_exactly_the_per_robot_model(method):
+    alone = simulate(scenario("moving", **BASE, **{"model.sharing": "per_robot"}), method)
+    for comm in ({"team.comm.kind": "none"},
+                 {"team.comm.kind": "disk", "team.comm.radius": 0.0}):
+        assert same(simulate(scenario("moving", **BASE, **comm), method), alone), comm
+
+
+def test_a_late_sample_counts_with_the_weight_of_its_age():
+    rbf = RBFBasis(Grid(20.0, 20.0, 20), 4, 1.0)
+    tau, dts = 3.0, 0.5
+    net = Network(rbf, 2, alpha=1.0, tau_forget=tau, dts=dts, integrator="exact", kind="disk",
+                  radius=1.0, period=1, delay=2, drop=0.0, seed=0, complete=False)
+    xs = [np.array([[2.0, 2.0], [2.5, 2.0]]), np.array([[3.0, 2.0], [12.0, 2.0]]),
+          np.array([[4.0, 2.0], [13.0, 2.0]]), np.array([[5.0, 2.0], [14.0, 2.0]])]
+    for x in xs:
+        net.measure(x, np.array([1.0, 2.0]))
+    rho = math.exp(-dts / tau)
+    # robot 0 holds its own 4 samples, and robot 1's first (sent at k = 0, heard at k = 2)
+    want = sum(rho ** (3 - k) * dts * np.outer(f, f) for k, f in
+               enumerate(rbf.features(np.array([x[0] for x in xs]))))
+    f1 = rbf.features(xs[0][1:])[0]
+    want = want + rho**3 * dts * np.outer(f1, f1)
+    np.testing.assert_allclose(net.Gamma[0], want, rtol=1e-12)
+    assert net.known[0].tolist() == [3, 0] and net.known[1].tolist() == [0, 3]
+
+
+def test_drops_and_delays_are_seeded_and_deterministic():
+    comm = {"team.comm.kind": "disk", "team.comm.radius": 8.0, "team.comm.drop": 0.4,
+            "team.comm.delay": 1.0}
+    a = simulate(scenario("moving", **BASE, **comm), "adaptive")
+    b = simulate(scenario("moving", **BASE, **comm), "adaptive")
+    c = simulate(scenario("moving", **BASE, **comm, seed=1), "adaptive")
+    assert same(a, b) and a.tracking["comm_lost"] == b.tracking["comm_lost"]
+    assert not np.array_equal(a.positions, c.positions)
+    sent = a.tracking["comm_messages"] + a.tracking["comm_lost"]
+    assert sent > 100 and a.tracking["comm_lost"] / sent == pytest.approx(0.4, abs=0.1)
+
+
+@pytest.mark.parametrize("changes, key, expected", [
+    ({"team.comm.kind": "disk", "team.comm.period": 0.7}, "team.comm.period", "a whole number"),
+    ({"team.comm.kind": "disk", "team.comm.delay": 0.3}, "team.comm.delay", "0 or a whole"),
+    ({"team.comm.kind": "none", "model.sharing": "per_robot"}, "model.sharing", "pooled"),
+    ({"team.comm.kind": "disk", "team.comm.drop": 1.0}, "team.comm.drop", "a number in"),
+    ({"team.comm.kind": "mesh"}, "team.comm.kind", "one of 'all', 'none', 'disk'"),
+])
+def test_bad_comm_keys_are_one_line(changes, key, expected):
+    with pytest.raises(ScenarioError, match=f"{key}: expected {expected}"):
+        scenario("moving", **changes)
