@@ -105,15 +105,20 @@ class Network:
 
     def _fold(self, i: int, old: np.ndarray, new: np.ndarray) -> None:
         """Add to robot i's sums the samples (r, q), old[r] < q <= new[r], in (q, r) order."""
-        if not np.any(new > old):
+        changed = new > old
+        if not changed.any():
             return
-        pairs = [(q, r) for q in range(int(old.min()) + 1, int(new.max()) + 1)
-                 for r in range(self.N) if old[r] < q <= new[r]]
-        q = np.array([p[0] for p in pairs])
-        K = np.stack([self._K[a][b] for a, b in pairs])
-        phi = np.array([self._phi[a][b] for a, b in pairs])
-        w = self.rho ** (self.k - q) if np.any(q < self.k) else None
-        Kw = K if w is None else K * w[:, None]
+        k = self.k
+        if np.all(old[changed] == k - 1) and np.all(new[changed] == k):  # this instant's only
+            K, phi, Kw = self._K[k][changed], self._phi[k][changed], None
+        else:
+            pairs = [(q, r) for q in range(int(old.min()) + 1, int(new.max()) + 1)
+                     for r in range(self.N) if old[r] < q <= new[r]]
+            q = np.array([p[0] for p in pairs])
+            K = np.stack([self._K[a][b] for a, b in pairs])
+            phi = np.array([self._phi[a][b] for a, b in pairs])
+            Kw = K * (self.rho ** (k - q))[:, None] if np.any(q < k) else None
+        Kw = K if Kw is None else Kw
         self.Gamma[i] += (self.dts * Kw.T) @ K
         self.lam[i] += (self.dts * Kw.T) @ phi
 
