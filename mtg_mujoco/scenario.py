@@ -586,6 +586,13 @@ def _check_bumps(s: Scenario, source: str) -> None:
 def _check_field(s: Scenario, source: str) -> None:
     """Bumps are checked here; every other kind is built once, which reads and checks its input
     (a file, a function) and names the key it rejects."""
+    f, d = s.field, Field()
+    for key, kinds in (("file", ("grid",)), ("frame_times", ("grid",)), ("callable", ("python",)),
+                       ("seed", ("random",)), ("count", ("random",)), ("sigmas", ("random",)),
+                       ("drift", ("random",)), ("scale", ("grid", "random"))):
+        if f.kind not in kinds and getattr(f, key) != getattr(d, key):
+            raise ScenarioError(source, f"field.{key}", "to be left out unless field.kind is "
+                                + " or ".join(kinds), getattr(f, key))
     if s.field.kind == "bumps":
         if not s.field.bumps:
             raise ScenarioError(source, "field.bumps", "at least one bump", [])
