@@ -102,8 +102,8 @@ class Domain:
 @dataclass(frozen=True)
 class Comm:
     kind: Literal["all", "none", "disk"] | None = _f(
-        None, None, "who hears whom: all | none | disk (null: model.sharing decides, pooled = "
-        "all, per_robot = none, without the message model)")
+        None, None, "who hears whom: all (a complete graph) | none | disk (null: model.sharing "
+        "decides, without the message model); period, delay and drop apply to all and disk")
     radius: float = _f(5.0, between(0, 1e5, "a number of metres"), "disk: range [m]")
     period: float | None = _f(None, _opt(POSITIVE), "seconds between messages, a whole number "
                               "of sample periods (null: every sample)")
@@ -286,15 +286,16 @@ class Scenario:
     @property
     def pooled(self) -> bool:
         """Does every robot hold every sample the moment it is taken (one model for the team)?
-        model.sharing pooled, team.comm.kind all, or a disk over all of A without delay, drop
-        or a period longer than the samples'."""
+        model.sharing pooled, or team.comm.kind all (or a disk over all of A) without delay,
+        drop or a period longer than the samples'."""
         c = self.team.comm
         if c.kind is None:
             return self.model.sharing == "pooled" or self.team.n_robots == 1
         Lx, Ly = self.domain.size
-        return c.kind == "all" or self.team.n_robots == 1 or (
-            c.kind == "disk" and c.radius**2 >= Lx**2 + Ly**2 and c.delay == 0 and
-            c.drop == 0 and (c.period is None or round(c.period * self.rates.sample_rate) == 1))
+        everyone = c.kind == "all" or (c.kind == "disk" and c.radius**2 >= Lx**2 + Ly**2)
+        at_once = c.delay == 0 and c.drop == 0 and (
+            c.period is None or round(c.period * self.rates.sample_rate) == 1)
+        return self.team.n_robots == 1 or (everyone and at_once)
 
     # Derived counts; validation guarantees they are exact integers.
     @property
