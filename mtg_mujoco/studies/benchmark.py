@@ -298,7 +298,7 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
              "is strictly better than every other.", "", "## Verdicts", ""]
     lines += [f"- {s}" for s in verdicts(rows, order)]
     goal = [s for b in plan.backends for s in gaps_goal(values, b)]
-    if goal:
+    if goal and not plan.variants:  # the goal is of the methods as they are
         lines += ["", "## The goal for `gaps`", ""] + [f"- {s}" for s in goal]
     lines += filtered_md(plan, values, done)
     lines += ["", "## Figures", ""] + [f"![{n}]({img_prefix}{n})" for n in fig_names]
@@ -343,7 +343,8 @@ def filtered_md(plan: Plan, values: dict, done) -> list[str]:
     rows = filtered(plan, values, done)
     if not rows:
         return []
-    ok = [r for r in rows if r["closest"] >= r["d"] - 1e-9 or r["backend"] != "ideal"]
+    ok = [r for r in rows if (r["closest"] >= r["d"] - 1e-9 if r["backend"] == "ideal"
+                              else r["contact_max"] == 0)]
     out = ["", "## The safety filter", "",
            "Filtered runs against the same runs without the filter: the closest approach of any "
            "two centres over every run (d the filter's distance), the largest share of time in "
@@ -361,5 +362,5 @@ def filtered_md(plan: Plan, values: dict, done) -> list[str]:
                    f"{r['nrmse_ratio']:.3f} | {r['efficiency_ratio']:.3f} | "
                    f"{r['erg_true_ratio']:.3f} | {'met' if met else 'not met'} |")
     out += ["", f"{len(ok)} of {len(rows)} rows keep the distance (ideal) or avoid all contact "
-            "(MuJoCo)." if len(ok) < len(rows) else ""]
+            "(MuJoCo)."]
     return out
