@@ -31,7 +31,40 @@ def _panel(ax, x, pts, key, label, xkey, logx):
     ax.set(xlabel=xkey, xscale="log" if logx else "linear")
 
 
+COVERAGE = (("nrmse_mean", "NRMSE, window mean [-]"),
+            ("efficiency_T", "share of samples at phi >= 0.5 max [-]"),
+            ("erg_T", "ergodic metric vs phi at T [-]"))
+
+
+def coverage_axis_figure(out: Path, sw, rows: list[dict], axis, fmt: str) -> str | None:
+    """A study of the method (not the robots): NRMSE, efficiency and the ergodic metric against
+    the axis, one line per method, error bars over seeds."""
+    pts = _points(sw, rows, axis.name)
+    if len({r[axis.name] for r in pts}) < 2:
+        return None
+    values = [r[axis.name] for r in pts]
+    logx = bool(min(values) > 0 and max(values) / min(values) >= 10)
+    fig, axes = style.figure(3, width=3.6, height=3.1)
+    for m in dict.fromkeys(r["method"] for r in pts):
+        mine = [r for r in pts if r["method"] == m]
+        x = np.array([r[axis.name] for r in mine], float)
+        for ax, (key, label) in zip(axes[0], COVERAGE):
+            _panel(ax, x, mine, key, m, axis.key, logx)
+            ax.set(ylabel=label)
+    for ax in axes[0, :2]:
+        ax.set_ylim(bottom=0)
+    style.legend(axes[0, -1])
+    n = len(sw.seeds)
+    fig.suptitle(f"{sw.name}: {axis.key} ({n} seed{'s' * (n > 1)}"
+                 f"{', error bars = ±1 std' if n > 1 else ''})")
+    return style.save(fig, out, f"sweep_{axis.name}", fmt)
+
+
 def sweep_axis_figure(out: Path, sw, rows: list[dict], axis, fmt: str) -> str | None:
+    """A study of the robots (an axis of `dynamics`): tracking, lag, saturation, and the
+    coverage metrics' ratio to the ideal twin; any other axis: `coverage_axis_figure`."""
+    if not axis.key.startswith("dynamics."):
+        return coverage_axis_figure(out, sw, rows, axis, fmt)
     pts = _points(sw, rows, axis.name)
     if len(pts) < 2:
         return None
