@@ -37,10 +37,13 @@ def alive(pid: int) -> bool:
 
 def start_long_run(tmp_path) -> tuple[subprocess.Popen, set[int]]:
     """A two-worker run long enough to be interrupted; returns it and its workers' pids."""
+    # Long enough never to finish first, and with SIGINT at its default (a test runner's
+    # worker may ignore it, and an ignored signal is inherited).
     p = subprocess.Popen([sys.executable, "-m", "mtg_mujoco.run", "static", "--no-video",
-                          "--set", "duration=3000", "--jobs", "2", "--out",
+                          "--set", "duration=30000", "--jobs", "2", "--out",
                           str(tmp_path / "out")], cwd=ROOT, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 60
     while time.time() < deadline:
         workers = {c for c in children(p.pid) if "spawn" in Path(f"/proc/{c}/cmdline")
