@@ -172,10 +172,7 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
             u = safe.filter(x, u)
         rec.tick(j, x, team.velocities, u)
         team.step(u)
-    result = _result(p, method, rec, team, safe)
-    if isinstance(model, Network):
-        result.tracking.update(comm_messages=float(model.messages), comm_lost=float(model.lost))
-    return result
+    return _result(p, method, rec, team, safe, model)
 
 
 def make_model(p: Problem) -> EnvModel | Network:
@@ -192,7 +189,8 @@ def make_model(p: Problem) -> EnvModel | Network:
                    **common)
 
 
-def _result(p: Problem, method: str, rec: Recorder, team, safe: CBF | None) -> Result:
+def _result(p: Problem, method: str, rec: Recorder, team, safe: CBF | None,
+            model: EnvModel | Network) -> Result:
     s = p.scenario
     dt = s.rates.control_dt
     result = Result(method, s, np.arange(s.n_ticks + 1) * dt, rec.positions, rec.velocities,
@@ -206,6 +204,8 @@ def _result(p: Problem, method: str, rec: Recorder, team, safe: CBF | None) -> R
         result.tracking["below_time"] = float(np.count_nonzero(closest < s.safe_distance) * dt)
     if safe is not None:
         result.tracking.update(safe.stats.summary())
+    if isinstance(model, Network):
+        result.tracking.update(comm_messages=float(model.messages), comm_lost=float(model.lost))
     if team.steps is not None:
         result.step_velocities = np.concatenate(team.steps)
     return result
