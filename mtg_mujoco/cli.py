@@ -360,7 +360,8 @@ def _common(q, default_out: str, scenarios: str) -> None:
     q.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
     q.add_argument("--resume", action="store_true", help="keep finished runs in OUT, run the rest")
     q.add_argument("--docs", type=Path, default=None, help="also write the report and its "
-                   "figures into DOCS (RESULTS.md and results/, or METHODS.md and methods/)")
+                   "figures into DOCS (paper: RESULTS.md and results/; methods: NAME.md and "
+                   "name/, see --report)")
     q.add_argument("--format", choices=FORMATS, default="png", help="figure format")
 
 
