@@ -98,3 +98,11 @@ def test_a_minified_floor_uploads_every_level():
         assert r._sub is None
     finally:
         r.close()
+
+
+def test_trails_shorten_for_large_teams_only():
+    from mtg_mujoco.outputs.video import trail_length
+
+    assert trail_length(scenario("static", **{"team.n_robots": 8})) == 30.0
+    assert trail_length(scenario("static", **{"team.n_robots": 64})) == 240.0 / 64
+    assert trail_length(scenario("static", **{"team.n_robots": 64, "video.trail": 2.0})) == 2.0

@@ -184,6 +184,13 @@ class Renderer:
         self.ctx.free()
 
 
+def trail_length(s) -> float:
+    """`video.trail`, but at most 240 / N s for teams of more than 8: 64 robots' 30 s trails
+    cover the floor."""
+    N = s.team.n_robots
+    return s.video.trail if N <= 8 else min(s.video.trail, 240.0 / N)
+
+
 class Floor:
     """What one result shows on the ground over time: the heat-map, its samples and trails."""
 
@@ -238,8 +245,9 @@ class Floor:
             mid = 0.5 * (ticks[1:] + ticks[:-1])  # midpoints keep fast paths continuous
             self._px = (ticks, mid, project(r.samples.reshape(-1, 2)).reshape(r.samples.shape))
         ticks, mid, samples = self._px
-        k0 = max(0, k - round(s.video.trail * s.rates.sample_rate))
-        j0 = max(0, j - round(s.video.trail / s.rates.control_dt))
+        trail = trail_length(s)
+        k0 = max(0, k - round(trail * s.rates.sample_rate))
+        j0 = max(0, j - round(trail / s.rates.control_dt))
         dots = samples[k0: k + 1].reshape(-1, 2)
         trails = np.concatenate([ticks[j0: j + 1], mid[j0: j]])  # (L, N, 2)
         return [(dots, np.broadcast_to(SAMPLE_RGB, dots.shape[:1] + (3,)), 4),

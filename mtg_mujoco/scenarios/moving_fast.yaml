@@ -65,5 +65,5 @@ video:
   speed: 15.0              # simulated seconds per video second: 300 s -> 20 s of video
   shadows: false           # shadows are slow on a CPU renderer
   floor: model             # the floor heat-map: model (phi_hat) | target (mu) | truth (phi)
-  trail: 30.0              # trail and sample-marker length [s]
+  trail: 30.0              # trail and sample-marker length [s] (at most 240 / N s beyond 8 robots)
   texture: 128             # heat-map texture size [texels], 2..2048 (smooth fields need few)
