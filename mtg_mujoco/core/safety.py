@@ -16,7 +16,7 @@ The QP separates over the groups of robots that near pairs connect (pairs and wa
 command within u_max can make active are left out), and only a group whose commands break a
 barrier is solved. Each group's QP is small and dense, so it goes to quadprog (Goldfarb and
 Idnani's dual active-set method): exact to round-off, so the barriers hold exactly rather than to
-a tolerance, deterministic, and 4-10x faster here than OSQP's ADMM at the accuracy they need.
+a tolerance, deterministic, and 5x faster here than OSQP's ADMM at the accuracy they need.
 With x_dot = u held over dt and gamma dt <= 1, h never turns negative at a tick:
 h(t + dt) = h + dt h_dot + dt^2 |u_i - u_j|^2 >= (1 - gamma dt) h.
 """
