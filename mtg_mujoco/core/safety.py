@@ -69,12 +69,13 @@ class CBF:
         self.pair_reach = (r + math.sqrt(r * r + 4 * g * g * distance**2)) / (2 * g)
         self.wall_reach = u_max / gamma
         self.stats = FilterStats()
+        self._pairs = np.triu_indices(n_robots, 1)  # every pair once, for every tick
 
     def barriers(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """The barrier constraints at positions x (N, 2) that can bind, as
         pairs (i, j, a (P, 2), low): a^T (u_i - u_j) >= low, and
         walls (robot, axis, sign, low): sign u_robot,axis >= low."""
-        i, j = np.triu_indices(self.N, 1)
+        i, j = self._pairs
         dx = x[i] - x[j]
         near = np.einsum("pk,pk->p", dx, dx) < self.pair_reach**2
         i, j, dx = i[near], j[near], dx[near]
