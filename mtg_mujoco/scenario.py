@@ -110,6 +110,9 @@ class Comm:
     delay: float = _f(0.0, between(0, 1e3, "a number of seconds"), "message latency [s], a "
                       "whole number of sample periods")
     drop: float = _f(0.0, UNIT_CLOSED_OPEN, "probability that a message is lost (seeded)")
+    coverage: Literal["shared", "exchanged"] = _f(
+        "shared", None, "shared: every robot knows the team's C_k | exchanged: each robot its "
+        "own, plus the latest of each other robot's it has heard of (in the same messages)")
 
 
 @dataclass(frozen=True)
@@ -611,6 +614,9 @@ def _check_field(s: Scenario, source: str) -> None:
 
 def _check_comm(s: Scenario, source: str) -> None:
     c, dts = s.team.comm, 1.0 / s.rates.sample_rate
+    if c.coverage == "exchanged" and c.kind is None:
+        raise ScenarioError(source, "team.comm.coverage", "shared unless team.comm.kind is set "
+                            "(who hears whom)", c.coverage)
     if c.kind is not None and s.model.sharing != "pooled":
         raise ScenarioError(source, "model.sharing", "pooled (the default) with team.comm.kind "
                             "set: team.comm.kind none is each robot alone", s.model.sharing)

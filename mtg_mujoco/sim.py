@@ -133,7 +133,8 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
     N, dt, dts = s.team.n_robots, s.rates.control_dt, 1.0 / s.rates.sample_rate
     rule = p.method(method)
     model = make_model(p)
-    smc = SMC(p.basis, N, s.team.u_max, s.ergodic.s_k, s.ergodic.boundary)
+    exchanged = s.team.comm.coverage == "exchanged"
+    smc = SMC(p.basis, N, s.team.u_max, s.ergodic.s_k, s.ergodic.boundary, own=exchanged)
     team = make_team(s, record_steps)
     safe = CBF(N, s.team.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
                s.safety.walls) if s.safety.kind == "cbf" else None
@@ -155,7 +156,7 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
             phi_i = p.truth(x, t)
             if s.field.noise_std > 0:
                 phi_i = phi_i + noise.normal(0.0, s.field.noise_std, N)
-            model.measure(x, phi_i)
+            model.measure(x, phi_i, smc.own) if exchanged else model.measure(x, phi_i)
             rule.measure(x)
             phi_hat = model.phi_hat()
             if rule.adaptive:
@@ -167,6 +168,8 @@ def _loop(p: Problem, method: str, progress, record_steps: bool) -> Result:
         if j == n:
             rec.tick(j, x, team.velocities, None)
             break
+        if exchanged:  # what each robot believes the team has covered
+            smc.estimates = smc.own + model.others
         u = rule.command(x, mu, mu_k, smc, model.owner)
         if safe is not None:
             u = safe.filter(x, u)
@@ -186,7 +189,7 @@ def make_model(p: Problem) -> EnvModel | Network:
     period = 1 if c.period is None else round(c.period / dts)
     return Network(p.rbf, N, kind=c.kind, radius=c.radius, period=period,
                    delay=round(c.delay / dts), drop=c.drop, seed=s.seed, complete=s.pooled,
-                   **common)
+                   coverage=s.ergodic.n_coeffs if c.coverage == "exchanged" else 0, **common)
 
 
 def _result(p: Problem, method: str, rec: Recorder, team, safe: CBF | None,

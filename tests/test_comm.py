@@ -78,3 +78,50 @@ def test_drops_and_delays_are_seeded_and_deterministic():
 def test_bad_comm_keys_are_one_line(changes, key, expected):
     with pytest.raises(ScenarioError, match=f"{key}: expected {expected}"):
         scenario("moving", **changes)
+
+
+class Spy:
+    """Wraps a method and keeps what each robot believes the team has covered, at every tick."""
+
+    seen: list = []
+
+    def __init__(self, s, grid, rbf):
+        from mtg_mujoco.core.methods import Uniform
+
+        self.inner, self.adaptive = Uniform(s, grid, rbf), False
+        self.density, self.measure = self.inner.density, self.inner.measure
+
+    def command(self, x, mu, mu_k, smc, owner):
+        Spy.seen.append((smc.t, smc.estimates.copy(), smc.C_k.copy(), smc.own.copy()))
+        return self.inner.command(x, mu, mu_k, smc, owner)
+
+
+@pytest.fixture
+def spy():
+    from mtg_mujoco.registry import METHODS
+
+    METHODS.register("spy", Spy)
+    Spy.seen = []
+    yield Spy
+    METHODS._entries.pop("spy")
+
+
+@pytest.mark.parametrize("kind", ["all", "none"])
+def test_exchanged_coverage_is_the_teams_after_each_exchange_or_ones_own_alone(spy, kind):
+    s = scenario("moving", **{**BASE, "duration": 5.0, "methods": ["spy"],
+                              "team.comm.kind": kind, "team.comm.coverage": "exchanged"})
+    simulate(s, "spy")
+    every = s.ticks_per_sample
+    for j, (t, est, C, own) in enumerate(spy.seen):
+        np.testing.assert_allclose(own.sum(axis=0), C, atol=1e-12)  # the own parts add up
+        if kind == "none":
+            np.testing.assert_array_equal(est, own)
+        elif j % every == 0:  # just after an exchange every robot knows the team's
+            np.testing.assert_allclose(est, np.broadcast_to(C, est.shape), atol=1e-12)
+        else:  # between exchanges the others' parts are as of the last one
+            assert np.all(np.abs(est - C).max(axis=(1, 2)) > 0) or t == 0
+
+
+def test_exchanged_coverage_needs_a_comm_kind():
+    with pytest.raises(ScenarioError, match="team.comm.coverage: expected shared unless"):
+        scenario("moving", **{"team.comm.coverage": "exchanged"})

@@ -14,6 +14,10 @@ model's sums. `kind: all` is every robot hearing every other at every sample ins
 no messages at all (today's `pooled` and `per_robot` as special cases of the same arithmetic).
 While all robots hold the same state, the team is stored as one model (M = 1), so that the
 controller takes the same path as the pooled model; otherwise as N (M = N, robot i owns model i).
+
+With coverage exchanged, the same messages carry the sender's table of the latest own coverage
+int f_k(x_r) of every robot r it has heard of, stamped with the instant r sent it; a receiver
+keeps the newer entry of each, and believes the team's coverage to be its own plus the others'.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ class Network:
 
     def __init__(self, rbf: RBFBasis, n_robots: int, *, alpha: float, tau_forget: float,
                  dts: float, integrator: str, kind: str, radius: float, period: int,
-                 delay: int, drop: float, seed: int, complete: bool):
+                 delay: int, drop: float, seed: int, complete: bool, coverage: int = 0):
         self.rbf, self.alpha, self.dts, self.N = rbf, alpha, dts, n_robots
         self.kind, self.radius, self.drop = kind, radius, drop
         self.period, self.delay = period, delay  # in sample periods
@@ -51,6 +55,14 @@ class Network:
         self.M_max = N
         self._shared = complete  # one model for the team until the robots differ
         self.messages = self.lost = 0
+        # Coverage exchange (K > 0): robot i's latest copy of each robot r's own coverage
+        # (N, N, K, K), its stamp (the sample instant it was sent), and their sum over r != i.
+        self.cov = coverage > 0
+        if self.cov:
+            K = coverage
+            self.cov_est = np.zeros((N, N, K, K))
+            self.cov_stamp = np.full((N, N), -1)
+            self.others = np.zeros((N, K, K))
 
     @property
     def M(self) -> int:
@@ -65,7 +77,8 @@ class Network:
         return self._a[:1] if self._shared else self._a
 
     def _send(self, x: np.ndarray, record: np.ndarray) -> None:
-        """Messages of this instant: record[j] from each j to each i in range."""
+        """Messages of this instant: record[j] (and j's coverage table) from each j to each i in
+        range; one snapshot per sender, shared by its messages."""
         if self.kind == "none":
             return
         if self.kind == "all":
@@ -79,12 +92,19 @@ class Network:
             self.lost += int(np.count_nonzero(~kept))
             i, j = i[kept], j[kept]
         self.messages += len(i)
-        self._queue += [(self.k + self.delay, a, record[b].copy()) for a, b in zip(i, j)]
+        snap = {b: (record[b].copy(), *((self.cov_stamp[b].copy(), self.cov_est[b].copy())
+                                         if self.cov else ())) for b in set(j.tolist())}
+        self._queue += [(self.k + self.delay, a, snap[b]) for a, b in zip(i, j)]
 
-    def measure(self, x: np.ndarray, phi: np.ndarray) -> None:
-        """Sample instant k: own samples, messages sent and delivered, models updated."""
+    def measure(self, x: np.ndarray, phi: np.ndarray, own: np.ndarray | None = None) -> None:
+        """Sample instant k: own samples (and own coverage (N, K, K) if exchanged), messages
+        sent and delivered, models updated."""
         self.k += 1
         k = self.k
+        if self.cov:
+            idx = np.arange(self.N)
+            self.cov_est[idx, idx] = own
+            self.cov_stamp[idx, idx] = k
         self._K.append(self.rbf.features(x))
         self._phi.append(np.asarray(phi, float))
         new = self.known.copy()
@@ -93,8 +113,15 @@ class Network:
             self._send(x, new)
         due = [q for q in self._queue if q[0] <= k]
         self._queue = [q for q in self._queue if q[0] > k]
-        for _, i, record in due:
-            np.maximum(new[i], record, out=new[i])
+        for _, i, snap in due:
+            np.maximum(new[i], snap[0], out=new[i])
+            if self.cov:
+                newer = snap[1] > self.cov_stamp[i]
+                self.cov_stamp[i, newer] = snap[1][newer]
+                self.cov_est[i, newer] = snap[2][newer]
+        if self.cov:
+            idx = np.arange(self.N)
+            self.others = self.cov_est.sum(axis=1) - self.cov_est[idx, idx]
         self.Gamma *= self.rho
         self.lam *= self.rho
         for i in range(self.N):

@@ -17,9 +17,15 @@ class SMC:
     """Coverage state and feedback law for a team of N robots sharing one C_k."""
 
     def __init__(self, basis: CosineBasis, n_robots: int, u_max: float, s_k: str = "paper",
-                 boundary: str = "reflect"):
+                 boundary: str = "reflect", own: bool = False):
         self.basis, self.N, self.u_max, self.s_k = basis, n_robots, u_max, s_k
         self.boundary = boundary
+        # Each robot's own coverage int_0^t f_k(x_i) (N, K, K), kept when robots only know the
+        # team's coverage from messages; `estimates` (N, K, K) is then what each robot believes
+        # C_k to be, and the feedback law uses it instead of C_k.
+        self.own = np.zeros((n_robots, basis.K, basis.K)) if own else None
+        self._own_prev: np.ndarray | None = None
+        self.estimates: np.ndarray | None = None
         self.size = np.array([basis.grid.Lx, basis.grid.Ly])
         K = basis.K
         self.C_k = np.zeros((K, K))
@@ -36,6 +42,11 @@ class SMC:
             dt = t - self.t
             self.C_k += 0.5 * dt * (self._f_prev + f)
             self._mu_int = self._mu_int + dt * mu_k  # mu_k is held over the tick
+        if self.own is not None:
+            g = self.basis.values(x)
+            if self._own_prev is not None:
+                self.own += 0.5 * (t - self.t) * (self._own_prev + g)
+            self._own_prev = g
         self._f_prev, self.t = f, t
 
     def S_k(self, mu_k: np.ndarray) -> np.ndarray:
@@ -52,8 +63,13 @@ class SMC:
         mirror image of A from outside it; `reflect` turns the outward component of u back
         inward for a robot outside A, which keeps |u_i| = u_max and never clips positions.
         """
-        W = self.basis.Lambda_k * self.S_k(mu_k)  # (M, K, K)
-        B = self.basis.feedback(x, W[0] if len(W) == 1 else W[owner])
+        if self.estimates is not None:  # each robot's own belief of C_k, (N, K, K)
+            target = self._mu_int if self.s_k == "integral" else self.t * mu_k
+            W = self.basis.Lambda_k * (self.estimates - self.N * target[owner])
+            B = self.basis.feedback(x, W)
+        else:
+            W = self.basis.Lambda_k * self.S_k(mu_k)  # (M, K, K)
+            B = self.basis.feedback(x, W[0] if len(W) == 1 else W[owner])
         norm = np.sqrt((B * B).sum(axis=1, keepdims=True))
         u = -self.u_max * B / np.where(norm > 0, norm, np.inf)  # 0 where B_i = 0
         if self.boundary == "reflect":
