@@ -413,7 +413,10 @@ def _variants(items: list[str]) -> dict[str, dict]:
         if not sep or not NAME[0](name) or "+" in name or name in out:
             raise ScenarioError("--variant", "", "NAME:KEY=VALUE[;KEY=VALUE], NAME a new plain "
                                 "name", item)
-        out[name] = dict(parse_overrides([x for x in rest.split(";") if x.strip()]))
+        try:
+            out[name] = dict(parse_overrides([x for x in rest.split(";") if x.strip()]))
+        except ScenarioError as e:
+            raise ScenarioError(f"--variant {name}", e.key, e.expected) from None
         if not out[name]:
             raise ScenarioError("--variant", "", "at least one KEY=VALUE after NAME:", item)
     return out
