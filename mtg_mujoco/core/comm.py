@@ -50,7 +50,7 @@ class Network:
         self.k = -1
         self._K: list[np.ndarray] = []  # features (N, m) and values (N,) of each sample instant
         self._phi: list[np.ndarray] = []
-        self._queue: list[tuple[int, int, np.ndarray]] = []  # (arrival k, receiver, record)
+        self._queue: list[tuple[int, int, tuple]] = []  # (arrival k, receiver, snapshot)
         self.rng = np.random.default_rng([seed, 5])
         self.M_max = N
         self._shared = complete  # one model for the team until the robots differ
@@ -137,15 +137,16 @@ class Network:
             return
         k = self.k
         if np.all(old[changed] == k - 1) and np.all(new[changed] == k):  # this instant's only
-            K, phi, Kw = self._K[k][changed], self._phi[k][changed], None
+            K = Kw = self._K[k][changed]
+            phi = self._phi[k][changed]
         else:
             pairs = [(q, r) for q in range(int(old.min()) + 1, int(new.max()) + 1)
                      for r in range(self.N) if old[r] < q <= new[r]]
             q = np.array([p[0] for p in pairs])
             K = np.stack([self._K[a][b] for a, b in pairs])
             phi = np.array([self._phi[a][b] for a, b in pairs])
-            Kw = K * (self.rho ** (k - q))[:, None] if np.any(q < k) else None
-        Kw = K if Kw is None else Kw
+            # a weight of exactly 1 is left out, so that current samples add as the pooled do
+            Kw = K * (self.rho ** (k - q))[:, None] if np.any(q < k) else K
         self.Gamma[i] += (self.dts * Kw.T) @ K
         self.lam[i] += (self.dts * Kw.T) @ phi
 

@@ -37,13 +37,17 @@ class Method(Protocol):
                 owner: np.ndarray) -> np.ndarray: ...
 
 
-class Ergodic:
-    """A target density covered by the SMC feedback law u_i = -u_max B_i / |B_i|."""
+class Base:
+    """What most methods share: no information of their own to keep from the samples."""
 
     adaptive = True
 
     def measure(self, x: np.ndarray) -> None:
         pass
+
+
+class Ergodic(Base):
+    """A target density covered by the SMC feedback law u_i = -u_max B_i / |B_i|."""
 
     def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
                 owner: np.ndarray) -> np.ndarray:
@@ -122,7 +126,7 @@ class Gaps(Ergodic):
                               self.floor)
 
 
-class Lawnmower:
+class Lawnmower(Base):
     """The survey baseline: the team splits A into N strips along x, and each robot sweeps
     boustrophedon lanes along y in its strip at u_max, back and forth for ever.
 
@@ -151,11 +155,7 @@ class Lawnmower:
         self.next = np.zeros(N, int)
         self.step = np.ones(N, int)  # +1 forward, -1 back along the route
 
-    def density(self, phi_hat: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self.mu, phi_hat.shape)
-
-    def measure(self, x: np.ndarray) -> None:
-        pass
+    density = Uniform.density  # what it covers, for the metrics and the video
 
     def _assign(self, x: np.ndarray) -> None:
         starts = np.array([r[0] for r in self.routes])
@@ -183,7 +183,7 @@ class Lawnmower:
         return u
 
 
-class Voronoi:
+class Voronoi(Base):
     """Adaptive Lloyd coverage (Cortes et al. 2004; Schwager, Rus and Slotine 2009): each robot
     moves toward the centroid of its Voronoi cell weighted by the model, u_i = k (c_i - x_i)
     saturated at u_max (k = `voronoi.gain`).
@@ -200,11 +200,7 @@ class Voronoi:
         X, Y = np.meshgrid(grid.xs, grid.ys, indexing="ij")
         self.cells = np.stack([X.ravel(), Y.ravel()], axis=1)  # (G * G, 2), [ix, iy] order
 
-    def density(self, phi_hat: np.ndarray) -> np.ndarray:
-        return target_density(phi_hat, self.grid, self.floor)
-
-    def measure(self, x: np.ndarray) -> None:
-        pass
+    density = Adaptive.density  # the weight of the cells
 
     def centroids(self, x: np.ndarray, mu: np.ndarray, owner: np.ndarray) -> np.ndarray:
         """Mass centroids of the robots' Voronoi cells on the grid under mu[owner[i]] -> (N, 2)."""

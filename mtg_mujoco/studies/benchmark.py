@@ -66,8 +66,8 @@ def run_values(r: Result) -> dict[str, float]:
         "t_good": float(r.t_s[good[0]]) if len(good) else math.inf,
         "distance": r.tracking["path_length"],
         "contact": r.tracking["contact"],
-        "min_distance": r.tracking.get("min_distance",  # records made before it was kept
-                                       float(pair_distances(r.positions).min())),
+        "min_distance": r.tracking["min_distance"] if "min_distance" in r.tracking
+        else float(pair_distances(r.positions).min()),  # one robot, or a record made before
     }
 
 
