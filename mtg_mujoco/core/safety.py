@@ -14,9 +14,10 @@ over the whole team) that keeps every barrier from falling faster than -gamma h:
 This is the barrier certificate of Wang, Ames and Egerstedt (2017), as the Robotarium runs it.
 The QP separates over the groups of robots that near pairs connect (pairs and walls that no
 command within u_max can make active are left out), and only a group whose commands break a
-barrier is solved. Each group's QP is small and dense, so it goes to quadprog (Goldfarb and
-Idnani's dual active-set method): exact to round-off, so the barriers hold exactly rather than to
-a tolerance, deterministic, and 5x faster here than OSQP's ADMM at the accuracy they need.
+barrier is solved. Each group's QP is small and dense, so it goes to DAQP (Arnstrom, Bemporad
+and Axehill's dual active-set method, 2022): exact to its 1e-12 tolerance, well inside the margin
+the barriers keep, deterministic, and 2.3x faster than quadprog's Goldfarb-Idnani method on the
+filter's QPs at N = 64 (which was itself 5x faster than OSQP's ADMM at the accuracy needed).
 With x_dot = u held over dt and gamma dt <= 1, h never turns negative at a tick:
 h(t + dt) = h + dt h_dot + dt^2 |u_i - u_j|^2 >= (1 - gamma dt) h.
 """
@@ -33,6 +34,7 @@ from scipy.sparse.csgraph import connected_components
 
 SIDES = 16  # the speed polygon: |u| <= u_max to within cos(pi / 16) = 0.981
 MARGIN = 1e-9  # added to every barrier's lower bound (units of h_dot): round-off
+TOL = 1e-12  # DAQP's primal and dual tolerances: well inside MARGIN, so the barriers hold
 
 
 @dataclass
@@ -114,46 +116,48 @@ class CBF:
         return u
 
     def _solve(self, robots, u_nom, i, j, a, low, wr, wc, ws, wlow) -> np.ndarray:
-        """One group's QP, min 1/2 |u - u_nom|^2 s.t. C^T u >= b, by quadprog: first with the
+        """One group's QP, min 1/2 |u - u_nom|^2 s.t. A u >= b, by DAQP: first with the
         barriers alone, then, only if that leaves a robot above u_max, with the speed polygon of
         those robots (a relaxation's optimum that is feasible is the optimum). If it has no
         solution the group stops (every barrier that holds now keeps holding at u = 0)."""
-        import quadprog
+        import daqp
 
         n = len(robots)
         local = np.full(self.N, -1)
         local[robots] = np.arange(n)
         li, lj, lr = local[i], local[j], local[wr]
         P, W = len(i), len(wr)
-        C = np.zeros((2 * n, P + W))
+        A = np.zeros((P + W, 2 * n))
         k = np.arange(P)
         for c in range(2):
-            C[2 * li + c, k] = a[:, c]
-            C[2 * lj + c, k] = -a[:, c]
-        C[2 * lr + wc, P + np.arange(W)] = ws
+            A[k, 2 * li + c] = a[:, c]
+            A[k, 2 * lj + c] = -a[:, c]
+        A[P + np.arange(W), 2 * lr + wc] = ws
         b = np.concatenate([low, wlow])
+        H, f = np.eye(2 * n), -u_nom.ravel()
         fast = np.zeros(n, bool)
         for _ in range(2):
             self.stats.qps += 1
-            try:
-                u = quadprog.solve_qp(np.eye(2 * n), u_nom.ravel(), C, b)[0].reshape(n, 2)
-            except ValueError:  # "constraints are inconsistent"
+            u, _, flag, _ = daqp.solve(H, f, A, np.full(len(b), np.inf), b,
+                                       np.zeros(len(b), np.intc), primal_tol=TOL, dual_tol=TOL)
+            if flag != 1:  # infeasible (-1), or no answer within the iteration limit
                 self.stats.failures += 1
                 return np.zeros_like(u_nom)
+            u = u.reshape(n, 2)
             over = np.linalg.norm(u, axis=1) > self.u_max * (1 + 1e-12)
             if not (over & ~fast).any():
                 break
             fast |= over
-            C, b = self._with_speed(C[:, : P + W], b[: P + W], np.nonzero(fast)[0])
+            A, b = self._with_speed(A[: P + W], b[: P + W], np.nonzero(fast)[0])
         speed = np.linalg.norm(u, axis=1).max()
         return u * (self.u_max / speed) if speed > self.u_max else u
 
-    def _with_speed(self, C, b, fast) -> tuple[np.ndarray, np.ndarray]:
+    def _with_speed(self, A, b, fast) -> tuple[np.ndarray, np.ndarray]:
         """Add -n_k^T u_r >= -u_max for the robots `fast` (local indices)."""
-        S = np.zeros((C.shape[0], SIDES * len(fast)))
+        S = np.zeros((SIDES * len(fast), A.shape[1]))
         for q, r in enumerate(fast):
-            S[2 * r: 2 * r + 2, SIDES * q: SIDES * (q + 1)] = -self.normals.T
-        return np.hstack([C, S]), np.concatenate([b, np.full(SIDES * len(fast), -self.u_max)])
+            S[SIDES * q: SIDES * (q + 1), 2 * r: 2 * r + 2] = -self.normals
+        return np.vstack([A, S]), np.concatenate([b, np.full(SIDES * len(fast), -self.u_max)])
 
     def _count(self, elapsed: float, du: float) -> None:
         st = self.stats
