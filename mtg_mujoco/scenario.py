@@ -113,6 +113,9 @@ class Comm:
     coverage: Literal["shared", "exchanged"] = _f(
         "shared", None, "shared: every robot knows the team's C_k | exchanged: each robot its "
         "own, plus the latest of each other robot's it has heard of (in the same messages)")
+    zeta: float = _f(0.0, between(0, 1e3, "a number in 1/s"), "parameter consensus gain: each "
+                     "robot's a_hat is pulled toward the a_hat its neighbours last sent, "
+                     "-zeta sum_j (a_i - a_j) (0: off)")
 
 
 @dataclass(frozen=True)
@@ -620,6 +623,9 @@ def _check_comm(s: Scenario, source: str) -> None:
     if c.kind is not None and s.model.sharing != "pooled":
         raise ScenarioError(source, "model.sharing", "pooled (the default) with team.comm.kind "
                             "set: team.comm.kind none is each robot alone", s.model.sharing)
+    if c.zeta > 0 and c.kind is None:
+        raise ScenarioError(source, "team.comm.zeta", "0 unless team.comm.kind is set (who hears "
+                            "whom)", c.zeta)
     if c.period is not None and not _is_multiple(c.period, dts):
         raise ScenarioError(source, "team.comm.period", f"a whole number of sample periods "
                             f"({dts:g} s)", c.period)

@@ -189,7 +189,8 @@ def make_model(p: Problem) -> EnvModel | Network:
     period = 1 if c.period is None else round(c.period / dts)
     return Network(p.rbf, N, kind=c.kind, radius=c.radius, period=period,
                    delay=round(c.delay / dts), drop=c.drop, seed=s.seed, complete=s.pooled,
-                   coverage=s.ergodic.n_coeffs if c.coverage == "exchanged" else 0, **common)
+                   coverage=s.ergodic.n_coeffs if c.coverage == "exchanged" else 0,
+                   zeta=c.zeta, **common)
 
 
 def _result(p: Problem, method: str, rec: Recorder, team, safe: CBF | None,

@@ -74,6 +74,10 @@ def test_drops_and_delays_are_seeded_and_deterministic():
     ({"team.comm.kind": "none", "model.sharing": "per_robot"}, "model.sharing", "pooled"),
     ({"team.comm.kind": "disk", "team.comm.drop": 1.0}, "team.comm.drop", "a number in"),
     ({"team.comm.kind": "mesh"}, "team.comm.kind", "one of 'all', 'none', 'disk'"),
+    ({"team.comm.kind": "disk", "team.comm.zeta": -0.1}, "team.comm.zeta", "a number in 1/s"),
+    ({"team.comm.kind": "disk", "team.comm.zeta": "fast"}, "team.comm.zeta", "a number"),
+    ({"team.comm.kind": "disk", "team.comm.zeta": 1e4}, "team.comm.zeta", "a number in 1/s"),
+    ({"team.comm.zeta": 1.0}, "team.comm.zeta", "0 unless team.comm.kind is set"),
 ])
 def test_bad_comm_keys_are_one_line(changes, key, expected):
     with pytest.raises(ScenarioError, match=f"{key}: expected {expected}"):
@@ -125,3 +129,63 @@ def test_exchanged_coverage_is_the_teams_after_each_exchange_or_ones_own_alone(s
 def test_exchanged_coverage_needs_a_comm_kind():
     with pytest.raises(ScenarioError, match="team.comm.coverage: expected shared unless"):
         scenario("moving", **{"team.comm.coverage": "exchanged"})
+
+
+def quiet_pair(zeta, dts, delay=0):
+    """Two robots in range whose models differ and that take no information from their samples
+    (Gamma = lambda = 0 at every step: rho = 0 forgets each sample before the next step)."""
+    rbf = RBFBasis(Grid(20.0, 20.0, 20), 2, 1.0)
+    net = Network(rbf, 2, alpha=1.0, tau_forget=1e-300, dts=dts, integrator="exact",
+                  kind="all", radius=0.0, period=1, delay=delay, drop=0.0, seed=0,
+                  complete=False, zeta=zeta)
+    net._a = np.array([[1.0, 0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 0.0]])
+    return net
+
+
+def test_consensus_pulls_two_models_together_as_the_closed_form():
+    """a_0' = -zeta (a_0 - a_1), a_1' = -zeta (a_1 - a_0): the difference decays as
+    e^{-2 zeta t}, the mean stays; the held-neighbour split is first order in dt."""
+    zeta, T, x = 0.8, 2.0, np.array([[2.0, 2.0], [3.0, 2.0]])
+    errors = []
+    for dts in (0.1, 0.05, 0.025):
+        net = quiet_pair(zeta, dts)
+        start = net._a.copy()
+        for _ in range(round(T / dts)):
+            net.measure(x, np.zeros(2))
+            net.Gamma[:], net.lam[:] = 0.0, 0.0  # own law: a_dot = 0
+            net.adapt(dts)
+        np.testing.assert_allclose(net._a.mean(axis=0), start.mean(axis=0), atol=1e-12)
+        want = (start[0] - start[1]) * math.exp(-2 * zeta * T)
+        errors.append(np.abs(net._a[0] - net._a[1] - want).max())
+    assert errors[0] < 0.05 and errors[1] / errors[0] == pytest.approx(0.5, abs=0.05)
+    assert errors[2] / errors[1] == pytest.approx(0.5, abs=0.05)
+
+
+def test_one_consensus_step_is_exact_with_the_neighbour_held():
+    zeta, dts = 0.8, 0.5
+    net = quiet_pair(zeta, dts)
+    a0, a1 = net._a.copy()
+    net.measure(np.array([[2.0, 2.0], [3.0, 2.0]]), np.zeros(2))
+    net.Gamma[:], net.lam[:] = 0.0, 0.0
+    net.adapt(dts)
+    g = 1 - math.exp(-zeta * dts)
+    np.testing.assert_allclose(net._a, [a0 + g * (a1 - a0), a1 + g * (a0 - a1)], rtol=1e-15)
+
+
+def test_consensus_leaves_the_pooled_model_exact_and_draws_robots_together():
+    pooled = simulate(scenario("moving", **BASE), "adaptive")
+    agree = simulate(scenario("moving", **BASE, **{"team.comm.kind": "all",
+                                                   "team.comm.zeta": 2.0}), "adaptive")
+    assert same(agree, pooled)  # neighbours that agree leave the model bit for bit
+    # Everyone in range, half the messages lost: the robots' models differ by what they missed.
+    lossy = {"team.comm.kind": "disk", "team.comm.radius": 100.0, "team.comm.drop": 0.5}
+    spread = []
+    for zeta in (0.0, 5.0):
+        r = simulate(scenario("moving", **BASE, **lossy, **{"team.comm.zeta": zeta}),
+                     "adaptive")
+        again = simulate(scenario("moving", **BASE, **lossy, **{"team.comm.zeta": zeta}),
+                         "adaptive")
+        assert same(r, again)
+        a = r.a_hat  # (samples, N, m): every robot's model at every sample
+        spread.append(np.abs(a - a.mean(axis=1, keepdims=True)).mean())
+    assert spread[1] < 0.7 * spread[0]  # 0.50 measured (0.45-0.56 over three seeds)

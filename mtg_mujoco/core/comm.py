@@ -18,6 +18,16 @@ controller takes the same path as the pooled model; otherwise as N (M = N, robot
 With coverage exchanged, the same messages carry the sender's table of the latest own coverage
 int f_k(x_r) of every robot r it has heard of, stamped with the instant r sent it; a receiver
 keeps the newer entry of each, and believes the team's coverage to be its own plus the others'.
+
+With a consensus gain zeta > 0 (Schwager, Rus and Slotine 2009), the messages also carry the
+sender's a_hat, and between samples each robot follows
+
+    a_hat_i_dot = -alpha (Gamma_i a_hat_i - lambda_i) - zeta sum_j (a_hat_i - a_j),
+
+j over the robots whose message arrived in the latest round, a_j the value each sent (held
+until the next round, so a delay pulls toward old values). Over a sample period the consensus
+part is solved exactly with the a_j held, a_hat_i += (1 - e^{-zeta n_i dt}) mean_j (a_j -
+a_hat_i), then the robot's own law: a first-order splitting, exact where they agree.
 """
 
 from __future__ import annotations
@@ -36,7 +46,8 @@ class Network:
 
     def __init__(self, rbf: RBFBasis, n_robots: int, *, alpha: float, tau_forget: float,
                  dts: float, integrator: str, kind: str, radius: float, period: int,
-                 delay: int, drop: float, seed: int, complete: bool, coverage: int = 0):
+                 delay: int, drop: float, seed: int, complete: bool, coverage: int = 0,
+                 zeta: float = 0.0):
         self.rbf, self.alpha, self.dts, self.N = rbf, alpha, dts, n_robots
         self.kind, self.radius, self.drop = kind, radius, drop
         self.period, self.delay = period, delay  # in sample periods
@@ -63,6 +74,11 @@ class Network:
             self.cov_est = np.zeros((N, N, K, K))
             self.cov_stamp = np.full((N, N), -1)
             self.others = np.zeros((N, K, K))
+        # Consensus (zeta > 0): the a_j robot i last received [i, j], and from whom this round.
+        self.zeta = zeta
+        if zeta > 0:
+            self.heard_a = np.zeros((N, N, m))
+            self.heard = np.zeros((N, N), bool)
 
     @property
     def M(self) -> int:
@@ -92,9 +108,10 @@ class Network:
             self.lost += int(np.count_nonzero(~kept))
             i, j = i[kept], j[kept]
         self.messages += len(i)
-        snap = {b: (record[b].copy(), *((self.cov_stamp[b].copy(), self.cov_est[b].copy())
-                                         if self.cov else ())) for b in set(j.tolist())}
-        self._queue += [(self.k + self.delay, a, snap[b]) for a, b in zip(i, j)]
+        snap = {b: (record[b].copy(), self._a[b].copy() if self.zeta > 0 else None,
+                    *((self.cov_stamp[b].copy(), self.cov_est[b].copy()) if self.cov else ()))
+                for b in set(j.tolist())}
+        self._queue += [(self.k + self.delay, a, b, snap[b]) for a, b in zip(i, j)]
 
     def measure(self, x: np.ndarray, phi: np.ndarray, own: np.ndarray | None = None) -> None:
         """Sample instant k: own samples (and own coverage (N, K, K) if exchanged), messages
@@ -113,12 +130,17 @@ class Network:
             self._send(x, new)
         due = [q for q in self._queue if q[0] <= k]
         self._queue = [q for q in self._queue if q[0] > k]
-        for _, i, snap in due:
+        if self.zeta > 0 and k >= self.delay and (k - self.delay) % self.period == 0:
+            self.heard[:] = False  # a new round: the neighbours are whom it brings
+        for _, i, j, snap in due:
             np.maximum(new[i], snap[0], out=new[i])
+            if self.zeta > 0:
+                self.heard[i, j] = True
+                self.heard_a[i, j] = snap[1]
             if self.cov:
-                newer = snap[1] > self.cov_stamp[i]
-                self.cov_stamp[i, newer] = snap[1][newer]
-                self.cov_est[i, newer] = snap[2][newer]
+                newer = snap[2] > self.cov_stamp[i]
+                self.cov_stamp[i, newer] = snap[2][newer]
+                self.cov_est[i, newer] = snap[3][newer]
         if self.cov:
             idx = np.arange(self.N)
             self.others = self.cov_est.sum(axis=1) - self.cov_est[idx, idx]
@@ -151,11 +173,26 @@ class Network:
         self.lam[i] += (self.dts * Kw.T) @ phi
 
     def adapt(self, duration: float) -> None:
+        if self.zeta > 0:
+            self._consensus(duration)
         if self._shared:
             a = self._step(self._a[:1], self.Gamma[:1], self.lam[:1], self.alpha, duration)
             self._a[:] = a
         else:
             self._a = self._step(self._a, self.Gamma, self.lam, self.alpha, duration)
+
+    def _consensus(self, duration: float) -> None:
+        """a_hat_i += (1 - e^{-zeta n_i duration}) mean_j (a_j - a_hat_i), the a_j held: written
+        as a mean of differences, so that neighbours that agree leave a_hat_i bit for bit."""
+        n = self.heard.sum(axis=1)
+        if not n.any():
+            return
+        diff = np.where(self.heard[:, :, None], self.heard_a - self._a[:, None], 0.0).sum(axis=1)
+        pull = -np.expm1(-self.zeta * n * duration) / np.maximum(n, 1)
+        step = pull[:, None] * diff
+        if np.any(step):
+            self._a = self._a + step
+            self._shared = False
 
     def phi_hat(self) -> np.ndarray:
         return self.rbf.evaluate(self.a_hat)

@@ -3,7 +3,8 @@
 # sample period, no delay, no drops; ideal integrators (the low-level effects are the tracking
 # study's). radius 0 is each robot alone (model.sharing per_robot); 100 m (more than A's 28.3 m
 # diagonal) is the pooled model. Coverage C_k is the team's (shared) except on the last axis,
-# where each robot knows only what it has heard of (exchanged; docs/method.md, 3.1).
+# where each robot knows only what it has heard of (exchanged; docs/method.md, 3.1), and zeta
+# adds the parameter consensus term (1/s; 0 is off).
 # Run: python -m mtg_mujoco.run scenarios/comm.yaml
 study: comm
 base: moving.yaml
@@ -20,3 +21,4 @@ axes:
   - {name: drop, key: team.comm.drop, values: [0.0, 0.2, 0.5, 0.8]}               # [-]
   - {name: period, key: team.comm.period, values: [0.5, 2.0, 10.0]}               # [s]
   - {name: coverage, key: team.comm.coverage, values: [shared, exchanged]}
+  - {name: zeta, key: team.comm.zeta, values: [0.0, 1.0, 10.0]}                  # [1/s]
