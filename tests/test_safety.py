@@ -30,7 +30,7 @@ def closed_form(x, u_nom, d, gamma):
 def test_the_qp_equals_the_closed_form_two_robot_solution(x, u_nom):
     x, u_nom = np.array(x), np.array(u_nom)
     f = CBF(2, 1.0, 0.6, 5.0, (20.0, 20.0))
-    np.testing.assert_allclose(f.filter(x, u_nom), closed_form(x, u_nom, 0.6, 5.0), atol=1e-6)
+    np.testing.assert_allclose(f.filter(x, u_nom), closed_form(x, u_nom, 0.6, 5.0), atol=1e-11)
 
 
 def test_walls_and_the_speed_limit_hold():
@@ -40,6 +40,48 @@ def test_walls_and_the_speed_limit_hold():
     assert u[0, 0] >= -5.0 * 0.05 - 1e-9 and u[1, 0] <= 5.0 * 0.05 + 1e-9
     assert u[1, 1] <= 5.0 * 0.01 + 1e-9
     assert np.linalg.norm(u, axis=1).max() <= 1.0 + 1e-12
+
+
+def crowd(ticks=30, N=16, seed=0):
+    """Positions and commands of a crowd of N robots 0.75 m apart that the filter keeps apart."""
+    rng = np.random.default_rng(seed)
+    x = 8.0 + 0.75 * np.stack(np.meshgrid(np.arange(4), np.arange(N // 4)), -1).reshape(-1, 2)
+    f = CBF(N, 1.0, 0.6, 5.0, (20.0, 20.0))
+    for _ in range(ticks):
+        u_nom = rng.normal(size=(N, 2))
+        u_nom /= np.linalg.norm(u_nom, axis=1, keepdims=True)  # at u_max, as SMC commands
+        yield x.copy(), u_nom
+        x += 0.1 * f.filter(x, u_nom)
+
+
+def test_a_warm_start_from_the_last_ticks_active_set_gives_the_cold_answer():
+    warm = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0))
+    used = 0
+    for x, u_nom in crowd():
+        used += len(warm._active) > 0
+        cold = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0))  # nothing active before
+        np.testing.assert_allclose(warm.filter(x, u_nom), cold.filter(x, u_nom), atol=1e-10)
+    assert used > 20 and warm.stats.failures == 0
+
+
+def test_a_warm_set_that_does_not_fit_still_gives_the_cold_answer(monkeypatch):
+    x, u_nom = list(crowd(ticks=10))[-1]
+    cold = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0)).filter(x, u_nom)
+    every = np.arange(16 * 16 + 4 * 16 + 16 * 16)  # every constraint active: overdetermined
+    f = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0))
+    f._active = every
+    np.testing.assert_allclose(f.filter(x, u_nom), cold, atol=1e-10)
+    # and a solver that refuses a working set is asked again from a cold start
+    import daqp
+
+    solve = daqp.solve
+    monkeypatch.setattr(daqp, "solve", lambda H, f_, A, bu, bl, sense, **kw:
+                        (None, None, -6, {}) if sense.any() else solve(H, f_, A, bu, bl, sense,
+                                                                       **kw))
+    f = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0))
+    f._active = every
+    np.testing.assert_allclose(f.filter(x, u_nom), cold, atol=1e-10)
+    assert f.stats.failures == 0 and f.stats.qps == 4  # two passes, each warm then cold
 
 
 class HeadOn(Uniform):
