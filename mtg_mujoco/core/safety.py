@@ -19,7 +19,7 @@ and Axehill's dual active-set method, 2022): exact to its 1e-12 tolerance, well 
 the barriers keep, deterministic, and 2.3x faster than quadprog's Goldfarb-Idnani method on the
 filter's QPs at N = 64 (which was itself 5x faster than OSQP's ADMM at the accuracy needed).
 Each solve starts from the constraints active at the last tick, which the robots, moving
-u_max dt per tick, mostly keep: 3.3x less QP time at N = 64 than a cold start.
+u_max dt per tick, mostly keep: 1.8x less solver time at N = 64 than a cold start.
 With x_dot = u held over dt and gamma dt <= 1, h never turns negative at a tick:
 h(t + dt) = h + dt h_dot + dt^2 |u_i - u_j|^2 >= (1 - gamma dt) h.
 """
