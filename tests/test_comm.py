@@ -132,10 +132,10 @@ def test_exchanged_coverage_needs_a_comm_kind():
 
 
 def quiet_pair(zeta, dts, delay=0):
-    """Two robots in range whose models differ and that take no information from their samples
-    (Gamma = lambda = 0 at every step: rho = 0 forgets each sample before the next step)."""
+    """Two robots that hear each other and whose models differ (the callers zero Gamma and
+    lambda after each sample, so that the own law a_dot = 0 leaves consensus alone)."""
     rbf = RBFBasis(Grid(20.0, 20.0, 20), 2, 1.0)
-    net = Network(rbf, 2, alpha=1.0, tau_forget=1e-300, dts=dts, integrator="exact",
+    net = Network(rbf, 2, alpha=1.0, tau_forget=math.inf, dts=dts, integrator="exact",
                   kind="all", radius=0.0, period=1, delay=delay, drop=0.0, seed=0,
                   complete=False, zeta=zeta)
     net._a = np.array([[1.0, 0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 0.0]])

@@ -165,8 +165,9 @@ class CBF:
     def _was_active(self, keys: np.ndarray) -> np.ndarray:
         """Which of `keys` were active at the last tick (self._active is sorted)."""
         at = np.searchsorted(self._active, keys)
-        return (at < len(self._active)) & (self._active[np.minimum(at, len(self._active) - 1)]
-                                           == keys) if len(self._active) else keys < 0
+        hit = at < len(self._active)
+        hit[hit] = self._active[at[hit]] == keys[hit]
+        return hit
 
     def _qp(self, H, f, A, b, warm) -> tuple[np.ndarray | None, np.ndarray | None]:
         """DAQP from the working set `warm`, and cold if that set does not fit this QP."""
