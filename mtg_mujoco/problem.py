@@ -67,20 +67,21 @@ class Problem:
         grid = Grid(*s.domain.size, n)
         return grid, RBFBasis(grid, s.model.n_basis, s.model.width)
 
-    def initial_positions(self) -> np.ndarray:
-        return initial_positions(self.scenario)
+    def initial_positions(self, seed: int | None = None) -> np.ndarray:
+        return initial_positions(self.scenario, seed)
 
 
-def initial_positions(s: Scenario) -> np.ndarray:
+def initial_positions(s: Scenario, seed: int | None = None) -> np.ndarray:
     """Seeded uniform starts in A, away from SMC's invariant sets and from each other.
 
     The symmetry lines (mid-lines and diagonals) are invariant sets of SMC on a square
-    (Lee & Martinez 2025); starts keep `team.clearance * L` from them.
+    (Lee & Martinez 2025); starts keep `team.clearance * L` from them. `seed`: the
+    scenario's if None.
     """
     if s.team.initial_positions is not None:
         return np.array(s.team.initial_positions, dtype=float)
     Lx, Ly = s.domain.size
-    rng = np.random.default_rng([s.seed, 0])
+    rng = np.random.default_rng([s.seed if seed is None else seed, 0])
     gap = s.team.clearance * min(Lx, Ly)
     spacing = 2.5 * s.dynamics.radius
     if s.safety.kind != "none":  # start where the barriers hold

@@ -18,7 +18,7 @@ LAYERS = [
     {"scenario", "fields"},
     {"problem"},
     {"scene", "robots"},
-    {"sim"},
+    {"sim", "episode"},
     {"record"},
     {"outputs"},
     {"studies"},

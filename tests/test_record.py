@@ -76,7 +76,7 @@ def test_replay_redraws_and_rerenders_without_simulating(tmp_path, monkeypatch):
     def no(*args, **kwargs):
         raise AssertionError("replay simulated")
 
-    monkeypatch.setattr(sim, "_loop", no)
+    monkeypatch.setattr(sim.Episode, "step", no)
     again = tmp_path / "again"
     assert replay_main([str(out), "--out", str(again), "--format", "pdf", "--jobs", "1",
                         "--floor", "truth"]) == 0

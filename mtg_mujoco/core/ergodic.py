@@ -8,6 +8,8 @@ C_k - N int_0^t mu_k dtau; B_i = sum_k Lambda_k S_k grad f_k(x_i); u_i = -u_max 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .basis import CosineBasis
@@ -17,15 +19,9 @@ class SMC:
     """Coverage state and feedback law for a team of N robots sharing one C_k."""
 
     def __init__(self, basis: CosineBasis, n_robots: int, u_max: float, s_k: str = "paper",
-                 boundary: str = "reflect", own: bool = False):
+                 boundary: str = "reflect"):
         self.basis, self.N, self.u_max, self.s_k = basis, n_robots, u_max, s_k
         self.boundary = boundary
-        # Each robot's own coverage int_0^t f_k(x_i) (N, K, K), kept when robots only know the
-        # team's coverage from messages; `estimates` (N, K, K) is then what each robot believes
-        # C_k to be, and the feedback law uses it instead of C_k.
-        self.own = np.zeros((n_robots, basis.K, basis.K)) if own else None
-        self._own_prev: np.ndarray | None = None
-        self.estimates: np.ndarray | None = None
         self.size = np.array([basis.grid.Lx, basis.grid.Ly])
         K = basis.K
         self.C_k = np.zeros((K, K))
@@ -42,11 +38,6 @@ class SMC:
             dt = t - self.t
             self.C_k += 0.5 * dt * (self._f_prev + f)
             self._mu_int = self._mu_int + dt * mu_k  # mu_k is held over the tick
-        if self.own is not None:
-            g = self.basis.values(x)
-            if self._own_prev is not None:
-                self.own += 0.5 * (t - self.t) * (self._own_prev + g)
-            self._own_prev = g
         self._f_prev, self.t = f, t
 
     def S_k(self, mu_k: np.ndarray) -> np.ndarray:
@@ -55,17 +46,20 @@ class SMC:
             return self.C_k - self.N * self._mu_int
         return self.C_k - self.N * self.t * mu_k
 
-    def command(self, x: np.ndarray, mu_k: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    def command(self, x: np.ndarray, mu_k: np.ndarray, owner: np.ndarray,
+                C: np.ndarray | None = None) -> np.ndarray:
         """u_i = -u_max B_i / |B_i| (eq. feedback_law) for positions x (N, 2) -> (N, 2).
 
-        Robot i steers toward target owner[i]; u_i = 0 where B_i = 0. The law is equivariant
-        under the basis' even extension, so a robot that crosses a wall would go on covering the
-        mirror image of A from outside it; `reflect` turns the outward component of u back
-        inward for a robot outside A, which keeps |u_i| = u_max and never clips positions.
+        Robot i steers toward target owner[i]; u_i = 0 where B_i = 0. `C` (N, K, K), if given,
+        is what each robot believes the team's C_k to be (coverage exchanged over a network).
+        The law is equivariant under the basis' even extension, so a robot that crosses a wall
+        would go on covering the mirror image of A from outside it; `reflect` turns the outward
+        component of u back inward for a robot outside A, which keeps |u_i| = u_max and never
+        clips positions.
         """
-        if self.estimates is not None:  # each robot's own belief of C_k, (N, K, K)
+        if C is not None:
             target = self._mu_int if self.s_k == "integral" else self.t * mu_k
-            W = self.basis.Lambda_k * (self.estimates - self.N * target[owner])
+            W = self.basis.Lambda_k * (C - self.N * target[owner])
             B = self.basis.feedback(x, W)
         else:
             W = self.basis.Lambda_k * self.S_k(mu_k)  # (M, K, K)
@@ -84,3 +78,35 @@ class SMC:
         """
         c_k = self.C_k / (self.N * self.t)
         return (self.basis.Lambda_k * (c_k - mu_k) ** 2).sum(axis=(-2, -1))
+
+
+class Exchanged:
+    """Coverage as each robot believes it when the team exchanges it over messages: its own
+    int_0^t f_k(x_i) dtau (trapezoid rule at the tick, as C_k) plus the latest of every other
+    robot's that it has heard of (`others()`, (N, K, K), from the network). The ergodic law then
+    runs on each robot's belief instead of the team's C_k; everything else is the team's `smc`.
+    """
+
+    def __init__(self, smc: SMC, others: Callable[[], np.ndarray]):
+        self.smc, self.others = smc, others
+        self.own = np.zeros((smc.N, smc.basis.K, smc.basis.K))
+        self.t = 0.0
+        self._prev: np.ndarray | None = None
+
+    def accumulate(self, x: np.ndarray, t: float) -> None:
+        g = self.smc.basis.values(x)
+        if self._prev is not None:
+            self.own += 0.5 * (t - self.t) * (self._prev + g)
+        self._prev, self.t = g, t
+
+    @property
+    def estimates(self) -> np.ndarray:
+        """What each robot believes the team has covered, (N, K, K)."""
+        return self.own + self.others()
+
+    @property
+    def C_k(self) -> np.ndarray:
+        return self.smc.C_k
+
+    def command(self, x: np.ndarray, mu_k: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        return self.smc.command(x, mu_k, owner, self.estimates)
