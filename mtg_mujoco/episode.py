@@ -21,9 +21,12 @@ environment can observe it, and observers (`Observer`) are told of each reset, s
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Protocol
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from .core.comm import Network
 from .core.ergodic import SMC, Exchanged
@@ -34,6 +37,23 @@ from .registry import METHODS
 from .robots import make_team
 
 SPEED_TOL = 1e-9  # |u_i| within u_max (1 + SPEED_TOL) is u_max to round-off: left as it is
+
+
+_BLAS: ThreadpoolController | None = None
+
+
+@contextmanager
+def numerics() -> Iterator[None]:
+    """The arithmetic of a run, whoever drives it: BLAS on one thread (the loop's matrices are
+    small, threads only contend, and a thread count changes round-off), and a floating-point
+    overflow, division by zero or invalid operation an error (a run never ends with NaN);
+    underflow to zero is the Gaussians' normal tails."""
+    global _BLAS
+    if _BLAS is None:  # inspecting the loaded libraries takes ms; limiting them, us
+        _BLAS = ThreadpoolController()
+    with _BLAS.limit(limits=1, user_api="blas"), \
+            np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+        yield
 
 
 class CommandError(ValueError):
@@ -120,6 +140,10 @@ class Episode:
 
     def reset(self, seed: int | None = None) -> Episode:
         """A new episode from the seeded starts (`seed`: the scenario's if None)."""
+        with numerics():
+            return self._reset(seed)
+
+    def _reset(self, seed: int | None) -> Episode:
         p, s = self.p, self.p.scenario
         self.seed = s.seed if seed is None else seed
         self.sensor = Sensor(p.truth, s.field.noise_std, np.random.default_rng([self.seed, 1]))
@@ -151,6 +175,10 @@ class Episode:
             raise RuntimeError("call reset() before step()")
         if self.done:
             raise RuntimeError(f"the episode ended at t = {self.t:g} s; call reset()")
+        with numerics():
+            return self._step(u)
+
+    def _step(self, u: np.ndarray | None) -> Episode:
         x = self.x
         if u is None:
             u = self.method.command(x, self.mu, self.mu_k, self.coverage, self.model.owner)

@@ -1,48 +1,126 @@
 """Plug-ins by name: fields, coverage methods and robot backends, one small table each.
 
 An entry is "package.module:attribute", imported only when it is first used, so a scenario can
-be validated without MuJoCo or matplotlib. Adding a method is a new module and one line below
-(or `METHODS.register("mine", "my_pkg.mine:Mine")` from user code).
+be validated without MuJoCo or matplotlib. Adding a method is a new module and one line below,
+or from user code `METHODS.register("mine", "my_pkg.mine:Mine")` (or the class itself), or no
+registration at all: a scenario's `methods:` may name "my_pkg.mine:Mine" directly. What user
+code registers reaches worker processes: `run_jobs` carries `added()` to each, and `restore`s it.
 """
 
 from __future__ import annotations
 
 import importlib
+import re
 from typing import Any
+
+ENTRY = re.compile(r"[A-Za-z_][\w.]*:[A-Za-z_][\w.]*")  # "package.module:attribute"
+
+
+class RegistryError(KeyError):
+    """A name that is not registered, or an entry point that cannot be imported."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def load(entry: str) -> Any:
+    """The object an entry point "package.module:attribute" names (attribute may be dotted)."""
+    module, _, attr = entry.partition(":")
+    obj = importlib.import_module(module)
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def origin(obj: Any) -> str | None:
+    """Where an object can be imported from, "module:qualname", or None if it cannot be (it
+    lives in __main__ or inside a function)."""
+    module, name = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
+    if not module or not name or module in ("__main__", "__mp_main__") or "<" in name:
+        return None
+    return f"{module}:{name}"
 
 
 class Registry:
-    """Names -> lazily imported entry points."""
+    """Names -> lazily imported entry points. A name of the form "package.module:attribute"
+    needs no registration: it is its own entry point."""
 
     def __init__(self, kind: str, entries: dict[str, str]):
         self.kind = kind
-        self._entries = dict(entries)
+        self._entries: dict[str, Any] = dict(entries)
+        self._builtin = set(entries)
         self._loaded: dict[str, Any] = {}
 
     def register(self, name: str, entry: str | Any) -> None:
-        """Add `name`: an entry-point string or the object itself."""
+        """Add `name`: an entry-point string, or the object itself (remembered by where it came
+        from, so that worker processes import it; see `added`)."""
+        if not isinstance(entry, str):
+            where = origin(entry)
+            self._loaded[name] = entry
+            entry = where if where is not None else entry
+        else:
+            self._loaded.pop(name, None)
         self._entries[name] = entry
-        self._loaded.pop(name, None)
 
     def names(self) -> tuple[str, ...]:
         return tuple(self._entries)
 
+    def added(self) -> dict[str, Any]:
+        """What was registered beyond the built-in entries: entry points, or (for objects that
+        cannot be imported by name, e.g. from a script's __main__) the objects, which a spawned
+        worker finds in its own copy of the main module."""
+        return {n: e for n, e in self._entries.items() if n not in self._builtin}
+
     def __contains__(self, name: object) -> bool:
-        return name in self._entries
+        if not isinstance(name, str):
+            return False
+        if name in self._entries:
+            return True
+        try:
+            self.get(name)
+        except RegistryError:
+            return False
+        return True
 
     def choices(self) -> str:
-        return "one of " + ", ".join(repr(n) for n in self._entries)
+        return ("one of " + ", ".join(repr(n) for n in self._entries)
+                + ", or an importable 'package.module:Class'")
+
+    def why(self, name: str) -> str:
+        """Why `name` is not usable, in a phrase."""
+        try:
+            self.get(name)
+        except RegistryError as e:
+            return str(e)
+        return ""
 
     def get(self, name: str) -> Any:
-        if name not in self._entries:
-            raise KeyError(f"unknown {self.kind} {name!r}; expected {self.choices()}")
-        if name not in self._loaded:
-            entry = self._entries[name]
-            if isinstance(entry, str):
-                module, _, attr = entry.partition(":")
-                entry = getattr(importlib.import_module(module), attr)
-            self._loaded[name] = entry
-        return self._loaded[name]
+        if name in self._loaded:
+            return self._loaded[name]
+        entry = self._entries.get(name)
+        if entry is None and not (isinstance(name, str) and ENTRY.fullmatch(name)):
+            raise RegistryError(f"unknown {self.kind} {name!r}; expected {self.choices()}")
+        if entry is None or isinstance(entry, str):
+            text = entry or name
+            try:
+                entry = load(text)
+            except (ImportError, AttributeError) as e:
+                raise RegistryError(f"{self.kind} {name!r}: cannot import {text!r} "
+                                    f"({type(e).__name__}: {e})") from None
+        self._loaded[name] = entry
+        return entry
+
+
+def added() -> dict[str, dict[str, Any]]:
+    """Every registry's user registrations, to carry to worker processes (`restore`)."""
+    return {k: r.added() for k, r in REGISTRIES.items() if r.added()}
+
+
+def restore(extra: dict[str, dict[str, Any]]) -> None:
+    """Register in this process what `added()` returned in another."""
+    for kind, entries in extra.items():
+        for name, entry in entries.items():
+            REGISTRIES[kind].register(name, entry)
 
 
 # phi(x, t): the truth the robots sample (core/field.py).
@@ -67,3 +145,5 @@ BACKENDS = Registry("robot backend", {
     "mujoco": "mtg_mujoco.robots:MujocoTeam",
     "ideal": "mtg_mujoco.robots:IdealTeam",
 })
+
+REGISTRIES = {"fields": FIELDS, "methods": METHODS, "backends": BACKENDS}

@@ -69,11 +69,21 @@ PAIR_SIZE = (lambda v: all(0.1 <= x <= 1e4 for x in v), "two numbers [Lx, Ly] in
 
 
 def _one_of(reg: Registry):
-    return (lambda v: v in reg, reg.choices)
+    return (lambda v: v in reg, lambda v: _why(reg, [v]) or reg.choices())
 
 
 def _all_of(reg: Registry):
-    return (lambda v: all(x in reg for x in v), lambda: "a list of " + reg.choices())
+    return (lambda v: all(x in reg for x in v),
+            lambda v: _why(reg, v) or "a list of " + reg.choices())
+
+
+def _why(reg: Registry, names) -> str:
+    """Why the first of `names` that names an entry point cannot be used (it cannot be
+    imported), or "" if none does."""
+    for name in names:
+        if isinstance(name, str) and ":" in name and name not in reg:
+            return "an importable entry point: " + reg.why(name)
+    return ""
 
 
 NAME = (lambda v: re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}", v) is not None,
@@ -445,7 +455,7 @@ def _build(cls: type, data: dict, prefix: str, source: str) -> Any:
         v = _coerce(hints[name], value, key, source)
         check = fields[name].metadata.get("check")
         if check is not None and not check[0](v):
-            text = check[1]() if callable(check[1]) else check[1]
+            text = check[1](v) if callable(check[1]) else check[1]
             raise ScenarioError(source, key, text, value)
         kwargs[name] = v
     return cls(**kwargs)

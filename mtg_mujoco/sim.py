@@ -10,12 +10,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from .core import metrics
 from .core.comm import Network
 from .core.safety import pair_distances
-from .episode import Episode
+from .episode import Episode, numerics
 from .problem import Problem
 from .scenario import Scenario
 
@@ -147,13 +146,10 @@ def simulate(s: Scenario | Problem, method: str, progress: Callable[[float], Non
     """Run one method of a scenario from the seeded initial positions; no files are written.
 
     `record_steps` keeps every robot's velocity at every physics step (for velocity traces).
-    BLAS runs on one thread here: the loop's matrices are small, and threads only contend.
-    A floating-point overflow, division by zero or invalid operation is an error here (a run
-    never ends with NaN); underflow to zero is the Gaussians' normal tails.
+    The problem is built, and the run made, with the `numerics()` of every episode.
     """
     wall = time.perf_counter()
-    with threadpool_limits(limits=1, user_api="blas"), \
-            np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+    with numerics():
         p = s if isinstance(s, Problem) else Problem(s)
         ep = Episode(p, method, record_steps)
         rec = Recorder(p)

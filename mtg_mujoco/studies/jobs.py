@@ -1,8 +1,9 @@
 """Runs independent jobs on the local cores or a Dask cluster, with progress and failure capture.
 
 Each job is a picklable call `fn(*args)`; inside a worker, `report(fraction)` updates that job's
-entry in a shared progress array. Workers are spawned fresh (no GL or BLAS state crosses a fork)
-with one BLAS thread each, and llvmpipe's render threads split among them.
+entry in a shared progress array, and what the submitting process registered (methods, fields,
+backends of the user's) is registered there first. Workers are spawned fresh (no GL or BLAS
+state crosses a fork) with one BLAS thread each, and llvmpipe's render threads split among them.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
+
+from .. import registry
 
 _STATE: Any = None  # this process's handle on the shared progress array
 _INDEX = 0  # the job running in this process
@@ -63,9 +66,12 @@ def _worker_init(state) -> None:
             os._exit(1)
 
 
-def _call(index: int, fn: Callable, args: tuple, capture: bool):
+def _call(index: int, fn: Callable, args: tuple, capture: bool, extra: dict | None = None):
+    """Job `index` here; `extra`: the registrations of the process that submitted it."""
     global _INDEX
     _INDEX = index
+    if extra:
+        registry.restore(extra)
     if not capture:
         return fn(*args)
     try:
@@ -129,7 +135,8 @@ def run_jobs(fn: Callable, jobs: Sequence[tuple], workers: int | None = None,
                                initargs=(state,))
     try:
         with _thread_limits(workers):  # the workers start at the first submit, with these
-            futures = {pool.submit(_call, i, fn, args, capture): i
+            extra = registry.added()
+            futures = {pool.submit(_call, i, fn, args, capture, extra): i
                        for i, args in enumerate(jobs)}
         pending = set(futures)
         while pending:
@@ -159,8 +166,9 @@ def _run_dask(fn, jobs, scheduler, progress, capture, on_result) -> list:
             from None
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     try:
-        futures = client.map(_call, range(len(jobs)), [fn] * len(jobs), list(jobs),
-                             [capture] * len(jobs), pure=False)
+        n = len(jobs)
+        futures = client.map(_call, range(n), [fn] * n, list(jobs), [capture] * n,
+                             [registry.added()] * n, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         out: list = [None] * len(jobs)
         state = [0.0] * len(jobs)

@@ -1,0 +1,108 @@
+"""Registration that reaches every worker: entry points by name, objects by where they came
+from, and a script's own method through spawned workers and through experiments."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mtg_mujoco.cli import run_main
+from mtg_mujoco.record import load_run
+from mtg_mujoco.registry import METHODS, origin
+from mtg_mujoco.scenario import ScenarioError
+
+from .conftest import scenario
+from .plugins import Peak
+
+FAST = ["--no-video", "--set", "duration=10", "--set", "dynamics.backend=ideal"]
+
+
+@pytest.fixture
+def peak():
+    METHODS.register("peak", Peak)
+    yield
+    METHODS._entries.pop("peak")
+    METHODS._loaded.pop("peak", None)
+
+
+def test_a_registered_object_is_remembered_by_where_it_came_from(peak):
+    assert origin(Peak) == "tests.plugins:Peak"
+    assert METHODS.added() == {"peak": "tests.plugins:Peak"}
+    assert METHODS.get("peak") is Peak
+
+
+def test_a_registered_method_runs_in_two_workers(peak, tmp_path):
+    out = tmp_path / "run"
+    assert run_main(["static", "--out", str(out), *FAST, "--set", "methods=[peak, uniform]",
+                     "--jobs", "2"]) == 0
+    runs = load_run(out)
+    assert list(runs) == ["peak", "uniform"]
+    assert not np.array_equal(runs["peak"].positions, runs["uniform"].positions)
+
+
+def test_methods_may_name_an_entry_point_directly(tmp_path):
+    s = scenario("static", methods=["tests.plugins:Peak", "uniform"])
+    assert s.methods[0] == "tests.plugins:Peak"
+    out = tmp_path / "run"
+    assert run_main(["static", "--out", str(out), *FAST, "--jobs", "2", "--set",
+                     "methods=['tests.plugins:Peak', uniform]"]) == 0
+    assert set(load_run(out)) == {"tests.plugins:Peak", "uniform"}
+
+
+@pytest.mark.parametrize("name, why", [
+    ("nosuch.module:Thing", "cannot import 'nosuch.module:Thing' (ModuleNotFoundError"),
+    ("tests.plugins:Nothing", "cannot import 'tests.plugins:Nothing' (AttributeError"),
+    ("nothing", "a list of one of 'adaptive'"),
+])
+def test_a_method_that_cannot_be_imported_is_refused_naming_the_key(name, why):
+    with pytest.raises(ScenarioError, match=r"methods: expected .*" + why.replace("(", r"\(")):
+        scenario("static", methods=[name])
+
+
+SCRIPT = '''
+import sys
+import numpy as np
+from mtg_mujoco.core.methods import Uniform
+from mtg_mujoco.registry import METHODS
+
+
+class Mine(Uniform):
+    """Uniform coverage at half speed: defined in the script's __main__."""
+
+    def command(self, x, mu, mu_k, smc, owner):
+        return 0.5 * super().command(x, mu, mu_k, smc, owner)
+
+
+if __name__ == "__main__":
+    METHODS.register("mine", Mine)
+    if sys.argv[1] == "run":
+        from mtg_mujoco.cli import run_main
+        sys.exit(run_main(sys.argv[2:]))
+    from mtg_mujoco.cli import experiments_main
+    sys.exit(experiments_main(sys.argv[2:]))
+'''
+
+
+@pytest.mark.parametrize("command", ["run", "experiments"])
+def test_a_method_registered_under_main_reaches_spawned_workers(tmp_path, command):
+    script = tmp_path / "mine.py"
+    script.write_text(SCRIPT)
+    out = tmp_path / "out"
+    if command == "run":
+        argv = ["run", "static", "--out", str(out), *FAST, "--set", "methods=[mine, uniform]",
+                "--jobs", "2"]
+    else:
+        argv = ["experiments", "methods", "--scenarios", "static", "--methods", "mine,uniform",
+                "--fields", "0", "--backends", "ideal", "--seeds", "1", "--duration", "10",
+                "--out", str(out), "--jobs", "2"]
+    p = subprocess.run([sys.executable, str(script), *argv], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "unknown method" not in p.stderr
+    if command == "run":
+        records = sorted(x.name for x in out.glob("run_*.npz"))
+        assert records == ["run_mine.npz", "run_uniform.npz"]
+    else:
+        records = sorted(x.parent.name for x in out.rglob("seed*.npz"))
+        assert records == ["mine", "uniform"]
