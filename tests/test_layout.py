@@ -21,7 +21,7 @@ LAYERS = [
     {"sim", "episode"},
     {"record"},
     {"outputs"},
-    {"studies"},
+    {"studies", "envs"},
     {"cli", "run", "replay", "experiments", "__init__"},
 ]
 

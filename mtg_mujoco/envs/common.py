@@ -1,0 +1,164 @@
+"""What both environments share: the scenario from keyword arguments, the coarse views of the
+model and of the coverage, the rewards, and the frames."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..core.basis import Grid, RBFBasis
+from ..core.metrics import nrmse
+from ..episode import Episode
+from ..problem import Problem
+from ..scenario import Scenario, ScenarioError, load_scenario, replace
+
+REWARDS = ("ergodic", "nrmse", "information")
+BIG = 1e6  # the bound of what has none of its own (a model's values, in units of phi's peak)
+
+
+def bounds(s: Scenario) -> dict[str, tuple[float, float]]:
+    """Finite bounds of the observed quantities. A robot starts in A and moves at most u_max:
+    it stays within u_max T of A; its velocity within 4 u_max (only a collision exceeds
+    u_max, and observations are clipped to these bounds)."""
+    Lx, Ly = s.domain.size
+    reach = s.team.u_max * s.duration
+    far = max(Lx, Ly) + reach
+    return {"position": (-reach, far), "velocity": (-4 * s.team.u_max, 4 * s.team.u_max),
+            "offset": (-far - reach, far + reach), "time": (-1.0, s.duration),
+            "value": (-BIG, BIG)}
+
+
+def box(spec: tuple[float, float], shape: tuple[int, ...]):
+    from gymnasium import spaces
+
+    return spaces.Box(np.float32(spec[0]), np.float32(spec[1]), shape, np.float32)
+
+
+def clipped(obs: dict[str, np.ndarray], space) -> dict[str, np.ndarray]:
+    """Each entry as float32, within its box."""
+    return {k: np.clip(np.asarray(v, np.float32), space[k].low, space[k].high)
+            for k, v in obs.items()}
+
+
+def make_scenario(scenario: str | Scenario, overrides: dict[str, Any]) -> Scenario:
+    """A packaged scenario's name, a file or a Scenario, with dotted-key overrides given as
+    keyword arguments ("team.n_robots": 8, or team__n_robots=8)."""
+    s = load_scenario(scenario) if not isinstance(scenario, Scenario) else scenario
+    changes = {k.replace("__", "."): v for k, v in overrides.items()}
+    return replace(s, "environment keyword arguments", **changes) if changes else s
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ScenarioError("environment keyword arguments", name,
+                            "one of " + ", ".join(repr(c) for c in choices), value)
+
+
+class Views:
+    """The model's phi_hat and the coverage deficit on a coarse n x n grid, and the quantities
+    the rewards decrease, all read from an episode's state.
+
+    deficit(x) = sum_k (mu_k - c_k) f_k(x), c_k = C_k / (N t) the team's time-averaged coverage
+    (at t = 0 its limit, the mean of f_k at the starts): positive where the team owes time.
+    uncertainty: the mean over the coarse grid of K(x)^T (Gamma / delta + I)^-1 K(x) / |K(x)|^2,
+    the model's relative uncertainty (1 where nothing was sampled; delta = gaps.prior).
+    """
+
+    def __init__(self, p: Problem, n: int):
+        s = p.scenario
+        self.p, self.n = p, n
+        self.grid = Grid(*s.domain.size, n)
+        self.rbf = RBFBasis(self.grid, s.model.n_basis, s.model.width)
+        X, Y = np.meshgrid(self.grid.xs, self.grid.ys, indexing="ij")
+        self.points = np.stack([X.ravel(), Y.ravel()], axis=1)  # (n * n, 2), [ix, iy]
+        self.f = p.basis.values(self.points)  # (n * n, K, K)
+        self.K = self.rbf.features(self.points)  # (n * n, m)
+        self.K_norm = (self.K**2).sum(1)
+        self.delta = s.gaps.prior
+        self.scale = p.phi_max  # phi / scale is about 1 at the truth's peak
+
+    def phi_hat(self, ep: Episode) -> np.ndarray:
+        """Each model's phi_hat / max phi(0) on the coarse grid, (M, n, n)."""
+        return self.rbf.evaluate(ep.model.a_hat) / self.scale
+
+    def c_k(self, ep: Episode) -> np.ndarray:
+        smc = ep.smc
+        if smc.t > 0:
+            return smc.C_k / (ep.N * smc.t)
+        return ep.p.basis.values_sum(ep.x) / ep.N
+
+    def deficit(self, ep: Episode) -> np.ndarray:
+        """(n, n), in units of 1 / |A| (a uniform target owes 1 where nothing was covered)."""
+        mu_k = ep.mu_k.mean(axis=0)
+        area = self.grid.Lx * self.grid.Ly
+        return (area * self.f.reshape(len(self.f), -1) @ (mu_k - self.c_k(ep)).ravel()) \
+            .reshape(self.n, self.n)
+
+    def ergodic(self, ep: Episode, c_k: np.ndarray) -> float:
+        """The ergodic metric of coverage c_k against the episode's current target."""
+        Lk = ep.p.basis.Lambda_k
+        return float(np.mean((Lk * (c_k - ep.mu_k) ** 2).sum(axis=(-2, -1))))
+
+    def nrmse(self, ep: Episode) -> float:
+        """The model's NRMSE against the truth now (privileged: the truth is not observed)."""
+        return float(np.mean(nrmse(ep.phi_hat, ep.p.phi(ep.t))))
+
+    def uncertainty(self, Gamma: np.ndarray) -> float:
+        m = Gamma.shape[-1]
+        P = np.linalg.inv(Gamma / self.delta + np.eye(m))  # (M, m, m)
+        quad = np.einsum("pa,mab,pb->mp", self.K, P, self.K)
+        return float(np.mean(quad / self.K_norm))
+
+
+class Reward:
+    """The decrease, over one step, of the quantity `kind` names (REWARDS)."""
+
+    def __init__(self, views: Views, kind: str):
+        self.views, self.kind = views, kind
+        self.last = math.nan
+
+    def value(self, ep: Episode) -> float:
+        v = self.views
+        if self.kind == "ergodic":
+            return v.ergodic(ep, v.c_k(ep))
+        if self.kind == "nrmse":
+            return v.nrmse(ep)
+        return v.uncertainty(ep.model.Gamma)
+
+    def reset(self, ep: Episode) -> None:
+        self.last = self.value(ep)
+
+    def step(self, ep: Episode, before: np.ndarray | None = None) -> float:
+        """The reward of the step just taken. For `ergodic`, both metrics are taken against the
+        current target; `before` is the coverage c_k before the step. The model, and so
+        `nrmse` and `information`, change only at sample instants: 0 between them."""
+        if self.kind != "ergodic" and ep.j % ep.every != 0:
+            return 0.0
+        now = self.value(ep)
+        if self.kind == "ergodic" and before is not None:
+            self.last = self.views.ergodic(ep, before)
+        r, self.last = self.last - now, now
+        return float(r)
+
+
+class Frames:
+    """rgb_array frames from the video's renderer: the model's heat-map under the robots."""
+
+    def __init__(self, p: Problem):
+        from ..outputs.video import Renderer, _colormap
+
+        self.p = p
+        self.renderer = Renderer(p.scenario)
+        self.texels, self.rbf = p.texels(p.scenario.video.texture)
+        self.lut = _colormap()
+
+    def __call__(self, ep: Episode) -> np.ndarray:
+        heat = self.rbf.evaluate(ep.model.a_hat).mean(axis=0) / self.p.phi_max
+        idx = np.clip(heat * 255, 0, 255).astype(np.uint8)
+        self.renderer.floor(np.take(self.lut, idx.T[::-1], axis=0))
+        return self.renderer.frame(ep.x, f"t = {ep.t:.1f} s")
+
+    def close(self) -> None:
+        self.renderer.close()

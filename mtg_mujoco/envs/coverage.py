@@ -1,0 +1,107 @@
+"""The Gymnasium environment: one agent commands the whole team, one control tick a step.
+
+    env = gymnasium.make("mtg_mujoco/Coverage-v0", scenario="moving", reward="ergodic",
+                         **{"team.n_robots": 8, "dynamics.backend": "ideal"})
+
+Action: the team's velocity commands, Box (N, 2) in [-u_max, u_max] per axis; the episode clips
+each robot's to |u_i| <= u_max. Observation (a Dict, float32): `positions` and `velocities`
+(N, 2) [m, m/s], `time` (1,) [s], `phi_hat` (n, n), the team's model on a coarse grid over
+A, [ix, iy], in units of the truth's peak at t = 0, and `deficit` (n, n), sum_k (mu_k - c_k)
+f_k(x) times |A|: where the team owes coverage of its target. Truncated at T; never terminated.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..episode import Episode
+from ..problem import Problem
+from ..scenario import Scenario, ScenarioError
+from .common import (
+    REWARDS,
+    Frames,
+    Reward,
+    Views,
+    bounds,
+    box,
+    check_choice,
+    clipped,
+    make_scenario,
+)
+
+
+class CoverageEnv(gym.Env):
+    """A thin adapter over the project's own Episode (its state: `env.episode`)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, scenario: str | Scenario = "moving", method: str | None = None,
+                 reward: str = "ergodic", grid: int = 16, render_mode: str | None = None,
+                 **overrides: Any):
+        """`method`: the registered method whose target the team covers (and whose commands
+        `MethodPolicy` gives); the scenario's first if None. `grid`: cells per axis of the
+        coarse views. `overrides`: dotted scenario keys."""
+        s = make_scenario(scenario, overrides)
+        check_choice("reward", reward, REWARDS)
+        check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
+        if isinstance(grid, bool) or not isinstance(grid, int) or not 1 <= grid <= 256:
+            raise ScenarioError("environment keyword arguments", "grid",
+                                "an integer in [1, 256]", grid)
+        self.p = Problem(s)
+        self.episode = Episode(self.p, method or s.methods[0])
+        self.views = Views(self.p, grid)
+        self.reward_kind, self.render_mode = reward, render_mode
+        self.reward = Reward(self.views, reward)
+        self.metadata = {**self.metadata, "render_fps": 1.0 / s.rates.control_dt}
+        N, u = s.team.n_robots, s.team.u_max
+        self.action_space = spaces.Box(-u, u, (N, 2), np.float32)
+        b = bounds(s)
+        self.observation_space = spaces.Dict({
+            "positions": box(b["position"], (N, 2)),
+            "velocities": box(b["velocity"], (N, 2)),
+            "time": box((0.0, s.duration), (1,)),
+            "phi_hat": box(b["value"], (grid, grid)),
+            "deficit": box(b["value"], (grid, grid)),
+        })
+        self._frames: Frames | None = None
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        ep, v = self.episode, self.views
+        return clipped({"positions": ep.x, "velocities": ep.body.velocities, "time": [ep.t],
+                        "phi_hat": v.phi_hat(ep).mean(axis=0), "deficit": v.deficit(ep)},
+                       self.observation_space)
+
+    def _info(self) -> dict[str, float]:
+        ep = self.episode
+        return {"t": ep.t, "nrmse": self.views.nrmse(ep)}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """A new episode; `seed` sets the starts, the noise and the messages (the scenario's
+        seed if None)."""
+        super().reset(seed=seed)
+        self.episode.reset(seed)
+        self.reward.reset(self.episode)
+        return self._obs(), self._info()
+
+    def step(self, action):
+        ep = self.episode
+        before = self.views.c_k(ep) if self.reward_kind == "ergodic" else None
+        ep.step(np.asarray(action, dtype=float))
+        r = self.reward.step(ep, before)
+        return self._obs(), r, False, ep.done, self._info()
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._frames is None:
+            self._frames = Frames(self.p)
+        return self._frames(self.episode)
+
+    def close(self):
+        if self._frames is not None:
+            self._frames.close()
+            self._frames = None

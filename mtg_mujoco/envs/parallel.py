@@ -1,0 +1,205 @@
+"""The PettingZoo environment: one agent per robot (`robot_0`, ...), all acting at each tick.
+
+    env = mtg_mujoco.envs.parallel_env(scenario="moving", **{"team.comm.kind": "disk"})
+
+Each agent commands its own velocity, Box (2,) in [-u_max, u_max] per axis (clipped to
+|u_i| <= u_max), and observes (a Dict, float32): its `position` and `velocity` (2,), `time`
+(1,), its `samples` (S, 4): its own last S samples as x, y, phi, age [s] (age -1 where there is
+none yet), `neighbours` (N - 1, 3): the other robots in index order as dx, dy and 1 for those it
+hears under team.comm (in range of a disk, everyone with `all` or without a message model, no
+one with `none`; 0, 0, 0 for the others), and `phi_hat` (n, n): its own model on a coarse grid.
+Rewards as CoverageEnv's: the team's, or with `share="own"` each robot's own model's decrease of
+NRMSE or uncertainty. Truncated at T; agents leave together.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from ..episode import Episode
+from ..problem import Problem
+from ..scenario import Scenario, ScenarioError
+from .common import (
+    BIG,
+    REWARDS,
+    Frames,
+    Reward,
+    Views,
+    bounds,
+    box,
+    check_choice,
+    clipped,
+    make_scenario,
+)
+
+
+class Samples:
+    """Observes an episode: each robot's last S samples (x, y, phi, t)."""
+
+    def __init__(self, N: int, S: int):
+        self.buf = np.zeros((N, S, 4))
+        self.count = 0
+
+    def on_reset(self, ep: Episode) -> None:
+        self.buf[:] = 0.0
+        self.count = 0
+
+    def on_sample(self, ep: Episode) -> None:
+        self.buf = np.roll(self.buf, 1, axis=1)  # newest first
+        self.buf[:, 0, :2], self.buf[:, 0, 2], self.buf[:, 0, 3] = ep.x, ep.values, ep.t
+        self.count += 1
+
+    def view(self, i: int, t: float) -> np.ndarray:
+        out = self.buf[i].copy()
+        n = min(self.count, len(out))
+        out[:n, 3] = t - out[:n, 3]
+        out[n:] = 0.0
+        out[n:, 3] = -1.0
+        return out
+
+
+class ParallelCoverageEnv(ParallelEnv):
+    """A thin adapter over the project's own Episode (its state: `env.episode`)."""
+
+    metadata = {"render_modes": ["rgb_array"], "name": "mtg_mujoco_coverage_v0",
+                "is_parallelizable": True}
+
+    def __init__(self, scenario: str | Scenario = "moving", method: str | None = None,
+                 reward: str = "ergodic", share: str = "team", grid: int = 16,
+                 history: int = 8, render_mode: str | None = None, **overrides: Any):
+        s = make_scenario(scenario, overrides)
+        check_choice("reward", reward, REWARDS)
+        check_choice("share", share, ("team", "own"))
+        check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
+        if share == "own" and reward == "ergodic":
+            raise ScenarioError("environment keyword arguments", "share", "team with reward "
+                                "ergodic (the metric is the team's)", share)
+        for key, value, hi in (("grid", grid, 256), ("history", history, 1000)):
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= hi:
+                raise ScenarioError("environment keyword arguments", key,
+                                    f"an integer in [1, {hi}]", value)
+        self.p = Problem(s)
+        self.episode = Episode(self.p, method or s.methods[0])
+        self.samples = Samples(s.team.n_robots, history)
+        self.episode.observers.append(self.samples)
+        self.views = Views(self.p, grid)
+        self.reward_kind, self.share, self.render_mode = reward, share, render_mode
+        N = s.team.n_robots
+        self.possible_agents = [f"robot_{i}" for i in range(N)]
+        self.agents: list[str] = []
+        self._rewards = [Reward(self.views, reward) for _ in range(N if share == "own" else 1)]
+        c = s.team.comm
+        self._radius = {None: np.inf, "all": np.inf, "none": -1.0}.get(c.kind, c.radius)
+        u, b = s.team.u_max, bounds(s)
+        self._action = spaces.Box(-u, u, (2,), np.float32)
+        wide = (min(b["offset"][0], b["time"][0]), b["offset"][1])  # positions, values, ages
+        self._obs_space = spaces.Dict({
+            "position": box(b["position"], (2,)),
+            "velocity": box(b["velocity"], (2,)),
+            "time": box((0.0, s.duration), (1,)),
+            "samples": box((-BIG, BIG), (history, 4)),
+            "neighbours": box(wide, (max(N - 1, 1), 3)),
+            "phi_hat": box(b["value"], (grid, grid)),
+        })
+        self._spaces = {a: (self._obs_space, self._action) for a in self.possible_agents}
+        self._frames: Frames | None = None
+
+    @functools.cache  # noqa: B019 - one env's spaces, kept with it
+    def observation_space(self, agent: str) -> spaces.Space:
+        return self._spaces[agent][0]
+
+    @functools.cache  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Space:
+        return self._spaces[agent][1]
+
+    def _observations(self) -> dict[str, dict[str, np.ndarray]]:
+        ep = self.episode
+        x, v = ep.x, np.asarray(ep.body.velocities)
+        phi = self.views.phi_hat(ep)  # (M, n, n)
+        owner = ep.model.owner
+        d = x[None] - x[:, None]  # [i, j] = x_j - x_i
+        hears = (d**2).sum(-1) <= self._radius**2
+        out = {}
+        for i, a in enumerate(self.agents):
+            others = [j for j in range(ep.N) if j != i]
+            nb = np.zeros((max(ep.N - 1, 1), 3))
+            if others:
+                heard = hears[i, others]
+                nb[: len(others), :2] = np.where(heard[:, None], d[i, others], 0.0)
+                nb[: len(others), 2] = heard
+            out[a] = clipped({"position": x[i], "velocity": v[i], "time": [ep.t],
+                              "samples": self.samples.view(i, ep.t), "neighbours": nb,
+                              "phi_hat": phi[owner[i]]}, self._obs_space)
+        return out
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        self.agents = list(self.possible_agents)
+        ep = self.episode.reset(seed)
+        self._reset_rewards(ep)
+        return self._observations(), {a: {"t": ep.t} for a in self.agents}
+
+    def _reset_rewards(self, ep: Episode) -> None:
+        for i, r in enumerate(self._rewards):
+            r.reset(_Own(ep, i) if self.share == "own" else ep)
+
+    def step(self, actions: dict[str, np.ndarray]):
+        ep = self.episode
+        if not self.agents:
+            raise RuntimeError("every agent is done; call reset()")
+        u = np.zeros((ep.N, 2))
+        for i, a in enumerate(self.possible_agents):
+            if a in actions:
+                u[i] = np.asarray(actions[a], dtype=float)
+        before = self.views.c_k(ep) if self.reward_kind == "ergodic" else None
+        ep.step(u)
+        if self.share == "team":
+            r = self._rewards[0].step(ep, before)
+            rewards = dict.fromkeys(self.agents, r)
+        else:
+            rewards = {a: self._rewards[i].step(_Own(ep, i)) for i, a in enumerate(self.agents)}
+        obs = self._observations()
+        done = ep.done
+        terminations = dict.fromkeys(self.agents, False)
+        truncations = dict.fromkeys(self.agents, done)
+        infos = {a: {"t": ep.t} for a in self.agents}
+        if done:
+            self.agents = []
+        return obs, rewards, terminations, truncations, infos
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._frames is None:
+            self._frames = Frames(self.p)
+        return self._frames(self.episode)
+
+    def close(self):
+        if self._frames is not None:
+            self._frames.close()
+            self._frames = None
+
+
+class _Own:
+    """Robot i's view of an episode for the rewards: its own model alone."""
+
+    def __init__(self, ep: Episode, i: int):
+        self.ep, self.i = ep, i
+        m = ep.model.owner[i]
+        self.j, self.every, self.t, self.p = ep.j, ep.every, ep.t, ep.p
+        self.phi_hat = ep.phi_hat[m: m + 1]
+        self.model = _Gamma(ep.model.Gamma[m: m + 1])
+
+
+class _Gamma:
+    def __init__(self, Gamma: np.ndarray):
+        self.Gamma = Gamma
+
+
+def parallel_env(**kwargs: Any) -> ParallelCoverageEnv:
+    """PettingZoo's module-level constructor (keyword arguments as ParallelCoverageEnv's)."""
+    return ParallelCoverageEnv(**kwargs)

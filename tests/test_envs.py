@@ -1,0 +1,140 @@
+"""The environments: Gymnasium's and PettingZoo's own checkers are the contract; the methods as
+policies reproduce simulate(); the rewards are the decreases they claim to be."""
+
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+import mtg_mujoco  # noqa: F401 - registers mtg_mujoco/Coverage-v0
+from mtg_mujoco import simulate
+from mtg_mujoco.envs import CoverageEnv, MethodPolicy, parallel_env
+from mtg_mujoco.outputs.video import probe
+from mtg_mujoco.scenario import ScenarioError
+
+from .conftest import scenario
+
+SMALL = {"duration": 5.0, "dynamics.backend": "ideal"}
+
+
+def test_gymnasium_check_env_passes_without_a_warning():
+    env = gymnasium.make("mtg_mujoco/Coverage-v0", scenario="moving", **SMALL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    assert obs["phi_hat"].shape == (16, 16) and obs["positions"].shape == (4, 2)
+
+
+@pytest.mark.parametrize("reward", ["ergodic", "nrmse", "information"])
+def test_pettingzoo_api_and_seed_tests_pass(reward):
+    kw = dict(scenario="moving", reward=reward, **SMALL, **{"team.comm.kind": "disk"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        parallel_api_test(parallel_env(**kw), num_cycles=60)
+        parallel_seed_test(lambda: parallel_env(**kw), num_cycles=60)
+
+
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+@pytest.mark.parametrize("method", ["adaptive", "gaps", "lawnmower"])
+def test_a_method_policy_rollout_through_gymnasium_is_simulate_bit_for_bit(backend, method):
+    kw = {"duration": 10.0, "dynamics.backend": backend}
+    env = gymnasium.make("mtg_mujoco/Coverage-v0", scenario="static", method=method, **kw)
+    policy = MethodPolicy(method, env)
+    obs, _ = env.reset()
+    positions = [obs["positions"]]
+    truncated = False
+    while not truncated:
+        obs, r, terminated, truncated, info = env.step(policy(obs))
+        positions.append(obs["positions"])
+    want = simulate(scenario("static", **kw), method)
+    np.testing.assert_array_equal(np.array(positions), want.positions.astype(np.float32))
+    ep = env.unwrapped.episode
+    np.testing.assert_array_equal(ep.x, want.positions[-1])
+    np.testing.assert_array_equal(ep.model.a_hat, want.a_hat[-1])
+
+
+def test_another_methods_policy_drives_the_environment():
+    env = CoverageEnv("static", method="adaptive", **SMALL)
+    policy = MethodPolicy("lawnmower", env)
+    obs, _ = env.reset()
+    for _ in range(20):
+        obs, *_ = env.step(policy(obs))
+    lanes = simulate(scenario("static", **SMALL), "lawnmower").positions[20]
+    np.testing.assert_allclose(obs["positions"], lanes, atol=1e-5)  # it sweeps as lawnmower
+
+
+@pytest.mark.parametrize("reward", ["nrmse", "information", "ergodic"])
+def test_rewards_add_up_to_the_decrease_over_the_episode(reward):
+    env = CoverageEnv("static", method="uniform", reward=reward, **SMALL)
+    env.reset()
+    v, ep = env.views, env.episode
+    first = env.reward.value(ep)
+    total = 0.0
+    policy = MethodPolicy("uniform", env)
+    while not ep.done:
+        total += env.step(policy())[1]
+    # uniform's target never changes, so the ergodic rewards telescope too
+    assert total == pytest.approx(first - env.reward.value(ep), rel=1e-9, abs=1e-12)
+    if reward == "nrmse":
+        assert first == pytest.approx(1.0) and total > 0  # a_hat(0) = 0, then it learns
+        assert env.reward.value(ep) == pytest.approx(v.nrmse(ep))
+
+
+def test_deficit_is_the_target_less_the_coverage():
+    env = CoverageEnv("static", method="uniform", **SMALL)
+    obs, _ = env.reset()
+    ep = env.episode
+    for _ in range(30):
+        obs, *_ = env.step(MethodPolicy("uniform", env)())
+    c_k = ep.smc.C_k / (ep.N * ep.t)
+    f = ep.p.basis.values(env.views.points)  # (P, K, K)
+    want = 400.0 * (f * (ep.mu_k[0] - c_k)).sum(axis=(1, 2)).reshape(16, 16)
+    np.testing.assert_allclose(obs["deficit"], want, rtol=1e-5, atol=1e-5)
+
+
+def test_parallel_observations_hold_own_samples_neighbours_and_model():
+    env = parallel_env(scenario="moving", **SMALL, **{"team.comm.kind": "disk",
+                                                      "team.comm.radius": 6.0}, history=3)
+    obs, _ = env.reset(seed=1)
+    ep = env.episode
+    for _ in range(25):  # 2.5 s: samples at 0, 0.5, ..., 2.5
+        obs, *_ = env.step({a: np.array([0.3, 0.0]) for a in env.agents})
+    o = obs["robot_1"]
+    np.testing.assert_allclose(o["position"], ep.x[1], rtol=1e-6)
+    np.testing.assert_allclose(o["samples"][:, 3], [0.0, 0.5, 1.0], atol=1e-6)  # ages
+    np.testing.assert_allclose(o["samples"][0, 2], ep.values[1], rtol=1e-6)
+    d = np.linalg.norm(ep.x - ep.x[1], axis=1)
+    others = [0, 2, 3]
+    np.testing.assert_array_equal(o["neighbours"][:, 2], d[others] <= 6.0)
+    phi = env.views.phi_hat(ep)[ep.model.owner[1]]
+    np.testing.assert_allclose(o["phi_hat"], phi, rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize("kwargs, key", [
+    ({"reward": "fun"}, "reward"), ({"grid": 0}, "grid"), ({"render_mode": "human"},
+                                                          "render_mode"),
+    ({"team.n_robots": 0}, "team.n_robots"), ({"nosuch": 1}, "nosuch"),
+])
+def test_bad_keyword_arguments_are_one_line_naming_the_key(kwargs, key):
+    for make in (lambda: CoverageEnv("static", **kwargs), lambda: parallel_env(**kwargs)):
+        with pytest.raises(ScenarioError, match=f"{key}: expected"):
+            make()
+
+
+@pytest.mark.skipif(probe() is not None, reason="no off-screen GL here")
+def test_rgb_array_frames_come_from_the_video_renderer():
+    env = CoverageEnv("static", render_mode="rgb_array", **SMALL, **{"video.width": 160,
+                                                                     "video.height": 128})
+    env.reset()
+    first = env.render()
+    for _ in range(10):
+        env.step(np.ones((4, 2)))
+    frame = env.render()
+    env.close()
+    assert frame.shape == (128, 160, 3) and frame.dtype == np.uint8
+    assert not np.array_equal(frame, first)  # the robots moved
