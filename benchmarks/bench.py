@@ -2,7 +2,9 @@
 
     python benchmarks/bench.py [SCENARIO] [--repeat 3] [--frames 300]
 
-Prints wall time per method without video, simulated seconds per wall second, microseconds per
+Prints wall time per method without video, simulated seconds per wall second, the cost per tick
+against the team's size, the environments' steps per second (and against simulate's ticks, and
+two environments in an AsyncVectorEnv against one), microseconds per
 control tick (controller alone, model update alone), and the video pipeline's frames per second
 beside the bare renderer's (scene update + render + read-back of the same scene, same size),
 both measured here in one run. Best of --repeat runs, since this machine is shared and noisy.
@@ -99,6 +101,57 @@ def teams(s) -> None:
     print(f"N=64 cbf / N=4: {wall[64, 'cbf'] / wall[4, 'none']:.1f}")
 
 
+def envs(s, repeat: int, T: float = 60.0) -> None:
+    """Environment steps per second (the method's own commands through MethodPolicy) against
+    simulate() per tick, and a 2-environment AsyncVectorEnv against one environment."""
+    import gymnasium
+
+    from mtg_mujoco.envs import CoverageEnv, MethodPolicy
+
+    method = s.methods[0]
+    rates = {}
+    for backend in ("ideal", "mujoco"):
+        kw = {"duration": T, "dynamics.backend": backend}
+        env = CoverageEnv(s, method=method, **kw)
+        policy = MethodPolicy(method, env)
+
+        def episode(env=env, policy=policy):
+            obs, _ = env.reset()
+            done = False
+            while not done:
+                obs, _, _, done, _ = env.step(policy(obs))
+
+        step = best(episode, repeat) / env.episode.n_ticks
+        sim = best(lambda kw=kw: simulate(replace(s, **kw), method), repeat) / \
+            env.episode.n_ticks
+        rates[backend] = (1 / step, step / sim)
+    (i, ri), (m, rm) = rates["ideal"], rates["mujoco"]
+    print(f"env step: {i:.0f} steps/s ideal, {m:.0f} mujoco; step / simulate per tick: "
+          f"{ri:.2f} ideal, {rm:.2f} mujoco")
+    n = 1000  # steps, with random actions drawn before the clock starts
+    actions = np.random.default_rng(0).uniform(-s.team.u_max, s.team.u_max,
+                                               (n, 2, s.team.n_robots, 2)).astype(np.float32)
+    kw = dict(scenario=s, method=method, **{"duration": n * s.rates.control_dt,
+                                            "dynamics.backend": "mujoco"})
+
+    def steps(env, acts) -> float:
+        env.reset(seed=0)
+        t = time.perf_counter()
+        for a in acts:
+            env.step(a)
+        return time.perf_counter() - t
+
+    single = gymnasium.make("mtg_mujoco/Coverage-v0", **kw)
+    one = min(steps(single, actions[:, 0]) for _ in range(repeat))
+    single.close()
+    vec = gymnasium.vector.AsyncVectorEnv(
+        [lambda: gymnasium.make("mtg_mujoco/Coverage-v0", **kw)] * 2, context="spawn")
+    two = min(steps(vec, actions) for _ in range(repeat))
+    vec.close()
+    print(f"AsyncVectorEnv of 2 (mujoco): {2 * n / two:.0f} steps/s = {2 * one / two:.2f}x one "
+          f"environment's {n / one:.0f}")
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("scenario", nargs="?", default="moving")
@@ -115,6 +168,7 @@ def main() -> None:
             w = best(lambda sb=sb, method=method: simulate(sb, method), args.repeat)
             print(f"  {backend:6s} {method:8s} {w:6.2f} s wall   {s.duration / w:7.1f} sim s / s")
     teams(s)
+    envs(s, args.repeat)
     c, m = kernels(Problem(s), args.repeat)
     print(f"  controller (C_k + feedback law)    {c:7.1f} us / control tick")
     print(f"  model update (adapt, measure, mu_k) {m:7.1f} us / sample")

@@ -39,7 +39,8 @@ from .robots import make_team
 SPEED_TOL = 1e-9  # |u_i| within u_max (1 + SPEED_TOL) is u_max to round-off: left as it is
 
 
-_BLAS: ThreadpoolController | None = None
+_BLAS: list | None = None  # this process's BLAS libraries (threadpoolctl's controllers)
+_depth = 0  # numerics() scopes open: an inner one changes nothing and costs nothing
 
 
 @contextmanager
@@ -47,13 +48,25 @@ def numerics() -> Iterator[None]:
     """The arithmetic of a run, whoever drives it: BLAS on one thread (the loop's matrices are
     small, threads only contend, and a thread count changes round-off), and a floating-point
     overflow, division by zero or invalid operation an error (a run never ends with NaN);
-    underflow to zero is the Gaussians' normal tails."""
-    global _BLAS
-    if _BLAS is None:  # inspecting the loaded libraries takes ms; limiting them, us
-        _BLAS = ThreadpoolController()
-    with _BLAS.limit(limits=1, user_api="blas"), \
-            np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+    underflow to zero is the Gaussians' normal tails. Costs about 2 us where BLAS is on more
+    threads (the count is set and restored directly), 1 us where it is on one already."""
+    global _BLAS, _depth
+    if _depth:
         yield
+        return
+    if _BLAS is None:  # inspecting the loaded libraries takes ms, once
+        _BLAS = [c for c in ThreadpoolController().lib_controllers if c.user_api == "blas"]
+    changed = [(c, n) for c in _BLAS if (n := c.num_threads) != 1]
+    for c, _ in changed:
+        c.set_num_threads(1)
+    _depth += 1
+    try:
+        with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+            yield
+    finally:
+        _depth -= 1
+        for c, n in changed:
+            c.set_num_threads(n)
 
 
 class CommandError(ValueError):

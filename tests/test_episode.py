@@ -132,3 +132,39 @@ def test_observers_hear_every_reset_sample_and_tick():
     assert seen.events[:3] == ["reset", "sample 0", "tick 0"]
     assert seen.events.count("sample 4") == 1 and seen.events[-1] == "tick 20 end"
     assert sum(e.startswith("tick") for e in seen.events) == 21
+
+
+def test_simulate_builds_its_problem_with_blas_on_one_thread(monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    from mtg_mujoco import sim
+
+    seen = []
+
+    class Spy(Problem):
+        def __post_init__(self):
+            seen.append({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+            super().__post_init__()
+
+    monkeypatch.setattr(sim, "Problem", Spy)
+    simulate(scenario("static", **{"duration": 1.0, "dynamics.backend": "ideal"}), "uniform")
+    assert seen == [{1}]
+
+
+def test_numerics_restores_the_blas_threads_and_nests():
+    from threadpoolctl import threadpool_info
+
+    from mtg_mujoco.episode import numerics
+
+    def threads():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    before = threads()
+    with numerics():
+        assert set(threads()) == {1}
+        with numerics():
+            assert set(threads()) == {1}
+        assert set(threads()) == {1}
+        with pytest.raises(FloatingPointError):
+            np.array([1.0]) / 0.0
+    assert threads() == before

@@ -21,13 +21,17 @@ BIG = 1e6  # the bound of what has none of its own (a model's values, in units o
 def bounds(s: Scenario) -> dict[str, tuple[float, float]]:
     """Finite bounds of the observed quantities. A robot starts in A and moves at most u_max:
     it stays within u_max T of A; its velocity within 4 u_max (only a collision exceeds
-    u_max, and observations are clipped to these bounds)."""
+    u_max: velocities are clipped to it, as model values to BIG)."""
     Lx, Ly = s.domain.size
     reach = s.team.u_max * s.duration
     far = max(Lx, Ly) + reach
+    # |mu_k|, |c_k| and |f_k| are at most 1 / h_k: the deficit's own bound
+    k = np.arange(s.ergodic.n_coeffs)
+    h2 = np.outer(np.where(k == 0, Lx, Lx / 2), np.where(k == 0, Ly, Ly / 2))
+    owed = float(Lx * Ly * (2.0 / h2).sum())
     return {"position": (-reach, far), "velocity": (-4 * s.team.u_max, 4 * s.team.u_max),
             "offset": (-far - reach, far + reach), "time": (-1.0, s.duration),
-            "value": (-BIG, BIG)}
+            "value": (-BIG, BIG), "deficit": (-owed, owed)}
 
 
 def box(spec: tuple[float, float], shape: tuple[int, ...]):
@@ -36,10 +40,23 @@ def box(spec: tuple[float, float], shape: tuple[int, ...]):
     return spaces.Box(np.float32(spec[0]), np.float32(spec[1]), shape, np.float32)
 
 
-def clipped(obs: dict[str, np.ndarray], space) -> dict[str, np.ndarray]:
-    """Each entry as float32, within its box."""
-    return {k: np.clip(np.asarray(v, np.float32), space[k].low, space[k].high)
-            for k, v in obs.items()}
+def limits(space, keys: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+    """The scalar bounds of the boxes `keys` of a Dict space: those a value may leave (every
+    box here has one low and one high)."""
+    return {k: (float(space[k].low.flat[0]), float(space[k].high.flat[0])) for k in keys}
+
+
+def clipped(obs: dict[str, np.ndarray], lims: dict[str, tuple[float, float]]
+            ) -> dict[str, np.ndarray]:
+    """Each entry as a new float32 array; those in `lims` clipped to their bounds."""
+    out = {}
+    for k, v in obs.items():
+        a = np.array(v, np.float32)
+        if k in lims:
+            lo, hi = lims[k]
+            np.clip(a, lo, hi, out=a)
+        out[k] = a
+    return out
 
 
 def make_scenario(scenario: str | Scenario, overrides: dict[str, Any]) -> Scenario:
@@ -74,14 +91,30 @@ class Views:
         X, Y = np.meshgrid(self.grid.xs, self.grid.ys, indexing="ij")
         self.points = np.stack([X.ravel(), Y.ravel()], axis=1)  # (n * n, 2), [ix, iy]
         self.f = p.basis.values(self.points)  # (n * n, K, K)
+        self._F = s.domain.size[0] * s.domain.size[1] * self.f.reshape(len(self.f), -1)
+        self.Lambda_k = p.basis.Lambda_k
+        self._phi_hat = (None, -1, None)  # (episode's model, sample index, phi_hat) last made
         self.K = self.rbf.features(self.points)  # (n * n, m)
         self.K_norm = (self.K**2).sum(1)
         self.delta = s.gaps.prior
         self.scale = p.phi_max  # phi / scale is about 1 at the truth's peak
 
     def phi_hat(self, ep: Episode) -> np.ndarray:
-        """Each model's phi_hat / max phi(0) on the coarse grid, (M, n, n)."""
-        return self.rbf.evaluate(ep.model.a_hat) / self.scale
+        """Each model's phi_hat / max phi(0) on the coarse grid, (M, n, n); it changes only at
+        sample instants."""
+        return self._phi(ep)[0]
+
+    def team_phi_hat(self, ep: Episode) -> np.ndarray:
+        """The team's model on the coarse grid (the mean of the robots' own), (n, n)."""
+        return self._phi(ep)[1]
+
+    def _phi(self, ep: Episode) -> tuple[np.ndarray, np.ndarray]:
+        model, k, phi = self._phi_hat
+        if model is not ep.model or k != ep.k:
+            each = self.rbf.evaluate(ep.model.a_hat) / self.scale
+            phi = (each, each[0] if len(each) == 1 else each.mean(axis=0))
+            self._phi_hat = (ep.model, ep.k, phi)
+        return phi
 
     def c_k(self, ep: Episode) -> np.ndarray:
         smc = ep.smc
@@ -91,15 +124,14 @@ class Views:
 
     def deficit(self, ep: Episode) -> np.ndarray:
         """(n, n), in units of 1 / |A| (a uniform target owes 1 where nothing was covered)."""
-        mu_k = ep.mu_k.mean(axis=0)
-        area = self.grid.Lx * self.grid.Ly
-        return (area * self.f.reshape(len(self.f), -1) @ (mu_k - self.c_k(ep)).ravel()) \
-            .reshape(self.n, self.n)
+        mu_k = ep.mu_k[0] if len(ep.mu_k) == 1 else ep.mu_k.mean(axis=0)
+        return (self._F @ (mu_k - self.c_k(ep)).ravel()).reshape(self.n, self.n)
 
     def ergodic(self, ep: Episode, c_k: np.ndarray) -> float:
-        """The ergodic metric of coverage c_k against the episode's current target."""
-        Lk = ep.p.basis.Lambda_k
-        return float(np.mean((Lk * (c_k - ep.mu_k) ** 2).sum(axis=(-2, -1))))
+        """The ergodic metric of coverage c_k against the episode's current target (the mean
+        over the targets, one per model)."""
+        d = c_k - ep.mu_k
+        return float(np.vdot(self.Lambda_k * d, d)) / len(d)
 
     def nrmse(self, ep: Episode) -> float:
         """The model's NRMSE against the truth now (privileged: the truth is not observed)."""
@@ -118,11 +150,13 @@ class Reward:
     def __init__(self, views: Views, kind: str):
         self.views, self.kind = views, kind
         self.last = math.nan
+        self.c_k: np.ndarray | None = None  # ergodic: the coverage after the last step
 
     def value(self, ep: Episode) -> float:
         v = self.views
         if self.kind == "ergodic":
-            return v.ergodic(ep, v.c_k(ep))
+            self.c_k = v.c_k(ep)
+            return v.ergodic(ep, self.c_k)
         if self.kind == "nrmse":
             return v.nrmse(ep)
         return v.uncertainty(ep.model.Gamma)
@@ -130,15 +164,17 @@ class Reward:
     def reset(self, ep: Episode) -> None:
         self.last = self.value(ep)
 
-    def step(self, ep: Episode, before: np.ndarray | None = None) -> float:
-        """The reward of the step just taken. For `ergodic`, both metrics are taken against the
-        current target; `before` is the coverage c_k before the step. The model, and so
-        `nrmse` and `information`, change only at sample instants: 0 between them."""
+    def step(self, ep: Episode) -> float:
+        """The reward of the step just taken. For `ergodic`, the metric before and after are
+        both taken against the current target. The model, and so `nrmse` and `information`,
+        change only at sample instants: 0 between them."""
         if self.kind != "ergodic" and ep.j % ep.every != 0:
             return 0.0
+        if self.kind == "ergodic":
+            before = self.views.ergodic(ep, self.c_k)
+            now = self.value(ep)
+            return before - now
         now = self.value(ep)
-        if self.kind == "ergodic" and before is not None:
-            self.last = self.views.ergodic(ep, before)
         r, self.last = self.last - now, now
         return float(r)
 

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..episode import Episode
+from ..episode import Episode, numerics
 from ..problem import Problem
 from ..scenario import Scenario, ScenarioError
 from .common import (
@@ -30,6 +30,7 @@ from .common import (
     box,
     check_choice,
     clipped,
+    limits,
     make_scenario,
 )
 
@@ -65,34 +66,40 @@ class CoverageEnv(gym.Env):
             "velocities": box(b["velocity"], (N, 2)),
             "time": box((0.0, s.duration), (1,)),
             "phi_hat": box(b["value"], (grid, grid)),
-            "deficit": box(b["value"], (grid, grid)),
+            "deficit": box(b["deficit"], (grid, grid)),
         })
+        self._limits = limits(self.observation_space, ("velocities", "phi_hat"))
         self._frames: Frames | None = None
 
     def _obs(self) -> dict[str, np.ndarray]:
         ep, v = self.episode, self.views
         return clipped({"positions": ep.x, "velocities": ep.body.velocities, "time": [ep.t],
-                        "phi_hat": v.phi_hat(ep).mean(axis=0), "deficit": v.deficit(ep)},
-                       self.observation_space)
+                        "phi_hat": v.team_phi_hat(ep), "deficit": v.deficit(ep)}, self._limits)
 
     def _info(self) -> dict[str, float]:
+        """t, and the model's NRMSE against the truth at the latest sample instant (as the
+        metrics of a run: the model changes only there)."""
         ep = self.episode
-        return {"t": ep.t, "nrmse": self.views.nrmse(ep)}
+        if self._nrmse[0] != ep.k:
+            self._nrmse = (ep.k, self.views.nrmse(ep))
+        return {"t": ep.t, "nrmse": self._nrmse[1]}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """A new episode; `seed` sets the starts, the noise and the messages (the scenario's
         seed if None)."""
         super().reset(seed=seed)
-        self.episode.reset(seed)
-        self.reward.reset(self.episode)
-        return self._obs(), self._info()
+        with numerics():
+            self.episode.reset(seed)
+            self.reward.reset(self.episode)
+            self._nrmse = (-1, np.nan)
+            return self._obs(), self._info()
 
     def step(self, action):
         ep = self.episode
-        before = self.views.c_k(ep) if self.reward_kind == "ergodic" else None
-        ep.step(np.asarray(action, dtype=float))
-        r = self.reward.step(ep, before)
-        return self._obs(), r, False, ep.done, self._info()
+        with numerics():
+            ep.step(np.asarray(action, dtype=float))
+            r = self.reward.step(ep)
+            return self._obs(), r, False, ep.done, self._info()
 
     def render(self):
         if self.render_mode != "rgb_array":

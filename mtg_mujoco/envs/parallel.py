@@ -21,7 +21,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from ..episode import Episode
+from ..episode import Episode, numerics
 from ..problem import Problem
 from ..scenario import Scenario, ScenarioError
 from .common import (
@@ -34,6 +34,7 @@ from .common import (
     box,
     check_choice,
     clipped,
+    limits,
     make_scenario,
 )
 
@@ -107,6 +108,7 @@ class ParallelCoverageEnv(ParallelEnv):
             "phi_hat": box(b["value"], (grid, grid)),
         })
         self._spaces = {a: (self._obs_space, self._action) for a in self.possible_agents}
+        self._limits = limits(self._obs_space, ("velocity", "samples", "phi_hat"))
         self._frames: Frames | None = None
 
     @functools.cache  # noqa: B019 - one env's spaces, kept with it
@@ -134,31 +136,35 @@ class ParallelCoverageEnv(ParallelEnv):
                 nb[: len(others), 2] = heard
             out[a] = clipped({"position": x[i], "velocity": v[i], "time": [ep.t],
                               "samples": self.samples.view(i, ep.t), "neighbours": nb,
-                              "phi_hat": phi[owner[i]]}, self._obs_space)
+                              "phi_hat": phi[owner[i]]}, self._limits)
         return out
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         self.agents = list(self.possible_agents)
-        ep = self.episode.reset(seed)
-        self._reset_rewards(ep)
-        return self._observations(), {a: {"t": ep.t} for a in self.agents}
+        with numerics():
+            ep = self.episode.reset(seed)
+            self._reset_rewards(ep)
+            return self._observations(), {a: {"t": ep.t} for a in self.agents}
 
     def _reset_rewards(self, ep: Episode) -> None:
         for i, r in enumerate(self._rewards):
             r.reset(_Own(ep, i) if self.share == "own" else ep)
 
     def step(self, actions: dict[str, np.ndarray]):
-        ep = self.episode
         if not self.agents:
             raise RuntimeError("every agent is done; call reset()")
+        with numerics():
+            return self._step(actions)
+
+    def _step(self, actions: dict[str, np.ndarray]):
+        ep = self.episode
         u = np.zeros((ep.N, 2))
         for i, a in enumerate(self.possible_agents):
             if a in actions:
                 u[i] = np.asarray(actions[a], dtype=float)
-        before = self.views.c_k(ep) if self.reward_kind == "ergodic" else None
         ep.step(u)
         if self.share == "team":
-            r = self._rewards[0].step(ep, before)
+            r = self._rewards[0].step(ep)
             rewards = dict.fromkeys(self.agents, r)
         else:
             rewards = {a: self._rewards[i].step(_Own(ep, i)) for i, a in enumerate(self.agents)}
