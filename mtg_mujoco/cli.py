@@ -4,11 +4,11 @@
                                       [--jobs J] [--setting NAME] [--format png|pdf|svg]
     python -m mtg_mujoco.replay DIR [--figures] [--video [separate|side_by_side]]
                                     [--floor model|target|truth] [--format png|pdf|svg] [--out D]
-    python -m mtg_mujoco.experiments paper [--seeds N] [--scenarios a,b] [--backends ideal,mujoco]
-                                           [--resume] [--scheduler tcp://host:port] [--docs docs]
+    python -m mtg_mujoco.experiments paper|methods [--seeds N] [--scenarios a,b] [--resume]
+                                     [--backends ideal,mujoco] [--scheduler tcp://host:port] ...
 
-SCENARIO is a YAML file or the name of a packaged one (static, moving, moving_fast, tracking,
-sensitivity). Exit codes: 0 done; 1 the run failed (the folder is left as DIR.incomplete);
+SCENARIO is a YAML file or the name of a packaged one (`mtg-run --help` lists them all).
+Exit codes: 0 done; 1 the run failed (the folder is left as DIR.incomplete);
 2 bad input; 3 off-screen rendering is unavailable (use --no-video).
 """
 

@@ -166,7 +166,7 @@ class Episode:
         self.exchange = Exchanged(self.smc, lambda: self.model.others) \
             if s.team.comm.coverage == "exchanged" else None
         self.safety = CBF(self.N, self.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
-                          s.safety.walls) if s.safety.kind == "cbf" else None
+                          s.safety.walls) if s.filtered else None
         self.clipped = 0  # ticks at which the method commanded more than u_max
         # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
         self.phi_hat = self.model.phi_hat()

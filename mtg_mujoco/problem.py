@@ -15,8 +15,8 @@ from .core.basis import CosineBasis, Grid, RBFBasis
 from .core.field import PhiField
 from .core.methods import Method
 from .core.metrics import nrmse
-from .registry import FIELDS, METHODS
-from .scenario import Scenario
+from .registry import METHODS
+from .scenario import Scenario, build_field
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class Problem:
         put(self, "grid", grid)
         put(self, "basis", CosineBasis(grid, s.ergodic.n_coeffs))
         put(self, "rbf", RBFBasis(grid, s.model.n_basis, s.model.width))
-        put(self, "truth", FIELDS.get(s.field.kind)(s.field, s.duration, s.domain.size))
+        put(self, "truth", build_field(s))
 
     def method(self, name: str, on: tuple[Grid, RBFBasis] | None = None) -> Method:
         """A new instance of the registered method `name` (its state is one run's), on the
@@ -84,7 +84,7 @@ def initial_positions(s: Scenario, seed: int | None = None) -> np.ndarray:
     rng = np.random.default_rng([s.seed if seed is None else seed, 0])
     gap = s.team.clearance * min(Lx, Ly)
     spacing = 2.5 * s.dynamics.radius
-    if s.safety.kind != "none":  # start where the barriers hold
+    if s.filtered:  # start where the barriers hold
         spacing = max(spacing, 1.05 * s.safe_distance)
     x = np.empty((s.team.n_robots, 2))
     for i in range(s.team.n_robots):

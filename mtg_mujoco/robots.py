@@ -3,7 +3,7 @@
 `step(u)` holds the commands u (N, 2) for one control period (zero-order hold) and advances the
 team; `positions` and `velocities` are what the robots really did, which is all the controller
 sees. Both backends keep the same running `totals`, so results compare one to one. A backend is
-built as `Backend(scenario, record_steps)` and registered in `mtg_mujoco.registry.BACKENDS`.
+built as `Backend(scenario, record_steps=...)` and registered in `mtg_mujoco.registry.BACKENDS`.
 """
 
 from __future__ import annotations

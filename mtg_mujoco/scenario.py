@@ -9,6 +9,7 @@ was expected. A resolved scenario written back out (`to_yaml`) loads to an equal
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 import types
@@ -295,6 +296,11 @@ class Scenario:
     video: Video = _f(Video())
 
     @property
+    def filtered(self) -> bool:
+        """Is there a safety filter between the methods' commands and the robots?"""
+        return self.safety.kind != "none"
+
+    @property
     def safe_distance(self) -> float:
         """d of the safety filter (and of the minimum-distance statistics of every run)."""
         d = self.safety.distance
@@ -495,7 +501,7 @@ def _check(s: Scenario, source: str) -> None:
     _check_field(s, source)
     _check_methods(s, source)
     _check_comm(s, source)
-    if s.safety.kind == "cbf" and s.safety.gamma * r.control_dt > 1 + 1e-9:
+    if s.filtered and s.safety.gamma * r.control_dt > 1 + 1e-9:
         raise ScenarioError(source, "safety.gamma", "at most 1 / rates.control_dt = "
                             f"{1 / r.control_dt:g} (a barrier never crosses zero between ticks)",
                             s.safety.gamma)
@@ -619,10 +625,30 @@ def _check_field(s: Scenario, source: str) -> None:
     from .core.field import FieldError
 
     try:
-        FIELDS.get(s.field.kind)(s.field, s.duration, s.domain.size)
+        build_field(s)
     except FieldError as e:
         raise ScenarioError(source, f"field.{e.key}", e.expected,
                             dataclasses.MISSING if e.got is None else e.got) from None
+
+
+def build_field(s: Scenario):
+    """The scenario's true field phi(x, t), built once per process for the same settings and
+    the same file (validation and the Problem share it: a file is read, a function probed, once).
+    """
+    f = s.field
+    stamp = None
+    if f.file:
+        try:
+            st = Path(f.file).stat()
+            stamp = (st.st_mtime_ns, st.st_size)
+        except OSError:
+            stamp = None  # the field kind says what is wrong with it
+    return _field(f, s.duration, s.domain.size, stamp)
+
+
+@functools.lru_cache(maxsize=8)
+def _field(f: Field, duration: float, size: tuple[float, float], stamp):
+    return FIELDS.get(f.kind)(f, duration, size)
 
 
 def _check_comm(s: Scenario, source: str) -> None:
@@ -651,8 +677,10 @@ MAX_CELL_ROBOTS = 50_000_000  # voronoi: G^2 N distances at every control tick
 def _check_methods(s: Scenario, source: str) -> None:
     """What a method's own keys cost: the lawnmower's lanes, Voronoi's distances per tick."""
     if "lawnmower" in s.methods and s.lawnmower.spacing is not None:
-        lanes = s.team.n_robots * math.ceil(s.domain.size[0] / s.team.n_robots
-                                            / s.lawnmower.spacing)
+        from .core.methods import lanes_per_strip
+
+        lanes = s.team.n_robots * lanes_per_strip(s.domain.size[0], s.team.n_robots,
+                                                  s.lawnmower.spacing)
         if lanes > MAX_LANES:
             raise ScenarioError(source, "lawnmower.spacing", f"at most {MAX_LANES} lanes over A "
                                 f"(this is {lanes}): a wider spacing", s.lawnmower.spacing)

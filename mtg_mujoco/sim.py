@@ -40,7 +40,7 @@ class Result:
     step_velocities: np.ndarray | None = None  # (n * substeps, N, 2) if asked for
 
     def summary(self) -> dict:
-        """Final values, means over [0.1 T, 0.9 T] and the tracking statistics."""
+        """Final values, means over the metrics.WINDOW of T and the tracking statistics."""
         w = metrics.window(self.t_s, self.scenario.duration)
         out: dict = {"final": {}, "window_mean": {}}
         for key, v in self.metrics.items():
@@ -87,14 +87,15 @@ class Recorder:
         phi, phi_hat = p.phi(t), ep.phi_hat
         row = self.metrics
         row["nrmse"][k] = np.mean(metrics.nrmse(phi_hat, phi))
-        row["nrmse_hi"][k] = np.mean(metrics.nrmse(phi_hat, phi, phi >= 0.1 * phi.max()))
+        row["nrmse_hi"][k] = np.mean(metrics.nrmse(phi_hat, phi,
+                                                   phi >= metrics.SUPPORT * phi.max()))
         row["oracle"][k] = self._static_oracle if self._static_oracle is not None else \
             p.oracle(phi)
         if smc.t > 0:
             row["erg_target"][k] = np.mean(smc.metric(ep.mu_k))
             row["erg_true"][k] = smc.metric(p.basis.project(phi / p.grid.integrate(phi)))
-        # Sampling efficiency: share of all samples so far taken where phi >= 0.5 max phi.
-        self._hits += np.count_nonzero(p.truth(x, t) >= 0.5 * phi.max())
+        # Sampling efficiency: share of all samples so far taken where phi is high.
+        self._hits += np.count_nonzero(p.truth(x, t) >= metrics.HIGH * phi.max())
         row["efficiency"][k] = self._hits / ((k + 1) * len(x))
         err_sq = ep.body.totals.err_sq
         if k > 0:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,19 @@ from mtg_mujoco.scenario import Scenario, load_scenario, replace
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
+
+
+def _egl() -> str | None:
+    from mtg_mujoco.outputs.video import probe
+
+    return probe()
+
+
+# Rendering tests skip where no off-screen GL works, except where MTG_REQUIRE_EGL is set (.ci/run
+# sets it): there they run, and fail, so that a CI without EGL cannot pass them by skipping.
+EGL = _egl()
+needs_egl = pytest.mark.skipif(EGL is not None and not os.environ.get("MTG_REQUIRE_EGL"),
+                               reason=f"no off-screen GL here: {EGL}")
 
 
 def scenario(name: str = "static", **changes) -> Scenario:

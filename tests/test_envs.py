@@ -12,10 +12,9 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 import mtg_mujoco  # noqa: F401 - registers mtg_mujoco/Coverage-v0
 from mtg_mujoco import simulate
 from mtg_mujoco.envs import CoverageEnv, MethodPolicy, parallel_env
-from mtg_mujoco.outputs.video import probe
 from mtg_mujoco.scenario import ScenarioError
 
-from .conftest import scenario
+from .conftest import needs_egl, scenario
 
 SMALL = {"duration": 5.0, "dynamics.backend": "ideal"}
 
@@ -126,7 +125,7 @@ def test_bad_keyword_arguments_are_one_line_naming_the_key(kwargs, key):
             make()
 
 
-@pytest.mark.skipif(probe() is not None, reason="no off-screen GL here")
+@needs_egl
 def test_rgb_array_frames_come_from_the_video_renderer():
     env = CoverageEnv("static", render_mode="rgb_array", **SMALL, **{"video.width": 160,
                                                                      "video.height": 128})

@@ -141,3 +141,20 @@ def test_a_python_field_is_called_with_the_documented_shapes():
 def test_bad_python_fields_are_one_line_errors(name, expected):
     with pytest.raises(ScenarioError, match=f"field.callable: expected .*{expected}"):
         scenario("static", **{"field.kind": "python", "field.callable": name})
+
+
+def test_a_field_file_is_read_once_for_validation_and_the_problem(monkeypatch, tmp_path):
+    from mtg_mujoco import fields
+
+    reads = []
+    real = fields.read_array
+    monkeypatch.setattr(fields, "read_array", lambda p: reads.append(p) or real(p))
+    arr = tmp_path / "f.npy"
+    np.save(arr, np.outer(np.arange(1.0, 9.0), np.ones(6)))
+    s = load_scenario("static", [("field.kind", "grid"), ("field.file", str(arr))])
+    Problem(s)
+    Problem(s)
+    assert len(reads) == 1
+    np.save(arr, np.outer(np.ones(9), np.arange(1.0, 7.0)))  # a new file is read again
+    Problem(load_scenario("static", [("field.kind", "grid"), ("field.file", str(arr))]))
+    assert len(reads) == 2

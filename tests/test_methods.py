@@ -59,7 +59,7 @@ def test_the_lawnmower_sweeps_every_lane_of_every_strip_to_its_ends():
     p = Problem(s)
     r = simulate(s, "lawnmower")
     m = p.method("lawnmower")
-    assert len(m.routes) == 4 and all(len(x) == 3 for x in m.lanes)  # 5 m strips, 2.2 m apart
+    assert len(m.routes) == 4 and all(len(x) == 3 for x in m.lanes)  # 5 m strips, 1.67 m apart
     for route in m.routes:
         for end in route:  # some robot passed within one control step of every lane end
             d = np.linalg.norm(r.positions - end, axis=-1).min()

@@ -6,13 +6,11 @@ import pytest
 
 from mtg_mujoco import load_run, simulate
 from mtg_mujoco.cli import replay_main, run_main
-from mtg_mujoco.outputs.video import probe
 from mtg_mujoco.record import ARRAYS, RecordError, load, save
 from mtg_mujoco.studies.store import Store
 
-from .conftest import scenario
+from .conftest import needs_egl, scenario
 
-needs_egl = pytest.mark.skipif(probe() is not None, reason="no off-screen GL here")
 SMALL = ["--set", "duration=10", "--set", "video.speed=5", "--set", "video.fps=4",
          "--set", "video.width=160", "--set", "video.height=128"]
 

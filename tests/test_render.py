@@ -1,19 +1,17 @@
 import json
+import os
 from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
-import pytest
 
 from mtg_mujoco import Problem, simulate
-from mtg_mujoco.outputs.video import Floor, Renderer, frame_at, probe
+from mtg_mujoco.outputs.video import Floor, Renderer, frame_at
 from mtg_mujoco.run import main
 
-from .conftest import SCENARIOS, scenario
+from .conftest import SCENARIOS, needs_egl, scenario
 
 GOLDEN = Path(__file__).parent / "golden" / "frame.png"
-WHY = probe()
-needs_egl = pytest.mark.skipif(WHY is not None, reason=f"no off-screen GL here: {WHY}")
 
 
 def golden_frame():
@@ -40,10 +38,9 @@ def test_frame_has_the_right_size_and_is_not_blank():
 @needs_egl
 def test_frame_matches_the_golden_image():
     img = golden_frame().astype(float)
-    if not GOLDEN.exists():  # first run on a new renderer: write it, then commit it
-        GOLDEN.parent.mkdir(exist_ok=True)
+    if os.environ.get("MTG_WRITE_GOLDEN"):  # a deliberate change of the scene: write, commit
         iio.imwrite(GOLDEN, img.astype(np.uint8))
-        pytest.skip("golden image written")
+    assert GOLDEN.exists(), f"{GOLDEN} is missing (MTG_WRITE_GOLDEN=1 writes it)"
     ref = iio.imread(GOLDEN).astype(float)
     rms = np.sqrt(np.mean((img - ref) ** 2))
     assert rms < 10.0, rms  # tolerant of GL driver differences, not of a changed scene

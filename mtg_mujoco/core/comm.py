@@ -61,7 +61,8 @@ class Network:
         self.k = -1
         self._K: list[np.ndarray] = []  # features (N, m) and values (N,) of each sample instant
         self._phi: list[np.ndarray] = []
-        self._queue: list[tuple[int, int, tuple]] = []  # (arrival k, receiver, snapshot)
+        self._queue: list[tuple[int, int, int, tuple]] = []  # (arrival k, receiver, sender,
+        #                                                        the sender's snapshot)
         self.rng = np.random.default_rng([seed, 5])
         self.M_max = N
         self._shared = complete  # one model for the team until the robots differ

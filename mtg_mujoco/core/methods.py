@@ -126,13 +126,19 @@ class Gaps(Ergodic):
                               self.floor)
 
 
+def lanes_per_strip(Lx: float, N: int, spacing: float) -> int:
+    """Lanes at most `spacing` apart in each of N strips of A along x (a width that is a whole
+    number of spacings to round-off takes that number)."""
+    return max(1, math.ceil(Lx / N / spacing - 1e-9))
+
+
 class Lawnmower(Base):
     """The survey baseline: the team splits A into N strips along x, and each robot sweeps
     boustrophedon lanes along y in its strip at u_max, back and forth for ever.
 
-    Lanes are `lawnmower.spacing` apart (default: the RBF width sigma_b, so that every feature
-    is sampled near its centre); each robot takes the strip whose first lane end is the
-    cheapest in a minimum-total-distance assignment of robots to strips.
+    Lanes are at most `lawnmower.spacing` apart (default: the RBF width sigma_b, so that every
+    feature is sampled near its centre), evenly in each strip; each robot takes the strip whose
+    first lane end is the cheapest in a minimum-total-distance assignment of robots to strips.
     """
 
     adaptive = False
@@ -143,7 +149,7 @@ class Lawnmower(Base):
         d = s.lawnmower.spacing or rbf.sx
         Lx, Ly = grid.Lx, grid.Ly
         width = Lx / N
-        n = max(1, math.ceil(width / d - 1e-9))
+        n = lanes_per_strip(Lx, N, d)
         margin = min(0.5 * d, 0.25 * Ly)
         self.lanes = [x0 + (np.arange(n) + 0.5) * width / n for x0 in np.arange(N) * width]
         self.routes = []  # per strip: the lane ends in sweep order, (2 n, 2)

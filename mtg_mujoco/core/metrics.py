@@ -12,10 +12,14 @@ import numpy as np
 # Runs are summarised by their mean over [0.1 T, 0.9 T]: on a moving field the value at T only
 # measures the s-curve's final jump, and the first 10% is the transient of a_hat(0) = 0.
 WINDOW = (0.1, 0.9)
+# Where phi "is" (the model error there is nrmse_hi) and where it is "high" (a sample there counts
+# toward the sampling efficiency), as fractions of max phi at that instant.
+SUPPORT = 0.1
+HIGH = 0.5
 
 
 def window(t: np.ndarray, T: float) -> np.ndarray:
-    """Mask of the times in [0.1 T, 0.9 T]."""
+    """Mask of the times in [WINDOW[0] T, WINDOW[1] T]."""
     return (t >= WINDOW[0] * T) & (t <= WINDOW[1] * T)
 
 
@@ -31,11 +35,11 @@ class Totals:
 # Per-sample columns of metrics.csv, with what each means.
 COLUMNS = {
     "nrmse": "|phi_hat - phi|_2 / |phi|_2 on the grid over A (mean over models if per_robot)",
-    "nrmse_hi": "nrmse restricted to cells where phi >= 0.1 max phi",
+    "nrmse_hi": f"nrmse restricted to cells where phi >= {SUPPORT:g} max phi",
     "oracle": "nrmse of the best L2 fit of phi in the RBF span (no controller beats it)",
     "erg_target": "ergodic metric vs the controller's target mu",
     "erg_true": "ergodic metric vs the true normalised phi",
-    "efficiency": "fraction of all samples so far taken where phi >= 0.5 max phi",
+    "efficiency": f"fraction of all samples so far taken where phi >= {HIGH:g} max phi",
     "tracking_rms": "RMS of |u - v| over the last sample interval, m/s",
 }
 

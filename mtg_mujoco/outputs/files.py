@@ -111,8 +111,9 @@ def run_table(summary: dict) -> str:
     oracle = summary["oracle_floor"]["final"]
     title = (f"scenario {summary['scenario']}  seed {summary['seed']}  target floor "
              f"{summary['target_floor']}  oracle nrmse {_g(oracle, '.4f')}")
-    return text_table(head, rows, title, "~ = mean over [0.1 T, 0.9 T]; contact = fraction of "
-                      "time in robot-robot contact; min d = closest centres [m]")
+    lo, hi = metrics.WINDOW
+    return text_table(head, rows, title, f"~ = mean over [{lo:g} T, {hi:g} T]; contact = "
+                      "fraction of time in robot-robot contact; min d = closest centres [m]")
 
 
 def _g(v: float | None, spec: str) -> str:

@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..colors import SAMPLE, robot_color  # noqa: E402
+from ..core.metrics import HIGH, SUPPORT  # noqa: E402
 from ..record import atomic  # noqa: E402
 
 FORMATS = ("png", "pdf", "svg")
@@ -26,10 +27,10 @@ STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fonts
          "xtick.labelsize": 8, "ytick.labelsize": 8, "axes.grid": True, "grid.alpha": 0.3,
          "savefig.dpi": DPI, "figure.constrained_layout.use": True}
 LABELS = {  # metric -> axis label with its unit
-    "nrmse": "NRMSE over A [-]", "nrmse_hi": "NRMSE where phi >= 0.1 max [-]",
+    "nrmse": "NRMSE over A [-]", "nrmse_hi": f"NRMSE where phi >= {SUPPORT:g} max [-]",
     "oracle": "oracle NRMSE [-]", "erg_target": "ergodic metric vs target [-]",
     "erg_true": "ergodic metric vs true phi [-]",
-    "efficiency": "share of samples at phi >= 0.5 max [-]",
+    "efficiency": f"share of samples at phi >= {HIGH:g} max [-]",
     "tracking_rms": "RMS |u - v| [m/s]",
 }
 

@@ -14,22 +14,22 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.metrics import WINDOW
+from ..core.metrics import HIGH, SUPPORT, WINDOW
 from ..core.safety import pair_distances
 from ..outputs import style
 from ..outputs.files import versions, write_csv
 from ..scenario import resolve
 from ..sim import Result
-from .experiments import Plan, Run, fmt, value_at
+from .experiments import PAPER, Plan, Run, fmt, value_at
 
-SCENARIOS = ("static", "moving", "moving_fast")
+SCENARIOS = PAPER  # the methods are benchmarked on the paper's fields (and random ones)
 RANDOM = "random"  # the packaged scenario the random fields are drawn from
 GOOD = 0.1  # time until the model is this good: NRMSE <= GOOD
 # metric -> (label, higher is better; None: a cost or a fact, not ranked by wins)
 METRICS = {
     "nrmse": ("NRMSE, window mean", False),
-    "nrmse_hi": ("NRMSE where phi >= 0.1 max, window mean", False),
-    "efficiency": ("share of samples at phi >= 0.5 max (at T)", True),
+    "nrmse_hi": (f"NRMSE where phi >= {SUPPORT:g} max, window mean", False),
+    "efficiency": (f"share of samples at phi >= {HIGH:g} max (at T)", True),
     "t_good": (f"time until NRMSE <= {GOOD:g} [s]", False),
     "erg_true": ("ergodic metric vs phi, window mean", False),
     "distance": ("distance per robot [m]", None),
@@ -199,8 +199,8 @@ def gaps_goal(values: dict, backend: str) -> list[str]:
         ratio = np.mean(list(ge.values())) / np.mean(list(ue.values()))
         met = below >= 0.8 * len(pairs) and ratio >= 3.0
         out.append(f"{g}, {backend}: gaps' window NRMSE below uniform's in {below} of "
-                   f"{len(pairs)} seeds, sampling where phi >= 0.5 max phi {ratio:.2f}x as often "
-                   f"as uniform: goal (8 of 10 and 3x) {'met' if met else 'not met'}.")
+                   f"{len(pairs)} seeds, sampling where phi >= {HIGH:g} max phi {ratio:.2f}x as "
+                   f"often as uniform: goal (8 of 10 and 3x) {'met' if met else 'not met'}.")
     return out
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.metrics import WINDOW, window
+from ..core.metrics import HIGH, SUPPORT, WINDOW, window
 from ..problem import Problem
 from ..scenario import Scenario, load_scenario, replace
 from ..sim import Result
@@ -240,7 +240,7 @@ def _samples_more(rows, backend: str, scen: str):
         return None
     return (f"[{backend}] {scen}: the adaptive team samples more where phi is high",
             verdict(e["wins"], u["wins"], e["n"], e["mean"] > u["mean"]),
-            f"share of samples at phi >= 0.5 max phi: {fmt(e['mean'])} adaptive vs "
+            f"share of samples at phi >= {HIGH:g} max phi: {fmt(e['mean'])} adaptive vs "
             f"{fmt(u['mean'])} uniform; higher in {e['wins']} / {u['wins']} of {e['n']} seeds")
 
 
@@ -344,11 +344,12 @@ def results_md(cmd: str, plan: Plan, done: dict[Run, Result], table_md: str, ver
     lines += [f"![{n}]({img_prefix}{n})" for n in fig_names]
     lo, hi = WINDOW
     lines += ["", "## Table", "",
-              "NRMSE over all of A, NRMSE where phi >= 0.1 max phi (nrmse_hi), ergodic metric vs "
-              "the true normalised phi (erg_true), share of samples where phi >= 0.5 max phi "
-              "(efficiency). wins = seeds in which the method is strictly better than every "
-              "other. On the moving fields the value at T only measures the s-curve's final "
-              f"jump (both bumps cross the domain's ends at once): read the mean over "
+              f"NRMSE over all of A, NRMSE where phi >= {SUPPORT:g} max phi (nrmse_hi), ergodic "
+              f"metric vs the true normalised phi (erg_true), share of samples where phi >= "
+              f"{HIGH:g} max phi (efficiency). wins = seeds in which the method is strictly "
+              "better than every other. On the moving fields the value at T only measures the "
+              "s-curve's final jump (both bumps cross the domain's ends at once): read the mean "
+              "over "
               f"[{lo:g} T, {hi:g} T].", "", table_md]
     if sens_text:
         lines += ["## Sensitivity to the choices the paper leaves open", "", sens_text]

@@ -32,7 +32,7 @@ def _panel(ax, x, pts, key, label, xkey, logx):
 
 
 COVERAGE = (("nrmse_mean", "NRMSE, window mean [-]"),
-            ("efficiency_T", "share of samples at phi >= 0.5 max [-]"),
+            ("efficiency_T", style.LABELS["efficiency"]),
             ("erg_T", "ergodic metric vs phi at T [-]"))
 
 
