@@ -1,6 +1,7 @@
-"""Field kinds that come from outside: an array or image file (`grid`), a Python function
-(`python`). They read and check their input here, at the edge, and raise `FieldError` naming
-the key; the pure arithmetic is in core/field.py.
+"""The field kinds, built from the scenario's `field` section as `kind(cfg, duration, size)`:
+Gaussian bumps (`bumps`), seeded random bumps (`random`), an array or image file (`grid`), a
+Python function (`python`). They read and check their input here, at the edge, and raise
+`FieldError` naming the key; the pure arithmetic is in core/field.py, on plain parameters.
 """
 
 from __future__ import annotations
@@ -12,10 +13,24 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .core.basis import Grid
-from .core.field import FieldError, Gridded
+from .core.field import Bumps, FieldError, Gridded, random_bumps
 
 if TYPE_CHECKING:
     from .scenario import Field
+
+def bumps(cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)) -> Bumps:
+    """`field.kind: bumps`: the listed bumps, each from `center` to `end` (or still)."""
+    b = cfg.bumps
+    return Bumps([x.center for x in b], [x.center if x.end is None else x.end for x in b],
+                 [x.sigma for x in b], [x.amplitude for x in b], duration, cfg.profile,
+                 cfg.gamma)
+
+
+def random_field(cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)) -> Bumps:
+    """`field.kind: random`: core.field.random_bumps from the section's keys."""
+    return random_bumps(cfg.seed, cfg.count, cfg.sigmas, cfg.scale, cfg.drift, duration, size,
+                        cfg.profile, cfg.gamma)
+
 
 MAX_VALUES = 20_000_000  # elements of a grid field, all frames (160 MB as float64)
 IMAGES = (".png", ".jpg", ".jpeg")

@@ -13,7 +13,7 @@ import numpy as np
 
 from .core.basis import CosineBasis, Grid, RBFBasis
 from .core.field import PhiField
-from .core.methods import Method
+from .core.methods import Context, Method
 from .core.metrics import nrmse
 from .registry import METHODS
 from .scenario import Scenario, build_field
@@ -40,9 +40,16 @@ class Problem:
 
     def method(self, name: str, on: tuple[Grid, RBFBasis] | None = None) -> Method:
         """A new instance of the registered method `name` (its state is one run's), on the
-        problem's grid (or on another grid with its RBFs, e.g. `texels`)."""
+        problem's grid (or on another grid with its RBFs, e.g. `texels`), built from plain
+        parameters and its own section of the scenario."""
+        s = self.scenario
         grid, rbf = on or (self.grid, self.rbf)
-        return METHODS.get(name)(self.scenario, grid, rbf)
+        ctx = Context(grid, rbf, s.team.n_robots, s.team.u_max, s.rates.control_dt,
+                      1.0 / s.rates.sample_rate, s.target.floor, s.model.tau_forget, s.pooled)
+        cls = METHODS.get(name)
+        if getattr(cls, "Config", None) is None:
+            return cls(ctx, None)
+        return cls(ctx, getattr(s, getattr(cls, "section", None) or name))
 
     def phi(self, t: float) -> np.ndarray:
         """The true phi on the grid at time t -> (G, G)."""

@@ -125,9 +125,9 @@ def restore(extra: dict[str, dict[str, Any]]) -> None:
 
 # phi(x, t): the truth the robots sample (core/field.py).
 FIELDS = Registry("field kind", {
-    "bumps": "mtg_mujoco.core.field:Bumps",
+    "bumps": "mtg_mujoco.fields:bumps",
     "grid": "mtg_mujoco.fields:GridFile",
-    "random": "mtg_mujoco.core.field:RandomBumps",
+    "random": "mtg_mujoco.fields:random_field",
     "python": "mtg_mujoco.fields:PythonField",
 })
 

@@ -14,13 +14,23 @@ import math
 import re
 import types
 import typing
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 import yaml
 
+from .config import (
+    NONNEG,
+    POSITIVE,
+    TAU_FORGET,
+    UNIT_CLOSED_OPEN,
+    UNIT_OPEN_CLOSED,
+    between,
+    option,
+    optional,
+)
 from .registry import BACKENDS, FIELDS, METHODS, Registry
 
 # The scenario files shipped inside the package, found by name from anywhere.
@@ -47,25 +57,15 @@ def _show(value: Any) -> str:
 
 
 # Range checks, attached to fields as metadata; each is (predicate, description).
-def _positive(v: float) -> bool:
-    return v > 0 and math.isfinite(v)
-
-
-POSITIVE = (_positive, "a positive finite number")
-NONNEG = (lambda v: v >= 0 and math.isfinite(v), "a non-negative finite number")
 AT_LEAST_1 = (lambda v: v >= 1, "an integer >= 1")
 AT_LEAST_2 = (lambda v: v >= 2, "an integer >= 2")
 
 
-def between(lo: float, hi: float, what: str = "an integer"):
-    """A bound that keeps a run finite in memory and time (documented with each key)."""
-    return (lambda v: lo <= v <= hi, f"{what} in [{lo:g}, {hi:g}]")
-UNIT_OPEN_CLOSED = (lambda v: 0 < v <= 1, "a number in (0, 1]")
-UNIT_CLOSED_OPEN = (lambda v: 0 <= v < 1, "a number in [0, 1)")
-TAU_FORGET = (lambda v: v > 0, "a positive number of seconds, or .inf for no forgetting")
 def MULTIPLE_16_UP_TO(hi: int):  # noqa: N802 - reads like the other checks
     return (lambda v: 16 <= v <= hi and v % 16 == 0,
             f"a multiple of 16 (H.264 macroblocks) in [16, {hi}]")
+
+
 PAIR_SIZE = (lambda v: all(0.1 <= x <= 1e4 for x in v), "two numbers [Lx, Ly] in [0.1, 1e4] m")
 
 
@@ -92,16 +92,7 @@ NAME = (lambda v: re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}", v) is not Non
 SEED = (lambda v: 0 <= v < 2**63, "an integer in [0, 2**63)")
 
 
-def _opt(check):
-    pred, text = check
-    return (lambda v: v is None or pred(v), f"{text} or null")
-
-
-def _f(default: Any, check=None, doc: str = ""):
-    meta = {"doc": doc}
-    if check is not None:
-        meta["check"] = check
-    return field(default=default, metadata=meta)
+_opt, _f = optional, option
 
 
 @dataclass(frozen=True)
@@ -204,28 +195,6 @@ class Target:
 
 
 @dataclass(frozen=True)
-class Gaps:
-    beta: float = _f(4.0, between(0, 1e3, "a number"), "weight of the model's relative "
-                     "uncertainty in the target, a multiple of max phi_hat (0: adaptive)")
-    prior: float = _f(1.0, between(1e-6, 1e6, "a number of seconds"),
-                      "delta: the sampling time near x that halves the uncertainty there [s]")
-    tau: float | None = _f(None, _opt(TAU_FORGET),
-                           "forgetting time of the certainty [s] (null: model.tau_forget)")
-
-
-@dataclass(frozen=True)
-class Lawnmower:
-    spacing: float | None = _f(None, _opt(between(1e-3, 1e4, "a number of metres")),
-                               "lane spacing [m] (null: the RBF width sigma_b)")
-
-
-@dataclass(frozen=True)
-class Voronoi:
-    gain: float = _f(1.0, between(1e-3, 1e3, "a number"),
-                     "k in u_i = k (c_i - x_i), saturated at u_max [1/s]")
-
-
-@dataclass(frozen=True)
 class Safety:
     kind: Literal["none", "cbf"] = _f("none", None, "the filter between a method's commands "
                                       "and the servos: none | cbf (control barrier functions)")
@@ -287,13 +256,20 @@ class Scenario:
     field: Field = _f(Field())
     model: Model = _f(Model())
     target: Target = _f(Target())
-    gaps: Gaps = _f(Gaps())
-    lawnmower: Lawnmower = _f(Lawnmower())
-    voronoi: Voronoi = _f(Voronoi())
     safety: Safety = _f(Safety())
     ergodic: Ergodic = _f(Ergodic())
     dynamics: Dynamics = _f(Dynamics())
     video: Video = _f(Video())
+    # The methods' own sections (gaps, lawnmower, voronoi, and those of methods of one's own):
+    # (section, its Config instance) in registry order; read as s.gaps, s.lawnmower, ...
+    plugins: tuple[tuple[str, Any], ...] = dataclasses.field(default=(),
+                                                              metadata={"hidden": True})
+
+    def __getattr__(self, name: str) -> Any:
+        for section, cfg in self.__dict__.get("plugins", ()):
+            if section == name:
+                return cfg
+        raise AttributeError(f"'Scenario' object has no attribute {name!r}")
 
     @property
     def filtered(self) -> bool:
@@ -333,9 +309,22 @@ class Scenario:
     def n_ticks(self) -> int:
         return round(self.duration / self.rates.control_dt)
 
+    def data(self) -> dict:
+        """The resolved configuration as nested dicts, each method's section after `target`
+        (what `from_dict` reads back to an equal scenario)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            if f.name == "plugins":
+                continue
+            v = getattr(self, f.name)
+            out[f.name] = dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v
+            if f.name == "target":
+                out.update({sec: dataclasses.asdict(cfg) for sec, cfg in self.plugins})
+        return out
+
     def to_dict(self) -> dict:
         """The resolved configuration as nested dicts and lists (floats kept, inf included)."""
-        return _lists(dataclasses.asdict(self))
+        return _lists(self.data())
 
     def to_yaml(self) -> str:
         """The resolved configuration as YAML that `load_scenario` reads back to an equal one."""
@@ -443,13 +432,14 @@ def _coerce(tp: Any, value: Any, key: str, source: str) -> Any:
     raise TypeError(f"unsupported annotation {tp!r}")
 
 
-def _build(cls: type, data: dict, prefix: str, source: str) -> Any:
+def _build(cls: type, data: dict, prefix: str, source: str, also: tuple[str, ...] = ()) -> Any:
+    """`cls` from `data`, every key checked; `also`: further keys to offer in the message."""
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("hidden")}
     for key in data:
         if key not in fields:
             where = f"{prefix}.{key}" if prefix else str(key)
-            raise ScenarioError(source, where, "one of the keys " + ", ".join(fields))
+            raise ScenarioError(source, where, "one of the keys " + ", ".join([*fields, *also]))
     for name, f in fields.items():
         if name not in data and f.default is dataclasses.MISSING \
                 and f.default_factory is dataclasses.MISSING:
@@ -707,20 +697,43 @@ def read_yaml(path: Path) -> dict:
     return data
 
 
+def sections(methods: Any) -> dict[str, type]:
+    """The methods' own sections: section -> Config, for every registered method with settings
+    and every entry point named in `methods` (a method's section is its `section` attribute,
+    or its registered name)."""
+    names = list(METHODS.names())
+    if isinstance(methods, list | tuple):
+        names += [m for m in methods if isinstance(m, str) and m not in names]
+    out: dict[str, type] = {}
+    for name in names:
+        try:
+            cls = METHODS.get(name)
+        except KeyError:
+            continue  # `methods` itself says why
+        config = getattr(cls, "Config", None)
+        if config is not None:
+            out.setdefault(getattr(cls, "section", None) or name, config)
+    return out
+
+
 def _set_key(data: dict, dotted: str, value: Any) -> None:
     """Put `value` at `a.b.c` in nested dicts, checking the path against the schema."""
     parts = dotted.split(".")
     cls: Any = Scenario
+    extra = sections(data.get("methods", Scenario.methods))
     node = data
     for i, part in enumerate(parts):
-        names = [f.name for f in dataclasses.fields(cls)] if dataclasses.is_dataclass(cls) else []
+        names = [f.name for f in dataclasses.fields(cls) if not f.metadata.get("hidden")] \
+            if dataclasses.is_dataclass(cls) else []
+        if i == 0:
+            names += list(extra)
         if part not in names:
             raise ScenarioError("--set", ".".join(parts[: i + 1]),
                                 "one of the keys " + ", ".join(names) if names else "no sub-key")
         if i == len(parts) - 1:
             node[part] = value
             return
-        cls = typing.get_type_hints(cls)[part]
+        cls = extra[part] if i == 0 and part in extra else typing.get_type_hints(cls)[part]
         child = node.get(part)
         if not isinstance(child, dict):
             child = {}
@@ -744,8 +757,14 @@ def parse_overrides(items: list[str]) -> list[tuple[str, Any]]:
 
 
 def from_dict(data: dict, source: str = "<dict>") -> Scenario:
-    """Build and validate a Scenario from plain data."""
-    scenario = _build(Scenario, data, "", source)
+    """Build and validate a Scenario from plain data: its own keys, and each method's section
+    checked against that method's Config."""
+    extra = sections(data.get("methods", Scenario.methods))
+    own = {k: v for k, v in data.items() if k not in extra}
+    scenario = _build(Scenario, own, "", source, tuple(extra))
+    plugins = tuple((sec, _coerce(config, data.get(sec, {}), sec, source))
+                    for sec, config in extra.items())
+    scenario = dataclasses.replace(scenario, plugins=plugins)
     _check(scenario, source)
     return scenario
 
@@ -770,7 +789,7 @@ def load_scenario(
 def replace(scenario: Scenario, source: str = "<replace>", /, **changes: Any) -> Scenario:
     """A copy with nested changes, e.g. replace(s, **{"dynamics.backend": "ideal"}); validated,
     with errors naming `source` (where the changes came from)."""
-    data = dataclasses.asdict(scenario)
+    data = scenario.data()
     for key, value in changes.items():
         try:
             _set_key(data, key, value)
@@ -779,7 +798,6 @@ def replace(scenario: Scenario, source: str = "<replace>", /, **changes: Any) ->
     return from_dict(data, source)
 
 
-# For other configuration files built the same way (sweeps): fields with checks, and the builder.
-option = _f
+# For other configuration files built the same way (sweeps): the builder.
 build = _build
-REQUIRED = dataclasses.MISSING  # option(REQUIRED, ...): a key without a default
+

@@ -1,7 +1,10 @@
 """A user's own coverage methods, imported by name as a user's package would be."""
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from mtg_mujoco.config import between, option
 from mtg_mujoco.core.methods import Uniform
 
 
@@ -11,9 +14,9 @@ class Peak(Uniform):
 
     adaptive = True
 
-    def __init__(self, s, grid, rbf):
-        super().__init__(s, grid, rbf)
-        self.xs, self.ys, self.u_max = grid.xs, grid.ys, s.team.u_max
+    def __init__(self, ctx, cfg):
+        super().__init__(ctx, cfg)
+        self.xs, self.ys, self.u_max = ctx.grid.xs, ctx.grid.ys, ctx.u_max
         self.phi_hat = None
 
     def density(self, phi_hat):
@@ -32,11 +35,37 @@ class Peak(Uniform):
 class Runaway(Uniform):
     """A broken method: 70 m/s for ten ticks, then NaN."""
 
-    def __init__(self, s, grid, rbf):
-        super().__init__(s, grid, rbf)
+    def __init__(self, ctx, cfg):
+        super().__init__(ctx, cfg)
         self.ticks = 0
 
     def command(self, x, mu, mu_k, smc, owner):
         self.ticks += 1
         u = np.full_like(x, 70.0)
         return u if self.ticks <= 10 else u * np.nan
+
+
+@dataclass(frozen=True)
+class OrbitConfig:
+    radius: float = option(5.0, between(0.1, 1e3, "a number of metres"),
+                           "radius of the circle about the centre of A [m]")
+    gain: float = option(1.0, between(0, 100, "a number"), "pull toward the circle [1/s]")
+
+
+class Orbit(Uniform):
+    """A method with settings of its own (section `orbit`): every robot circles the centre of A
+    at `orbit.radius`, pulled onto the circle with `orbit.gain`, at u_max."""
+
+    Config = OrbitConfig
+    section = "orbit"
+
+    def __init__(self, ctx, cfg):
+        super().__init__(ctx, cfg)
+        self.c = np.array([ctx.grid.Lx, ctx.grid.Ly]) / 2
+        self.radius, self.gain, self.u_max = cfg.radius, cfg.gain, ctx.u_max
+
+    def command(self, x, mu, mu_k, smc, owner):
+        d = x - self.c
+        r = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+        u = np.c_[-d[:, 1], d[:, 0]] / r + self.gain * (self.radius - r) * d / r
+        return self.u_max * u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)

@@ -89,10 +89,10 @@ class Spy:
 
     seen: list = []
 
-    def __init__(self, s, grid, rbf):
+    def __init__(self, ctx, cfg):
         from mtg_mujoco.core.methods import Uniform
 
-        self.inner, self.adaptive = Uniform(s, grid, rbf), False
+        self.inner, self.adaptive = Uniform(ctx, cfg), False
         self.density, self.measure = self.inner.density, self.inner.measure
 
     def command(self, x, mu, mu_k, smc, owner):

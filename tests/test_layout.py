@@ -13,7 +13,7 @@ from .conftest import ROOT
 PKG = ROOT / "mtg_mujoco"
 # Lowest first: a module may import its own layer or those below, never one above.
 LAYERS = [
-    {"version", "registry", "colors", "gl"},
+    {"version", "registry", "config", "colors", "gl"},
     {"core"},
     {"scenario", "fields"},
     {"problem"},
@@ -94,6 +94,23 @@ def test_the_core_knows_nothing_of_mujoco_files_or_scenarios():
             text = path.read_text()
             assert not re.search(r"^\s*(import|from) (mujoco|yaml|matplotlib)", text, re.M), name
             assert "open(" not in text and "read_text" not in text, name
+
+
+def test_the_core_imports_nothing_above_it_not_even_for_type_checking():
+    """Core takes plain parameters: no scenario, field file or problem type reaches it, in
+    annotations neither (a plug-in declares its own settings with mtg_mujoco.config)."""
+    allowed = {"config", "registry", "version"}
+    bad = []
+    for name, path in modules().items():
+        if not name.startswith("core."):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.level >= 2 or (
+                    node.module or "").startswith("mtg_mujoco")):
+                top = (node.module or "").removeprefix("mtg_mujoco.").split(".")[0]
+                if top not in allowed:
+                    bad.append(f"{name}: from {'.' * node.level}{node.module or ''}")
+    assert bad == []
 
 
 def test_no_function_is_longer_than_60_lines():

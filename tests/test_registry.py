@@ -106,3 +106,32 @@ def test_a_method_registered_under_main_reaches_spawned_workers(tmp_path, comman
     else:
         records = sorted(x.parent.name for x in out.rglob("seed*.npz"))
         assert records == ["mine", "uniform"]
+
+
+@pytest.fixture
+def orbit():
+    METHODS.register("orbit", "tests.plugins:Orbit")
+    yield
+    METHODS._entries.pop("orbit")
+    METHODS._loaded.pop("orbit", None)
+
+
+def test_a_method_with_keys_of_its_own_is_one_file_and_a_registry_line(orbit, tmp_path):
+    s = scenario("static", methods=["orbit"])
+    assert s.orbit.radius == 5.0 and "orbit" in s.to_dict()
+    assert scenario("static", **{"orbit.radius": 3.0}).orbit.radius == 3.0
+    with pytest.raises(ScenarioError, match=r"orbit.radius: expected a number of metres in "
+                                            r"\[0.1, 1000\], got -1"):
+        scenario("static", **{"orbit.radius": -1.0})
+    with pytest.raises(ScenarioError, match="orbit.speed: expected one of the keys radius, gain"):
+        scenario("static", **{"orbit.speed": 1.0})
+    out = tmp_path / "run"
+    assert run_main(["static", "--out", str(out), *FAST, "--set", "methods=[orbit, uniform]",
+                     "--set", "orbit.radius=4", "--jobs", "2"]) == 0
+    r = load_run(out)["orbit"]
+    assert r.scenario.orbit.radius == 4.0
+    d = np.linalg.norm(r.positions[-20:] - 10.0, axis=-1)
+    assert np.all(np.abs(d - 4.0) < 0.5)  # on the circle of its own key
+    again = tmp_path / "again"  # the scenario it wrote runs again, its section included
+    assert run_main([str(out / "scenario.yaml"), "--out", str(again), "--no-video"]) == 0
+    np.testing.assert_array_equal(load_run(again)["orbit"].positions, r.positions)

@@ -87,9 +87,9 @@ def test_a_warm_set_that_does_not_fit_still_gives_the_cold_answer(monkeypatch):
 class HeadOn(Uniform):
     """Robot i drives at u_max toward where robot 1 - i started: a head-on collision course."""
 
-    def __init__(self, s, grid, rbf):
-        super().__init__(s, grid, rbf)
-        self.u_max, self.goal = s.team.u_max, None
+    def __init__(self, ctx, cfg):
+        super().__init__(ctx, cfg)
+        self.u_max, self.goal = ctx.u_max, None
 
     def command(self, x, mu, mu_k, smc, owner):
         if self.goal is None:

@@ -84,12 +84,12 @@ def test_summary_reports_final_and_window_means(static_ideal_runs):
 
 
 def test_measurement_noise_is_additive_gaussian_and_seeded():
-    from mtg_mujoco.core.field import Bumps
+    from mtg_mujoco.fields import bumps
 
     s = scenario("static", duration=60.0, **{"field.noise_std": 0.1,
                                              "dynamics.backend": "ideal"})
     r = simulate(s, "uniform")
-    truth = Bumps(s.field, s.duration)
+    truth = bumps(s.field, s.duration)
     err = np.array([r.values[k] - truth(r.samples[k], t) for k, t in enumerate(r.t_s)])
     assert abs(err.std() - 0.1) < 0.015 and abs(err.mean()) < 0.015
     np.testing.assert_array_equal(r.values, simulate(s, "uniform").values)

@@ -1,22 +1,20 @@
 """The sensory function phi(x, t): the truth that the robots only sample.
 
-A field kind is a class built as `Kind(cfg, duration, size)` from the scenario's `field` section,
-T and the domain's [Lx, Ly], and registered by name in `mtg_mujoco.registry.FIELDS`. It gives phi
+The fields here take plain parameters. A field kind is registered by name in
+`mtg_mujoco.registry.FIELDS` as a callable `kind(cfg, duration, size)` of the scenario's `field`
+section, T and the domain's [Lx, Ly] (mtg_mujoco/fields.py has the built-in ones). It gives phi
 at points (`__call__`) and on a grid (`on_grid`), says whether it moves, and which paths its
 features take (for figures). Bad input raises `FieldError` naming the key of `field`.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 from scipy.integrate import quad
 
 from .basis import Grid
-
-if TYPE_CHECKING:
-    from ..scenario import Field
 
 
 class FieldError(ValueError):
@@ -50,24 +48,21 @@ class Bumps:
     gamma L / T at mid-run); `speed` reads it as the speed profile, p(s) = 2 int_0^s v_g.
     """
 
-    def __init__(self, cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)):
-        ends = [b.end if b.end is not None else b.center for b in cfg.bumps]
-        self._set(cfg, duration, np.array([b.center for b in cfg.bumps], float),
-                  np.array(ends, float), np.array([b.sigma for b in cfg.bumps], float),
-                  np.array([b.amplitude for b in cfg.bumps], float))
-
-    def _set(self, cfg, duration: float, c0, c1, sigma, amp) -> None:
-        self.cfg, self.T = cfg, duration
-        self.c0, self.c1, self.sigma, self.amp = c0, c1, sigma, amp  # (J, 2), (J, 2), (J,), (J,)
+    def __init__(self, centers, ends, sigmas, amplitudes, duration: float,
+                 profile: str = "scurve", gamma: float = 0.2):
+        """Centres at t = 0 and T (J, 2) [m], sigmas (J,) [m], amplitudes (J,), T [s]."""
+        self.c0, self.c1 = np.array(centers, float), np.array(ends, float)  # (J, 2)
+        self.sigma, self.amp = np.array(sigmas, float), np.array(amplitudes, float)  # (J,)
+        self.T, self.profile, self.gamma = duration, profile, gamma
         self.moving = bool(np.any(self.c0 != self.c1))
 
     def fraction(self, t: float) -> float:
         """Path fraction p(t / T) in [0, 1]."""
         s = min(max(t / self.T, 0.0), 1.0)
-        if self.cfg.profile == "speed":
+        if self.profile == "speed":
             # v_g(s) + v_g(1 - s) = 1, so int_0^1 v_g = 1/2 and p(s) = 2 int_0^s v_g.
-            return 2.0 * quad(scurve, 0.0, s, args=(self.cfg.gamma,), epsabs=1e-12)[0]
-        return float(scurve(s, self.cfg.gamma))
+            return 2.0 * quad(scurve, 0.0, s, args=(self.gamma,), epsabs=1e-12)[0]
+        return float(scurve(s, self.gamma))
 
     def paths(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """(start, end) of each moving bump's centre."""
@@ -95,25 +90,23 @@ class Bumps:
         return np.einsum("j,jx,jy->xy", self.amp, ex, ey)
 
 
-class RandomBumps(Bumps):
-    """A seeded random field: `field.count` Gaussian bumps with centres uniform in A (a tenth of
-    L from the walls), sigma uniform in `field.sigmas`, amplitudes uniform in [0.3, 1] times
-    `field.scale`; with `field.drift` > 0 each centre moves that far over T (in a random
-    direction, kept in A) on the s-curve of `field.profile` and `field.gamma`.
-
-    Seeded by `field.seed` alone, so one random field serves every run seed.
+def random_bumps(seed: int, count: int, sigmas: tuple[float, float], scale: float,
+                 drift: float, duration: float, size: tuple[float, float],
+                 profile: str = "scurve", gamma: float = 0.2) -> Bumps:
+    """A seeded random field: `count` Gaussian bumps with centres uniform in A (a tenth of L from
+    the walls), sigma uniform in `sigmas`, amplitudes uniform in [0.3, 1] times `scale`; with
+    `drift` > 0 [m] each centre moves that far over T (in a random direction, kept in A) on the
+    s-curve of `profile` and `gamma`. Seeded by `seed` alone, so one random field serves every
+    run seed.
     """
-
-    def __init__(self, cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)):
-        rng = np.random.default_rng([cfg.seed, 7])
-        L = np.array(size, float)
-        J = cfg.count
-        c0 = rng.uniform(0.1 * L, 0.9 * L, (J, 2))
-        sigma = rng.uniform(*cfg.sigmas, J)
-        amp = cfg.scale * rng.uniform(0.3, 1.0, J)
-        angle = rng.uniform(0.0, 2 * np.pi, J)
-        c1 = c0 + cfg.drift * np.stack([np.cos(angle), np.sin(angle)], axis=1)
-        self._set(cfg, duration, c0, np.clip(c1, 0.0, L), sigma, amp)
+    rng = np.random.default_rng([seed, 7])
+    L = np.array(size, float)
+    c0 = rng.uniform(0.1 * L, 0.9 * L, (count, 2))
+    sigma = rng.uniform(*sigmas, count)
+    amp = scale * rng.uniform(0.3, 1.0, count)
+    angle = rng.uniform(0.0, 2 * np.pi, count)
+    c1 = c0 + drift * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    return Bumps(c0, np.clip(c1, 0.0, L), sigma, amp, duration, profile, gamma)
 
 
 def _lerp_weights(c: np.ndarray, n: int, L: float) -> np.ndarray:

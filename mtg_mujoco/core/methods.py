@@ -1,6 +1,9 @@
 """Coverage methods: how the team moves, given what the model believes.
 
-A method is built once per run as `Method(scenario, grid, rbf)` and registered by name in
+A method is built once per run as `Method(ctx, cfg)` from plain parameters: `ctx` (a `Context`:
+the grid, the RBFs, the team) and `cfg`, its own settings, an instance of its `Config` (a frozen
+dataclass of `mtg_mujoco.config.option`s, whose keys the scenario takes under the method's
+`section`), or None for a method without settings. It is registered by name in
 `mtg_mujoco.registry.METHODS`. Every method shares the sampling, the model, the coverage record
 C_k and the metrics, so runs compare one to one; a method says only
 
@@ -15,21 +18,36 @@ C_k and the metrics, so runs compare one to one; a method says only
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Protocol
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ..config import TAU_FORGET, between, option, optional
 from .basis import Grid, RBFBasis
 from .ergodic import SMC
 from .target import target_density, uniform_density
 
-if TYPE_CHECKING:
-    from ..scenario import Scenario
+
+@dataclass(frozen=True)
+class Context:
+    """What every method may know of the problem and the team, as plain parameters."""
+
+    grid: Grid  # where densities live
+    rbf: RBFBasis  # the model's features on that grid
+    n_robots: int
+    u_max: float  # m/s
+    dt: float  # control period [s]
+    dts: float  # sample period [s]
+    floor: float  # eps: targets are floored at eps max(phi_hat) (target.floor)
+    tau_forget: float  # the model's forgetting time [s]
+    pooled: bool  # one model for the team (else one per robot)
 
 
 class Method(Protocol):
     adaptive: bool  # does the target follow the model?
+    # Config: type | None, the class of its settings; section: str, their key in a scenario
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray: ...
     def measure(self, x: np.ndarray) -> None: ...
@@ -38,9 +56,10 @@ class Method(Protocol):
 
 
 class Base:
-    """What most methods share: no information of their own to keep from the samples."""
+    """What most methods share: no settings and no information of their own to keep."""
 
     adaptive = True
+    Config = None
 
     def measure(self, x: np.ndarray) -> None:
         pass
@@ -57,8 +76,8 @@ class Ergodic(Base):
 class Adaptive(Ergodic):
     """The paper's method: mu = phi_hat / int phi_hat, floored (eq. target_distribution_def)."""
 
-    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
-        self.floor, self.grid = s.target.floor, grid
+    def __init__(self, ctx: Context, cfg: None = None):
+        self.floor, self.grid = ctx.floor, ctx.grid
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         return target_density(phi_hat, self.grid, self.floor)
@@ -69,8 +88,8 @@ class Uniform(Ergodic):
 
     adaptive = False
 
-    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
-        self.mu = uniform_density(grid)
+    def __init__(self, ctx: Context, cfg: None = None):
+        self.mu = uniform_density(ctx.grid)
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self.mu, phi_hat.shape)
@@ -86,15 +105,25 @@ class Gaps(Ergodic):
     delta (`gaps.prior`, s) is the sampling time that halves it. beta = 0 is `adaptive`.
     """
 
-    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
-        self.grid, self.rbf, self.floor = grid, rbf, s.target.floor
-        self.beta, self.delta = s.gaps.beta, s.gaps.prior
-        tau = s.model.tau_forget if s.gaps.tau is None else s.gaps.tau
-        self.dts = 1.0 / s.rates.sample_rate
+    @dataclass(frozen=True)
+    class Config:
+        beta: float = option(4.0, between(0, 1e3, "a number"), "weight of the model's relative "
+                             "uncertainty in the target, a multiple of max phi_hat (0: adaptive)")
+        prior: float = option(1.0, between(1e-6, 1e6, "a number of seconds"), "delta: the "
+                              "sampling time near x that halves the uncertainty there [s]")
+        tau: float | None = option(None, optional(TAU_FORGET), "forgetting time of the "
+                                   "certainty [s] (null: model.tau_forget)")
+
+    def __init__(self, ctx: Context, cfg: Config):
+        grid, rbf = ctx.grid, ctx.rbf
+        self.grid, self.rbf, self.floor = grid, rbf, ctx.floor
+        self.beta, self.delta = cfg.beta, cfg.prior
+        tau = ctx.tau_forget if cfg.tau is None else cfg.tau
+        self.dts = ctx.dts
         self.rho = 1.0 if math.isinf(tau) else math.exp(-self.dts / tau)
         # Whose samples inform whose uncertainty: the team's when the model is pooled, else
         # each robot's own (over a disk graph that is conservative: heard samples not counted).
-        M = 1 if s.pooled else s.team.n_robots
+        M = 1 if ctx.pooled else ctx.n_robots
         self.info = np.zeros((M, rbf.m, rbf.m))
         # Per-axis feature products on the grid, (G, n_b * n_b): u factors into two products.
         gx, gy = rbf.axis_x(grid.xs), rbf.axis_y(grid.ys)
@@ -143,10 +172,16 @@ class Lawnmower(Base):
 
     adaptive = False
 
-    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
+    @dataclass(frozen=True)
+    class Config:
+        spacing: float | None = option(None, optional(between(1e-3, 1e4, "a number of metres")),
+                                       "lane spacing [m] (null: the RBF width sigma_b)")
+
+    def __init__(self, ctx: Context, cfg: Config):
+        grid = ctx.grid
         self.mu = uniform_density(grid)
-        self.u_max, self.dt, N = s.team.u_max, s.rates.control_dt, s.team.n_robots
-        d = s.lawnmower.spacing or rbf.sx
+        self.u_max, self.dt, N = ctx.u_max, ctx.dt, ctx.n_robots
+        d = cfg.spacing or ctx.rbf.sx
         Lx, Ly = grid.Lx, grid.Ly
         width = Lx / N
         n = lanes_per_strip(Lx, N, d)
@@ -200,9 +235,15 @@ class Voronoi(Base):
 
     adaptive = True
 
-    def __init__(self, s: Scenario, grid: Grid, rbf: RBFBasis):
-        self.grid, self.floor = grid, s.target.floor
-        self.u_max, self.gain = s.team.u_max, s.voronoi.gain
+    @dataclass(frozen=True)
+    class Config:
+        gain: float = option(1.0, between(1e-3, 1e3, "a number"),
+                             "k in u_i = k (c_i - x_i), saturated at u_max [1/s]")
+
+    def __init__(self, ctx: Context, cfg: Config):
+        grid = ctx.grid
+        self.grid, self.floor = grid, ctx.floor
+        self.u_max, self.gain = ctx.u_max, cfg.gain
         X, Y = np.meshgrid(grid.xs, grid.ys, indexing="ij")
         self.cells = np.stack([X.ravel(), Y.ravel()], axis=1)  # (G * G, 2), [ix, iy] order
 

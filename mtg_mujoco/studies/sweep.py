@@ -29,8 +29,9 @@ from typing import Any, Literal
 import numpy as np
 
 from .. import scenario as sc
+from ..config import REQUIRED, option
 from ..core.metrics import WINDOW
-from ..scenario import REQUIRED, Scenario, ScenarioError, option
+from ..scenario import Scenario, ScenarioError
 from ..sim import Result
 from .jobs import Failure, run_jobs, simulate_job
 from .store import Store
