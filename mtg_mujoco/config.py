@@ -37,6 +37,7 @@ NONNEG = (lambda v: v >= 0 and math.isfinite(v), "a non-negative finite number")
 UNIT_OPEN_CLOSED = (lambda v: 0 < v <= 1, "a number in (0, 1]")
 UNIT_CLOSED_OPEN = (lambda v: 0 <= v < 1, "a number in [0, 1)")
 TAU_FORGET = (lambda v: v > 0, "a positive number of seconds, or .inf for no forgetting")
+SEED = (lambda v: 0 <= v < 2**63, "an integer in [0, 2**63)")
 
 
 def between(lo: float, hi: float, what: str = "an integer"):

@@ -31,9 +31,8 @@ from threadpoolctl import ThreadpoolController
 from .core.comm import Network
 from .core.ergodic import SMC, Exchanged
 from .core.model import EnvModel
-from .core.safety import CBF
 from .problem import Problem, initial_positions
-from .registry import METHODS
+from .registry import FILTERS, METHODS
 from .robots import make_team
 
 SPEED_TOL = 1e-9  # |u_i| within u_max (1 + SPEED_TOL) is u_max to round-off: left as it is
@@ -165,8 +164,9 @@ class Episode:
         self.smc = SMC(p.basis, self.N, self.u_max, s.ergodic.s_k, s.ergodic.boundary)
         self.exchange = Exchanged(self.smc, lambda: self.model.others) \
             if s.team.comm.coverage == "exchanged" else None
-        self.safety = CBF(self.N, self.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
-                          s.safety.walls) if s.filtered else None
+        self.safety = FILTERS.get(s.safety.kind)(
+            self.N, self.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
+            s.safety.walls) if s.filtered else None
         self.clipped = 0  # ticks at which the method commanded more than u_max
         # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
         self.phi_hat = self.model.phi_hat()

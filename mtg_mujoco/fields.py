@@ -7,16 +7,69 @@ Python function (`python`). They read and check their input here, at the edge, a
 from __future__ import annotations
 
 import importlib
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from .config import SEED, UNIT_OPEN_CLOSED, between, option
 from .core.basis import Grid
 from .core.field import Bumps, FieldError, Gridded, random_bumps
 
 if TYPE_CHECKING:
     from .scenario import Field
+
+# Each kind's own keys of the `field` section (beside `kind` and `noise_std`, which all share).
+
+
+@dataclass(frozen=True)
+class Bump:
+    center: tuple[float, float] = option((10.0, 10.0), None, "centre at t = 0 in m")
+    sigma: float = option(2.0, between(1e-3, 1e3, "a number of metres"),
+                          "standard deviation in m")
+    amplitude: float = option(1.0, between(1e-9, 1e9, "a number"), "peak value A_j")
+    end: tuple[float, float] | None = option(None, None, "centre at t = T (moving), or null "
+                                             "(static)")
+
+
+@dataclass(frozen=True)
+class Motion:
+    profile: Literal["scurve", "speed"] = option("scurve", None, "reading of the s-curve")
+    gamma: float = option(0.2, UNIT_OPEN_CLOSED, "s-curve exponent")
+
+
+@dataclass(frozen=True)
+class BumpsConfig(Motion):
+    bumps: tuple[Bump, ...] = option((Bump((15.0, 6.0), 2.0), Bump((8.0, 14.0), 2.2)), None,
+                                     "the Gaussian bumps of phi")
+
+
+@dataclass(frozen=True)
+class RandomConfig(Motion):
+    seed: int = option(0, SEED, "seed of the field (apart from the run's seed)")
+    count: int = option(6, between(1, 100), "number of Gaussian bumps")
+    sigmas: tuple[float, float] = option((1.5, 3.5), (lambda v: 1e-3 <= v[0] <= v[1] <= 1e3,
+                                         "[low, high] with 1e-3 <= low <= high <= 1e3 m"),
+                                         "range of the bumps' sigma [m]")
+    drift: float = option(0.0, between(0, 1e4, "a number of metres"), "distance each centre "
+                          "moves over T [m] (0: static)")
+    scale: float = option(1.0, between(1e-9, 1e9, "a number"), "amplitude scale")
+
+
+@dataclass(frozen=True)
+class GridConfig:
+    file: str | None = option(None, None, "a .npy, .csv, .png or .jpg file (relative to the "
+                              "scenario file)")
+    scale: float = option(1.0, between(1e-9, 1e9, "a number"), "peak value")
+    frame_times: tuple[float, ...] | None = option(None, None, "the time [s] of each frame of "
+                                                   "a (F, nx, ny) .npy")
+
+
+@dataclass(frozen=True)
+class PythonConfig:
+    callable: str | None = option(None, None, '"package.module:function", phi(x (P, 2), t) '
+                                  "-> (P,) >= 0")
 
 def bumps(cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)) -> Bumps:
     """`field.kind: bumps`: the listed bumps, each from `center` to `end` (or still)."""
@@ -30,6 +83,9 @@ def random_field(cfg: Field, duration: float, size: tuple[float, float] = (20.0,
     """`field.kind: random`: core.field.random_bumps from the section's keys."""
     return random_bumps(cfg.seed, cfg.count, cfg.sigmas, cfg.scale, cfg.drift, duration, size,
                         cfg.profile, cfg.gamma)
+
+
+bumps.Config, random_field.Config = BumpsConfig, RandomConfig
 
 
 MAX_VALUES = 20_000_000  # elements of a grid field, all frames (160 MB as float64)
@@ -66,6 +122,8 @@ def _first(e: BaseException) -> str:
 class GridFile(Gridded):
     """`field.kind: grid`: a 2-D array (or a .npy of frames (F, nx, ny) with `field.frame_times`)
     from `field.file`, stretched over A (core.field.Gridded says how)."""
+
+    Config = GridConfig
 
     def __init__(self, cfg: Field, duration: float, size: tuple[float, float]):
         if cfg.file is None:
@@ -112,6 +170,8 @@ class PythonField:
 
     The field moves if f differs on a 16 x 16 probe grid at five times in [0, T].
     """
+
+    Config = PythonConfig
 
     def __init__(self, cfg: Field, duration: float, size: tuple[float, float]):
         self.name = cfg.callable

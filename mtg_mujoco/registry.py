@@ -45,15 +45,26 @@ class Registry:
     """Names -> lazily imported entry points. A name of the form "package.module:attribute"
     needs no registration: it is its own entry point."""
 
-    def __init__(self, kind: str, entries: dict[str, str]):
+    def __init__(self, kind: str, entries: dict[str, str], configs: dict[str, str] | None = None):
         self.kind = kind
         self._entries: dict[str, Any] = dict(entries)
         self._builtin = set(entries)
         self._loaded: dict[str, Any] = {}
+        # Settings declared apart from a heavy entry (the MuJoCo backend's: validating a
+        # scenario imports no MuJoCo); others are the entry's own `Config` attribute.
+        self._configs: dict[str, str] = dict(configs or {})
+
+    def config(self, name: str) -> type | None:
+        """The dataclass of `name`'s own settings, or None if it has none."""
+        if name in self._configs:
+            return load(self._configs[name])
+        return getattr(self.get(name), "Config", None)
 
     def register(self, name: str, entry: str | Any) -> None:
         """Add `name`: an entry-point string, or the object itself (remembered by where it came
-        from, so that worker processes import it; see `added`)."""
+        from, so that worker processes import it; see `added`). Its settings, if it has any, are
+        its `Config` attribute."""
+        self._configs.pop(name, None)
         if not isinstance(entry, str):
             where = origin(entry)
             self._loaded[name] = entry
@@ -144,6 +155,11 @@ METHODS = Registry("method", {
 BACKENDS = Registry("robot backend", {
     "mujoco": "mtg_mujoco.robots:MujocoTeam",
     "ideal": "mtg_mujoco.robots:IdealTeam",
+}, configs={"mujoco": "mtg_mujoco.dynamics:MujocoConfig"})
+
+# What stands between a method's commands and the robots (core/safety.py); `none` is no filter.
+FILTERS = Registry("safety filter", {
+    "cbf": "mtg_mujoco.core.safety:CBF",
 })
 
-REGISTRIES = {"fields": FIELDS, "methods": METHODS, "backends": BACKENDS}
+REGISTRIES = {"fields": FIELDS, "methods": METHODS, "backends": BACKENDS, "filters": FILTERS}

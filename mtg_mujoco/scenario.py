@@ -21,17 +21,8 @@ from typing import Any, Literal
 
 import yaml
 
-from .config import (
-    NONNEG,
-    POSITIVE,
-    TAU_FORGET,
-    UNIT_CLOSED_OPEN,
-    UNIT_OPEN_CLOSED,
-    between,
-    option,
-    optional,
-)
-from .registry import BACKENDS, FIELDS, METHODS, Registry
+from .config import NONNEG, POSITIVE, SEED, TAU_FORGET, UNIT_CLOSED_OPEN, between, option, optional
+from .registry import BACKENDS, FIELDS, FILTERS, METHODS, Registry
 
 # The scenario files shipped inside the package, found by name from anywhere.
 PACKAGED = Path(str(resources.files("mtg_mujoco") / "scenarios"))
@@ -89,7 +80,6 @@ def _why(reg: Registry, names) -> str:
 
 NAME = (lambda v: re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}", v) is not None,
         "a plain file name of letters, digits, '.', '_' and '-' (at most 100)")
-SEED = (lambda v: 0 <= v < 2**63, "an integer in [0, 2**63)")
 
 
 _opt, _f = optional, option
@@ -141,40 +131,54 @@ class Rates:
     sample_rate: float = _f(2.0, POSITIVE, "f_s: measurement + model update rate in Hz")
 
 
-@dataclass(frozen=True)
-class Bump:
-    center: tuple[float, float] = _f((10.0, 10.0), None, "centre at t = 0 in m")
-    sigma: float = _f(2.0, between(1e-3, 1e3, "a number of metres"), "standard deviation in m")
-    amplitude: float = _f(1.0, between(1e-9, 1e9, "a number"), "peak value A_j")
-    end: tuple[float, float] | None = _f(None, None, "centre at t = T (moving), or null (static)")
+class Tagged:
+    """A section whose keys beyond its own depend on its kind (`TAG`: the key that names the
+    kind and the registry of kinds): `own` holds that kind's settings (an instance of its
+    `Config`, or None for a kind without any), read through as attributes (s.field.file)."""
+
+    TAG: tuple[str, Registry]
+
+    def __post_init__(self):
+        if self.own is None:  # the kind's defaults
+            key, reg = self.TAG
+            config = reg.config(getattr(self, key)) if getattr(self, key) in reg else None
+            if config is not None:
+                object.__setattr__(self, "own", config())
+
+    def __getattr__(self, name: str) -> Any:
+        own = self.__dict__.get("own")
+        if own is not None and name in {f.name for f in dataclasses.fields(own)}:
+            return getattr(own, name)
+        raise AttributeError(f"{type(self).__name__!r} of this kind has no key {name!r}")
+
+    def data(self) -> dict:
+        """Its keys and its kind's, as one mapping (as written in a scenario file)."""
+        out = {f.name: _data(getattr(self, f.name)) for f in dataclasses.fields(self)
+               if f.name != "own"}
+        if self.own is not None:
+            out.update(dataclasses.asdict(self.own))
+        return out
+
+
+def _data(v: Any) -> Any:
+    if isinstance(v, Tagged):
+        return v.data()
+    return dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v
+
+
+OWN = dataclasses.field(default=None, metadata={"hidden": True})  # a Tagged section's own keys
 
 
 @dataclass(frozen=True)
-class Field:
-    bumps: tuple[Bump, ...] = _f(
-        (Bump((15.0, 6.0), 2.0), Bump((8.0, 14.0), 2.2)), None, "the Gaussian bumps of phi"
-    )
+class Field(Tagged):
+    """phi: the truth the robots sample. Each kind's own keys are in mtg_mujoco/fields.py."""
+
+    TAG = ("kind", FIELDS)
     kind: str = _f("bumps", _one_of(FIELDS), "what phi is: a registered field kind (bumps, "
                    "grid, random, python)")
-    profile: Literal["scurve", "speed"] = _f("scurve", None, "reading of the s-curve")
-    gamma: float = _f(0.2, UNIT_OPEN_CLOSED, "s-curve exponent")
     noise_std: float = _f(0.0, between(0, 1e3, "a number"), "sigma_n of additive measurement "
                           "noise")
-    file: str | None = _f(None, None, "grid: a .npy, .csv, .png or .jpg file (relative to the "
-                          "scenario file)")
-    scale: float = _f(1.0, between(1e-9, 1e9, "a number"), "grid: peak value; random: amplitude "
-                      "scale")
-    frame_times: tuple[float, ...] | None = _f(None, None, "grid: the time [s] of each frame of "
-                                               "a (F, nx, ny) .npy")
-    seed: int = _f(0, SEED, "random: seed of the field (apart from the run's seed)")
-    count: int = _f(6, between(1, 100), "random: number of Gaussian bumps")
-    sigmas: tuple[float, float] = _f((1.5, 3.5), (lambda v: 1e-3 <= v[0] <= v[1] <= 1e3,
-                                     "[low, high] with 1e-3 <= low <= high <= 1e3 m"),
-                                     "random: range of the bumps' sigma [m]")
-    drift: float = _f(0.0, between(0, 1e4, "a number of metres"), "random: distance each "
-                      "centre moves over T [m] (0: static)")
-    callable: str | None = _f(None, None, 'python: "package.module:function", phi(x (P, 2), t) '
-                              "-> (P,) >= 0")
+    own: Any = OWN
 
 
 @dataclass(frozen=True)
@@ -195,15 +199,15 @@ class Target:
 
 
 @dataclass(frozen=True)
-class Safety:
-    kind: Literal["none", "cbf"] = _f("none", None, "the filter between a method's commands "
-                                      "and the servos: none | cbf (control barrier functions)")
-    distance: float | None = _f(None, _opt(between(1e-3, 100, "a number of metres")),
-                                "d: the closest centre-to-centre distance allowed [m] (null: "
-                                "2 dynamics.radius + 0.1)")
-    gamma: float = _f(5.0, between(1e-3, 1e3, "a number"), "barrier rate: h_dot >= -gamma h "
-                      "[1/s], at most 1 / rates.control_dt")
-    walls: bool = _f(True, None, "the domain's walls are barriers too (centres stay in A)")
+class Safety(Tagged):
+    """The filter between a method's commands and the servos; cbf's keys in core/safety.py."""
+
+    TAG = ("kind", FILTERS)
+    kind: str = _f("none", (lambda v: v == "none" or v in FILTERS,
+                            lambda v: "one of 'none', " + FILTERS.choices()[len("one of "):]),
+                   "the filter between a method's commands and the servos: none | cbf "
+                   "(control barrier functions)")
+    own: Any = OWN
 
 
 @dataclass(frozen=True)
@@ -214,17 +218,13 @@ class Ergodic:
 
 
 @dataclass(frozen=True)
-class Dynamics:
+class Dynamics(Tagged):
+    """How the robots realise the commands; the MuJoCo backend's keys in dynamics.py."""
+
+    TAG = ("backend", BACKENDS)
     backend: str = _f("mujoco", _one_of(BACKENDS), "robot dynamics: a registered backend")
-    tau: float = _f(0.05, between(1e-4, 100, "a number"), "servo time constant m / kv in s")
-    mass: float = _f(1.0, between(1e-3, 1e3, "a number"), "robot mass in kg")
     radius: float = _f(0.25, between(1e-3, 10, "a number"), "robot radius in m")
-    force_limit: float | None = _f(None, _opt(between(1e-6, 1e6, "a number")),
-                                   "actuator force bound per axis in N")
-    contact: bool = _f(True, None, "robot-robot contact")
-    delay: float = _f(0.0, between(0, 10, "a number"), "actuation delay of the servo command "
-                      "in s (a history of delay / h commands)")
-    wall_margin: float = _f(0.5, NONNEG, "slide-joint range beyond the domain in m")
+    own: Any = OWN
 
 
 @dataclass(frozen=True)
@@ -279,7 +279,7 @@ class Scenario:
     @property
     def safe_distance(self) -> float:
         """d of the safety filter (and of the minimum-distance statistics of every run)."""
-        d = self.safety.distance
+        d = getattr(self.safety, "distance", None)
         return 2 * self.dynamics.radius + 0.1 if d is None else d
 
     @property
@@ -316,8 +316,7 @@ class Scenario:
         for f in dataclasses.fields(self):
             if f.name == "plugins":
                 continue
-            v = getattr(self, f.name)
-            out[f.name] = dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v
+            out[f.name] = _data(getattr(self, f.name))
             if f.name == "target":
                 out.update({sec: dataclasses.asdict(cfg) for sec, cfg in self.plugins})
         return out
@@ -434,6 +433,8 @@ def _coerce(tp: Any, value: Any, key: str, source: str) -> Any:
 
 def _build(cls: type, data: dict, prefix: str, source: str, also: tuple[str, ...] = ()) -> Any:
     """`cls` from `data`, every key checked; `also`: further keys to offer in the message."""
+    if issubclass(cls, Tagged):
+        return _build_tagged(cls, data, prefix, source)
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("hidden")}
     for key in data:
@@ -457,6 +458,55 @@ def _build(cls: type, data: dict, prefix: str, source: str, also: tuple[str, ...
     return cls(**kwargs)
 
 
+def _kind_keys(reg: Registry, kind: str) -> list[str]:
+    """The keys of a kind's own settings ([] for one without, or one that cannot be loaded)."""
+    try:
+        config = reg.config(kind)
+    except KeyError:
+        return []
+    return [f.name for f in dataclasses.fields(config)] if config is not None else []
+
+
+def _build_tagged(cls: type, data: dict, prefix: str, source: str) -> Any:
+    """A Tagged section: its own keys, then its kind's, each checked; a key of another kind is
+    refused naming the kinds it belongs to."""
+    tag, reg = cls.TAG
+    common = [f.name for f in dataclasses.fields(cls) if not f.metadata.get("hidden")]
+    section = _build(_Plain.of(cls), {k: v for k, v in data.items() if k in common}, prefix,
+                     source)
+    kind = getattr(section, tag)
+    keys = _kind_keys(reg, kind)
+    for key in data:
+        if key in common or key in keys:
+            continue
+        owners = [n for n in reg.names() if key in _kind_keys(reg, n)]
+        where = f"{prefix}.{key}"
+        if owners:
+            raise ScenarioError(source, where, f"to be left out unless {prefix}.{tag} is "
+                                + " or ".join(owners), data[key])
+        raise ScenarioError(source, where, "one of the keys " + ", ".join(common + keys))
+    config = reg.config(kind) if kind in reg else None
+    own = None if config is None else _build(config, {k: data[k] for k in keys if k in data},
+                                             prefix, source)
+    return cls(**{k: getattr(section, k) for k in common}, own=own)
+
+
+class _Plain:
+    """A Tagged section's own keys alone, as a plain dataclass to build and check."""
+
+    _made: dict[type, type] = {}
+
+    @classmethod
+    def of(cls, tagged: type) -> type:
+        if tagged not in cls._made:
+            fields = [(f.name, typing.get_type_hints(tagged)[f.name], dataclasses.field(
+                default=f.default, metadata=f.metadata)) for f in dataclasses.fields(tagged)
+                if not f.metadata.get("hidden")]
+            cls._made[tagged] = dataclasses.make_dataclass(f"{tagged.__name__}Keys", fields,
+                                                           frozen=True)
+        return cls._made[tagged]
+
+
 def _is_multiple(a: float, b: float) -> bool:
     n = round(a / b)
     return n >= 1 and abs(n * b - a) <= 1e-9 * max(a, 1.0)
@@ -476,10 +526,10 @@ def _check(s: Scenario, source: str) -> None:
         raise ScenarioError(source, "rates.sample_rate",
                             "a rate whose period is a whole number of control periods",
                             r.sample_rate)
-    if s.dynamics.delay > 0 and not _is_multiple(s.dynamics.delay, r.physics_dt):
+    delay = getattr(s.dynamics, "delay", 0.0)
+    if delay > 0 and not _is_multiple(delay, r.physics_dt):
         raise ScenarioError(source, "dynamics.delay",
-                            f"a whole multiple of rates.physics_dt = {r.physics_dt}",
-                            s.dynamics.delay)
+                            f"a whole multiple of rates.physics_dt = {r.physics_dt}", delay)
     if not _is_multiple(s.duration, r.control_dt):
         raise ScenarioError(source, "duration", "a whole number of control periods", s.duration)
     if s.n_ticks // s.ticks_per_sample < 2:  # metrics need a sample after the first one
@@ -491,7 +541,7 @@ def _check(s: Scenario, source: str) -> None:
     _check_field(s, source)
     _check_methods(s, source)
     _check_comm(s, source)
-    if s.filtered and s.safety.gamma * r.control_dt > 1 + 1e-9:
+    if getattr(s.safety, "gamma", 0.0) * r.control_dt > 1 + 1e-9:
         raise ScenarioError(source, "safety.gamma", "at most 1 / rates.control_dt = "
                             f"{1 / r.control_dt:g} (a barrier never crosses zero between ticks)",
                             s.safety.gamma)
@@ -599,14 +649,8 @@ def _check_bumps(s: Scenario, source: str) -> None:
 
 def _check_field(s: Scenario, source: str) -> None:
     """Bumps are checked here; every other kind is built once, which reads and checks its input
-    (a file, a function) and names the key it rejects."""
-    f, d = s.field, Field()
-    for key, kinds in (("file", ("grid",)), ("frame_times", ("grid",)), ("callable", ("python",)),
-                       ("seed", ("random",)), ("count", ("random",)), ("sigmas", ("random",)),
-                       ("drift", ("random",)), ("scale", ("grid", "random"))):
-        if f.kind not in kinds and getattr(f, key) != getattr(d, key):
-            raise ScenarioError(source, f"field.{key}", "to be left out unless field.kind is "
-                                + " or ".join(kinds), getattr(f, key))
+    (a file, a function) and names the key it rejects. (A key of another kind was refused when
+    the section was built.)"""
     if s.field.kind == "bumps":
         if not s.field.bumps:
             raise ScenarioError(source, "field.bumps", "at least one bump", [])
@@ -626,10 +670,10 @@ def build_field(s: Scenario):
     the same file (validation and the Problem share it: a file is read, a function probed, once).
     """
     f = s.field
-    stamp = None
-    if f.file:
+    stamp, path = None, getattr(f, "file", None)
+    if path:
         try:
-            st = Path(f.file).stat()
+            st = Path(path).stat()
             stamp = (st.st_mtime_ns, st.st_size)
         except OSError:
             stamp = None  # the field kind says what is wrong with it
@@ -727,12 +771,23 @@ def _set_key(data: dict, dotted: str, value: Any) -> None:
             if dataclasses.is_dataclass(cls) else []
         if i == 0:
             names += list(extra)
+        tagged = isinstance(cls, type) and issubclass(cls, Tagged)
+        if tagged:  # any kind's key: which kind it must belong to is checked when built
+            tag, reg = cls.TAG
+            names += [k for n in reg.names() for k in _kind_keys(reg, n) if k not in names]
         if part not in names:
             raise ScenarioError("--set", ".".join(parts[: i + 1]),
                                 "one of the keys " + ", ".join(names) if names else "no sub-key")
         if i == len(parts) - 1:
+            if tagged and part == tag and node.get(tag) != value:  # another kind: its keys
+                common = [f.name for f in dataclasses.fields(cls)]
+                keep = common + (_kind_keys(reg, value) if value in reg else [])
+                for k in [k for k in node if k not in keep]:
+                    del node[k]
             node[part] = value
             return
+        if tagged:
+            raise ScenarioError("--set", ".".join(parts[: i + 2]), "no sub-key")
         cls = extra[part] if i == 0 and part in extra else typing.get_type_hints(cls)[part]
         child = node.get(part)
         if not isinstance(child, dict):

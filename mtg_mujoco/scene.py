@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .colors import robot_color
+from .dynamics import MujocoConfig
 from .gl import mujoco as _mujoco
 from .scenario import Scenario
 
@@ -26,13 +27,21 @@ def servo_gain(mass: float, tau: float) -> float:
 mujoco = _mujoco()
 
 
+def settings(s: Scenario) -> MujocoConfig:
+    """The MuJoCo robots' settings: the scenario's own on the MuJoCo backend, else the defaults
+    (the scene that renders an ideal run)."""
+    own = s.dynamics.own
+    return own if isinstance(own, MujocoConfig) else MujocoConfig()
+
+
 def _robot_spec(s: Scenario) -> mujoco.MjSpec:
-    d = s.dynamics
+    d = settings(s)
     Lx, Ly = s.domain.size
     spec = mujoco.MjSpec.from_file(str(MODELS / "robot.xml"))
     hull = spec.geom("hull")
-    hull.size[0] = d.radius
-    spec.body("robot").pos = [0.0, 0.0, d.radius]  # resting on the floor plane
+    radius = s.dynamics.radius
+    hull.size[0] = radius
+    spec.body("robot").pos = [0.0, 0.0, radius]  # resting on the floor plane
     hull.mass = d.mass
     hull.contype = hull.conaffinity = 1 if d.contact else 0
     for name, L in (("x", Lx), ("y", Ly)):

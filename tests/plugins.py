@@ -69,3 +69,31 @@ class Orbit(Uniform):
         r = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
         u = np.c_[-d[:, 1], d[:, 0]] / r + self.gain * (self.radius - r) * d / r
         return self.u_max * u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)
+
+
+@dataclass(frozen=True)
+class RingConfig:
+    radius: float = option(5.0, between(0.1, 1e3, "a number of metres"), "ring radius [m]")
+    width: float = option(1.0, between(0.01, 100, "a number of metres"), "ring width [m]")
+
+
+class Ring:
+    """A field kind with keys of its own: phi = exp(-(|x - c| - radius)^2 / (2 width^2))
+    about the centre c of A."""
+
+    Config = RingConfig
+
+    def __init__(self, cfg, duration, size):
+        self.c, self.r, self.w = np.array(size) / 2, cfg.radius, cfg.width
+        self.moving = False
+
+    def __call__(self, x, t):
+        return np.exp(-0.5 * ((np.linalg.norm(x - self.c, axis=1) - self.r) / self.w) ** 2)
+
+    def on_grid(self, grid, t, xs=None, ys=None):
+        X, Y = np.meshgrid(grid.xs if xs is None else xs, grid.ys if ys is None else ys,
+                           indexing="ij")
+        return self(np.stack([X.ravel(), Y.ravel()], 1), t).reshape(X.shape)
+
+    def paths(self):
+        return []

@@ -4,8 +4,9 @@ from scipy.integrate import quad
 
 from mtg_mujoco.core.basis import Grid
 from mtg_mujoco.core.field import scurve
+from mtg_mujoco.fields import Bump, BumpsConfig
 from mtg_mujoco.fields import bumps as make_bumps
-from mtg_mujoco.scenario import Bump, Field
+from mtg_mujoco.scenario import Field
 
 
 @pytest.mark.parametrize("gamma", [0.2, 0.3, 1.0])
@@ -28,7 +29,7 @@ def test_higher_gamma_moves_faster_at_mid_run():
 
 def moving(profile="scurve", gamma=0.2):
     bumps = (Bump((15.0, 0.0), 2.0, 1.0, (15.0, 20.0)), Bump((8.0, 20.0), 2.2, 1.0, (8.0, 0.0)))
-    return make_bumps(Field(bumps=bumps, profile=profile, gamma=gamma), 300.0)
+    return make_bumps(Field(own=BumpsConfig(bumps=bumps, profile=profile, gamma=gamma)), 300.0)
 
 
 def test_moving_bumps_cross_in_opposite_directions():

@@ -135,3 +135,52 @@ def test_a_method_with_keys_of_its_own_is_one_file_and_a_registry_line(orbit, tm
     again = tmp_path / "again"  # the scenario it wrote runs again, its section included
     assert run_main([str(out / "scenario.yaml"), "--out", str(again), "--no-video"]) == 0
     np.testing.assert_array_equal(load_run(again)["orbit"].positions, r.positions)
+
+
+@pytest.mark.parametrize("changes, key, expected", [
+    ({"field.file": "x.npy"}, "field.file", "to be left out unless field.kind is grid"),
+    ({"field.scale": 2.0}, "field.scale", "to be left out unless field.kind is grid or random"),
+    ({"dynamics.backend": "ideal", "dynamics.tau": 0.1}, "dynamics.tau",
+     "to be left out unless dynamics.backend is mujoco"),
+    ({"safety.gamma": 2.0}, "safety.gamma", "to be left out unless safety.kind is cbf"),
+])
+def test_a_key_of_another_kind_is_refused_naming_its_kind(changes, key, expected):
+    with pytest.raises(ScenarioError, match=f"{key}: expected {expected}"):
+        scenario("static", **changes)
+
+
+def test_another_kind_takes_its_own_keys_and_leaves_the_old_kinds():
+    s = scenario("static", **{"field.kind": "random", "field.count": 3})
+    assert s.field.count == 3 and "bumps" not in s.to_dict()["field"]
+    ideal = scenario("static", **{"dynamics.backend": "ideal"})
+    assert ideal.to_dict()["dynamics"] == {"backend": "ideal", "radius": 0.25}
+    assert not hasattr(ideal.dynamics, "tau")
+    cbf = scenario("static", **{"safety.kind": "cbf", "safety.gamma": 2.0})
+    assert cbf.to_dict()["safety"] == {"kind": "cbf", "distance": None, "gamma": 2.0,
+                                       "walls": True}
+
+
+@pytest.fixture
+def ring():
+    from mtg_mujoco.registry import FIELDS
+
+    FIELDS.register("ring", "tests.plugins:Ring")
+    yield
+    FIELDS._entries.pop("ring")
+    FIELDS._loaded.pop("ring", None)
+
+
+def test_a_field_kind_with_keys_of_its_own(ring, tmp_path):
+    s = scenario("static", **{"field.kind": "ring", "field.radius": 4.0, "field.width": 0.5})
+    assert s.field.radius == 4.0 and s.to_dict()["field"] == {
+        "kind": "ring", "noise_std": 0.0, "radius": 4.0, "width": 0.5}
+    with pytest.raises(ScenarioError, match=r"field.width: expected a number of metres"):
+        scenario("static", **{"field.kind": "ring", "field.width": 0.0})
+    with pytest.raises(ScenarioError, match="field.bumps: expected to be left out unless "
+                                            "field.kind is bumps"):
+        scenario("static", **{"field.kind": "ring", "field.bumps": []})
+    out = tmp_path / "run"
+    assert run_main(["static", "--out", str(out), *FAST, "--jobs", "2", "--set",
+                     "field.kind=ring", "--set", "field.radius=4"]) == 0
+    r = load_run(out)["uniform"]
+    assert r.values.max() > 0.5 and r.scenario.field.radius == 4.0

@@ -34,6 +34,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from ..config import between, option, optional
+
 SIDES = 16  # the speed polygon: |u| <= u_max to within cos(pi / 16) = 0.981
 MARGIN = 1e-9  # added to every barrier's lower bound (units of h_dot): round-off
 TOL = 1e-12  # DAQP's primal and dual tolerances: well inside MARGIN, so the barriers hold
@@ -58,8 +60,22 @@ class FilterStats:
                 "filter_du": self.du_sum / max(self.robot_ticks, 1)}
 
 
+@dataclass(frozen=True)
+class CBFConfig:
+    """The `safety` section's keys with `kind: cbf`."""
+
+    distance: float | None = option(None, optional(between(1e-3, 100, "a number of metres")),
+                                    "d: the closest centre-to-centre distance allowed [m] "
+                                    "(null: 2 dynamics.radius + 0.1)")
+    gamma: float = option(5.0, between(1e-3, 1e3, "a number"), "barrier rate: h_dot >= "
+                          "-gamma h [1/s], at most 1 / rates.control_dt")
+    walls: bool = option(True, None, "the domain's walls are barriers too (centres stay in A)")
+
+
 class CBF:
     """min sum_i |u_i - u_nom_i|^2 subject to the barriers of the module's docstring."""
+
+    Config = CBFConfig
 
     def __init__(self, n_robots: int, u_max: float, distance: float, gamma: float,
                  size: tuple[float, float], walls: bool = True):

@@ -36,8 +36,6 @@ from ..sim import Result
 from .jobs import Failure, run_jobs, simulate_job
 from .store import Store
 
-# Dynamics fields the ideal backend ignores: twins that differ only here share one ideal run.
-LOW_LEVEL = ("tau", "mass", "force_limit", "contact", "delay", "wall_margin")
 TEXT = (lambda v: bool(v), "a non-empty string")
 SOME = (lambda v: len(v) > 0, "a non-empty list")
 SEEDS = (lambda v: len(v) > 0 and len(set(v)) == len(v) and all(x >= 0 for x in v),
@@ -169,9 +167,9 @@ def _trace(t: Trace | None, settings: list[Setting], base: Scenario, src: str) -
 
 
 def ideal_twin(s: Scenario, base: Scenario) -> Scenario:
-    """The same high-level settings on the ideal backend (low-level values reset to the base)."""
-    changes = {f"dynamics.{k}": getattr(base.dynamics, k) for k in LOW_LEVEL}
-    return sc.replace(s, **{"dynamics.backend": "ideal", **changes})
+    """The same high-level settings on the ideal backend (which has no low-level keys, so the
+    twins of settings that differ only in those are one run)."""
+    return sc.replace(s, **{"dynamics.backend": "ideal"})
 
 
 def run_key(s: Scenario, method: str, traced: bool = False) -> str:
