@@ -123,15 +123,25 @@ def _no_render() -> str | None:
 # --- run ---------------------------------------------------------------------------------
 
 
-def method_job(s: Scenario, method: str, out: Path):
-    """One method, start to finish: simulate, store its record, render its own video."""
+def method_job(s: Scenario, method: str, out: Path, live: tuple[str, str] | None = None):
+    """One method, start to finish: simulate, store its record, render its own video.
+    `live`: (a Rerun viewer's address, the recording's id) to stream the run to as it goes."""
     from .problem import Problem
     from .sim import simulate
 
     video = s.video.enabled and s.video.layout == "separate"
     share = 0.3 if video else 1.0
     p = Problem(s)
-    result = simulate(p, method, lambda f: report(share * f))
+    observers = []
+    if live is not None:
+        from .outputs.rerun import Live
+
+        observers.append(Live(live[0], p, method, live[1]))
+    try:
+        result = simulate(p, method, lambda f: report(share * f), observers=observers)
+    finally:
+        for o in observers:
+            o.close()
     save(out / record_name(method), result)
     if video:
         from .outputs.video import write_video
@@ -156,15 +166,21 @@ def write_outputs(out: Path, p, results: list, fmt: str, wall: float) -> dict:
 
 
 def run(s: Scenario, out: Path, jobs: int | None = None, progress: Progress | None = None,
-        fmt: str = "png") -> dict:
-    """Every method of `s` (in parallel over `jobs` processes), then files, figures, videos.
+        fmt: str = "png", rerun: str | None = None) -> dict:
+    """Every method of `s` (in parallel over `jobs` processes), then files, figures, videos;
+    `rerun`: a viewer's address to stream every method to live, or a .rrd file to write.
 
     Methods are independent and deterministic, so the numbers do not depend on `jobs`.
     """
     from .problem import Problem
 
     wall = time.perf_counter()
-    results = run_jobs(method_job, [(s, m, out) for m in s.methods], jobs, progress)
+    live = None
+    if rerun is not None and "://" in rerun:
+        import uuid
+
+        live = (rerun, str(uuid.uuid4()))
+    results = run_jobs(method_job, [(s, m, out, live) for m in s.methods], jobs, progress)
     if progress:
         progress.end()
     p = Problem(s)
@@ -172,7 +188,41 @@ def run(s: Scenario, out: Path, jobs: int | None = None, progress: Progress | No
         from .outputs.video import write_video
 
         write_video(p, results, out / "video_side_by_side.mp4")
+    if rerun is not None and live is None:
+        write_rerun(Path(rerun), p, results)
     return write_outputs(out, p, results, fmt, time.perf_counter() - wall)
+
+
+def write_rerun(path: Path, p, results: list) -> None:
+    """The results as a Rerun recording at `path`, whole or not at all."""
+    from .outputs.rerun import log_results
+    from .record import atomic
+
+    with atomic(path) as tmp:
+        log_results(tmp, p, results)
+
+
+def rerun_target(text: str | None, flag: str = "--rerun") -> str | None:
+    """A .rrd file or a viewer's address; raises ScenarioError if it is neither, or if
+    rerun-sdk is missing."""
+    if text is None:
+        return None
+    from importlib.util import find_spec
+
+    if find_spec("rerun") is None:
+        from .outputs.rerun import HINT
+
+        raise ScenarioError(flag, "", HINT)
+    if "://" in text:
+        if not text.startswith(("rerun://", "rerun+http://", "rerun+https://")):
+            raise ScenarioError(flag, "", "a .rrd file or a viewer's address "
+                                "rerun+http://HOST:PORT/proxy", text)
+        return text
+    path = Path(text)
+    if path.suffix != ".rrd" or path.exists() or not path.parent.is_dir():
+        raise ScenarioError(flag, "", "a new .rrd file in an existing folder, or a viewer's "
+                            "address rerun+http://HOST:PORT/proxy", text)
+    return text
 
 
 def run_study(sw, out: Path, jobs: int | None, progress: Progress | None = None,
@@ -208,6 +258,9 @@ def run_parser() -> argparse.ArgumentParser:
     p.add_argument("--setting", help="with a sweep file: run this one setting as a normal run "
                    "(videos, figures), e.g. --setting tau=1")
     p.add_argument("--format", choices=FORMATS, default="png", help="figure format")
+    p.add_argument("--rerun", metavar="FILE.rrd|ADDRESS", help="also log the run as a Rerun "
+                   "recording: a .rrd file, or stream it live to a viewer at ADDRESS "
+                   "(rerun+http://HOST:PORT/proxy); needs the `rerun` extra")
     return p
 
 
@@ -235,6 +288,10 @@ def run_main(argv: list[str] | None = None) -> int:
     _on_sigterm()
     try:
         s, sw = _load(args)
+        rerun = rerun_target(args.rerun)
+        if rerun is not None and sw is not None:
+            raise ScenarioError("--rerun", "", "a scenario (or a sweep's --setting), not a "
+                                "whole sweep")
     except ScenarioError as e:
         return _error(str(e), EXIT_INPUT)
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -252,7 +309,8 @@ def run_main(argv: list[str] | None = None) -> int:
             else:
                 from .outputs.files import run_table
 
-                text = run_table(run(s, tmp, args.jobs, Progress(s.methods), args.format))
+                text = run_table(run(s, tmp, args.jobs, Progress(s.methods), args.format,
+                                     rerun))
     except RunFolderError as e:
         return _error(str(e), EXIT_INPUT)
     except KeyboardInterrupt:
@@ -297,6 +355,8 @@ def replay_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="where to write (default: the run folder itself)")
     p.add_argument("--jobs", type=positive_int, default=None,
                    help="worker processes for the videos")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="write the run as a Rerun recording "
+                   "(trajectories, samples, the model's heat-map, metrics; the `rerun` extra)")
     return p
 
 
@@ -305,11 +365,14 @@ def replay_main(argv: list[str] | None = None) -> int:
     _on_sigterm()
     try:
         results = load_run(args.folder)
+        rerun = rerun_target(args.rerun)
+        if rerun is not None and "://" in rerun:
+            raise ScenarioError("--rerun", "", "a new .rrd file (replay writes one)", rerun)
     except (RecordError, ScenarioError) as e:
         return _error(str(e), EXIT_INPUT)
     rs = list(results.values())
     s = rs[0].scenario
-    both = not args.figures and args.video is None
+    both = not args.figures and args.video is None and rerun is None
     layout = args.video or (s.video.layout if both else None)
     if layout and (why := _no_render()):
         return _error(why.replace("--no-video", "--figures"), EXIT_NO_RENDER)
@@ -317,6 +380,11 @@ def replay_main(argv: list[str] | None = None) -> int:
     try:
         out.mkdir(parents=True, exist_ok=True)
         _replay(args, results, out, layout, figures=args.figures or both)
+        if rerun is not None:
+            from .problem import Problem
+
+            write_rerun(Path(rerun), Problem(s), rs)
+            print(f"rerun recording: {rerun}")
     except KeyboardInterrupt:
         return 130
     except Terminated:

@@ -6,7 +6,7 @@ nothing flows back upstream.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -143,10 +143,11 @@ class Progress:
 
 
 def simulate(s: Scenario | Problem, method: str, progress: Callable[[float], None] | None = None,
-             record_steps: bool = False) -> Result:
+             record_steps: bool = False, observers: Sequence = ()) -> Result:
     """Run one method of a scenario from the seeded initial positions; no files are written.
 
-    `record_steps` keeps every robot's velocity at every physics step (for velocity traces).
+    `record_steps` keeps every robot's velocity at every physics step (for velocity traces);
+    `observers` watch the episode after the Recorder (e.g. a live Rerun stream).
     The problem is built, and the run made, with the `numerics()` of every episode.
     """
     wall = time.perf_counter()
@@ -155,6 +156,7 @@ def simulate(s: Scenario | Problem, method: str, progress: Callable[[float], Non
         ep = Episode(p, method, record_steps)
         rec = Recorder(p)
         ep.observers.append(rec)
+        ep.observers.extend(observers)
         if progress is not None:
             ep.observers.append(Progress(progress))
         ep.reset()
