@@ -32,22 +32,15 @@ def test_a_registered_object_is_remembered_by_where_it_came_from(peak):
     assert METHODS.get("peak") is Peak
 
 
-def test_a_registered_method_runs_in_two_workers(peak, tmp_path):
-    out = tmp_path / "run"
-    assert run_main(["static", "--out", str(out), *FAST, "--set", "methods=[peak, uniform]",
-                     "--jobs", "2"]) == 0
-    runs = load_run(out)
-    assert list(runs) == ["peak", "uniform"]
-    assert not np.array_equal(runs["peak"].positions, runs["uniform"].positions)
-
-
-def test_methods_may_name_an_entry_point_directly(tmp_path):
-    s = scenario("static", methods=["tests.plugins:Peak", "uniform"])
-    assert s.methods[0] == "tests.plugins:Peak"
+def test_a_registered_method_and_an_entry_point_run_in_two_workers(peak, tmp_path):
+    assert scenario("static", methods=["tests.plugins:Peak"]).methods == ("tests.plugins:Peak",)
     out = tmp_path / "run"
     assert run_main(["static", "--out", str(out), *FAST, "--jobs", "2", "--set",
-                     "methods=['tests.plugins:Peak', uniform]"]) == 0
-    assert set(load_run(out)) == {"tests.plugins:Peak", "uniform"}
+                     "methods=[peak, 'tests.plugins:Peak', uniform]"]) == 0
+    runs = load_run(out)
+    assert list(runs) == ["peak", "tests.plugins:Peak", "uniform"]
+    np.testing.assert_array_equal(runs["peak"].positions, runs["tests.plugins:Peak"].positions)
+    assert not np.array_equal(runs["peak"].positions, runs["uniform"].positions)
 
 
 @pytest.mark.parametrize("name, why", [
@@ -180,7 +173,7 @@ def test_a_field_kind_with_keys_of_its_own(ring, tmp_path):
                                             "field.kind is bumps"):
         scenario("static", **{"field.kind": "ring", "field.bumps": []})
     out = tmp_path / "run"
-    assert run_main(["static", "--out", str(out), *FAST, "--jobs", "2", "--set",
-                     "field.kind=ring", "--set", "field.radius=4"]) == 0
+    assert run_main(["static", "--out", str(out), *FAST, "--set", "methods=[uniform]",
+                     "--set", "field.kind=ring", "--set", "field.radius=4"]) == 0
     r = load_run(out)["uniform"]
     assert r.values.max() > 0.5 and r.scenario.field.radius == 4.0
