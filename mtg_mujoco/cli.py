@@ -17,13 +17,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .outputs.style import FORMATS
-from .record import RecordError, RunFolderError, load_run, record_name, run_folder, save
+from .record import RecordError, RunFolderError, load_run, run_folder
 from .scenario import Scenario, ScenarioError, load_scenario, packaged, replace, resolve
-from .studies.jobs import report, run_jobs
 
 EXIT_FAILED, EXIT_INPUT, EXIT_NO_RENDER = 1, 2, 3
 HELP_SCENARIO = ("scenario or sweep YAML file, or a packaged scenario's name ("
@@ -112,6 +111,27 @@ def _error(msg: str, code: int) -> int:
     return code
 
 
+def guarded(body: Callable[[], int], stopped: str = "", failed: str | None = None) -> int:
+    """`body()`'s exit code, or the one of how it ended: an interrupt 130 and SIGTERM 143 (saying
+    `stopped`, its {how} filled, if given), an error EXIT_FAILED (saying `failed`, its {error}
+    filled; without `failed` the error goes on up). Every command ends through here."""
+    try:
+        return body()
+    except (KeyboardInterrupt, Terminated) as e:
+        term = isinstance(e, Terminated)
+        if stopped:
+            how = "terminated (SIGTERM)" if term else "interrupted"
+            print("\n" + stopped.format(how=how), file=sys.stderr)
+        return 143 if term else 130
+    except Exception as e:  # noqa: BLE001 - one line here; the caller kept what it could
+        if failed is None:
+            raise
+        error = f"{type(e).__name__}: {_first_line(e)}"
+        print(("\n" if stopped else "") + "error: " + failed.format(error=error),
+              file=sys.stderr)
+        return EXIT_FAILED
+
+
 def _no_render() -> str | None:
     """EGL_HINT [why] if off-screen rendering is unavailable here, else None."""
     from .outputs.video import EGL_HINT, probe
@@ -121,85 +141,6 @@ def _no_render() -> str | None:
 
 
 # --- run ---------------------------------------------------------------------------------
-
-
-def method_job(s: Scenario, method: str, out: Path, live: tuple[str, str] | None = None):
-    """One method, start to finish: simulate, store its record, render its own video.
-    `live`: (a Rerun viewer's address, the recording's id) to stream the run to as it goes."""
-    from .problem import Problem
-    from .sim import simulate
-
-    video = s.video.enabled and s.video.layout == "separate"
-    share = 0.3 if video else 1.0
-    p = Problem(s)
-    observers = []
-    if live is not None:
-        from .outputs.rerun import Live
-
-        observers.append(Live(live[0], p, method, live[1]))
-    try:
-        result = simulate(p, method, lambda f: report(share * f), observers=observers)
-    finally:
-        for o in observers:
-            o.close()
-    save(out / record_name(method), result)
-    if video:
-        from .outputs.video import write_video
-
-        write_video(p, [result], out / f"video_{method}.mp4",
-                    progress=lambda f: report(share + (1 - share) * f))
-    return result
-
-
-def write_outputs(out: Path, p, results: list, fmt: str, wall: float) -> dict:
-    """Everything of a run folder that is drawn from its results."""
-    from .outputs import files
-    from .outputs.figures import figures
-
-    s = p.scenario
-    files.write_scenario(out / "scenario.yaml", s)
-    files.write_metrics(out / "metrics.csv", results)
-    figures(out, p, results, fmt)
-    summary = files.summary(s, results, wall)
-    files.write_json(out / "summary.json", summary)
-    return summary
-
-
-def run(s: Scenario, out: Path, jobs: int | None = None, progress: Progress | None = None,
-        fmt: str = "png", rerun: str | None = None) -> dict:
-    """Every method of `s` (in parallel over `jobs` processes), then files, figures, videos;
-    `rerun`: a viewer's address to stream every method to live, or a .rrd file to write.
-
-    Methods are independent and deterministic, so the numbers do not depend on `jobs`.
-    """
-    from .problem import Problem
-
-    wall = time.perf_counter()
-    live = None
-    if rerun is not None and "://" in rerun:
-        import uuid
-
-        live = (rerun, str(uuid.uuid4()))
-    results = run_jobs(method_job, [(s, m, out, live) for m in s.methods], jobs, progress)
-    if progress:
-        progress.end()
-    p = Problem(s)
-    if s.video.enabled and s.video.layout == "side_by_side":
-        from .outputs.video import write_video
-
-        write_video(p, results, out / "video_side_by_side.mp4")
-    if rerun is not None and live is None:
-        write_rerun(Path(rerun), p, results)
-    return write_outputs(out, p, results, fmt, time.perf_counter() - wall)
-
-
-def write_rerun(path: Path, p, results: list) -> None:
-    """The results as a Rerun recording at `path`, whole or not at all."""
-    from .outputs.rerun import log_results
-    from .record import atomic
-
-    with atomic(path) as tmp:
-        log_results(tmp, p, results)
 
 
 def rerun_target(text: str | None, flag: str = "--rerun") -> str | None:
@@ -223,25 +164,6 @@ def rerun_target(text: str | None, flag: str = "--rerun") -> str | None:
         raise ScenarioError(flag, "", "a new .rrd file in an existing folder, or a viewer's "
                             "address rerun+http://HOST:PORT/proxy", text)
     return text
-
-
-def run_study(sw, out: Path, jobs: int | None, progress: Progress | None = None,
-              fmt: str = "png") -> str:
-    """A sweep (e.g. scenarios/tracking.yaml): every setting, its table and figures."""
-    from .studies.sweep import run_sweep, table, write_outputs
-
-    wall = time.perf_counter()
-    rows, traces, failures = run_sweep(sw, jobs, progress, store=out / "runs")
-    if progress:
-        progress.end()
-    write_outputs(out, sw, rows, traces, failures, time.perf_counter() - wall, fmt)
-    bad = sum(r["status"] != "ok" for r in rows)
-    if bad:
-        print(f"{bad} of {len(rows)} settings failed ({len(failures)} runs; tracebacks in "
-              "failures.log)", file=sys.stderr)
-    if bad == len(rows):
-        raise RuntimeError("every setting of the sweep failed; see failures.log")
-    return table(sw, rows)
 
 
 def run_parser() -> argparse.ArgumentParser:
@@ -302,44 +224,31 @@ def run_main(argv: list[str] | None = None) -> int:
                       EXIT_INPUT)
     if s is not None and s.video.enabled and (why := _no_render()):
         return _error(why, EXIT_NO_RENDER)
-    try:
-        with run_folder(out) as tmp:
-            if sw is not None:
-                text = run_study(sw, tmp, args.jobs, Progress([]), args.format)
-            else:
-                from .outputs.files import run_table
+    def body() -> int:
+        from .runner import run, run_study
 
-                text = run_table(run(s, tmp, args.jobs, Progress(s.methods), args.format,
-                                     rerun))
-    except RunFolderError as e:
-        return _error(str(e), EXIT_INPUT)
-    except KeyboardInterrupt:
-        print(f"\ninterrupted; partial output in {out}.incomplete", file=sys.stderr)
-        return 130
-    except Terminated:
-        print(f"\nterminated (SIGTERM); partial output in {out}.incomplete", file=sys.stderr)
-        return 143
-    except Exception as e:  # noqa: BLE001 - recorded in INCOMPLETE, one line here
-        print(f"\nerror: the run failed ({type(e).__name__}: {_first_line(e)}); partial "
-              f"output in {out}.incomplete (its INCOMPLETE has the traceback)", file=sys.stderr)
-        return EXIT_FAILED
-    print(text)
-    print(f"run folder: {out}")
-    return 0
+        try:
+            with run_folder(out) as tmp:
+                if sw is not None:
+                    text = run_study(sw, tmp, args.jobs, Progress([]), args.format)
+                else:
+                    from .outputs.files import run_table
+
+                    text = run_table(run(s, tmp, args.jobs, Progress(s.methods), args.format,
+                                         rerun))
+        except RunFolderError as e:
+            return _error(str(e), EXIT_INPUT)
+        print(text)
+        print(f"run folder: {out}")
+        return 0
+
+    # the folder is left as OUT.incomplete, its INCOMPLETE holding the traceback
+    return guarded(body, f"{{how}}; partial output in {out}.incomplete",
+                   f"the run failed ({{error}}); partial output in {out}.incomplete (its "
+                   "INCOMPLETE has the traceback)")
 
 
 # --- replay ------------------------------------------------------------------------------
-
-
-def video_job(record: Path, out: Path, floor: str | None) -> str:
-    from .outputs.video import write_video
-    from .problem import Problem
-    from .record import load
-
-    r = load(record)
-    path = out / f"video_{r.method}.mp4"
-    write_video(Problem(r.scenario), [r], path, floor, progress=report)
-    return path.name
 
 
 def replay_parser() -> argparse.ArgumentParser:
@@ -377,41 +286,18 @@ def replay_main(argv: list[str] | None = None) -> int:
     if layout and (why := _no_render()):
         return _error(why.replace("--no-video", "--figures"), EXIT_NO_RENDER)
     out = args.out or args.folder
-    try:
+
+    def body() -> int:
+        from .runner import replay
+
         out.mkdir(parents=True, exist_ok=True)
-        _replay(args, results, out, layout, figures=args.figures or both)
-        if rerun is not None:
-            from .problem import Problem
+        for line in replay(args.folder, results, out, figures=args.figures or both,
+                           layout=layout, rerun=rerun, fmt=args.format, floor=args.floor,
+                           jobs=args.jobs, progress=Progress(list(results))):
+            print(line)
+        return 0
 
-            write_rerun(Path(rerun), Problem(s), rs)
-            print(f"rerun recording: {rerun}")
-    except KeyboardInterrupt:
-        return 130
-    except Terminated:
-        return 143
-    except Exception as e:  # noqa: BLE001 - each file is whole or absent: one line here
-        return _error(f"replay failed ({type(e).__name__}: {_first_line(e)})", EXIT_FAILED)
-    return 0
-
-
-def _replay(args, results: dict, out: Path, layout: str | None, figures: bool) -> None:
-    from .problem import Problem
-
-    rs = list(results.values())
-    p = Problem(rs[0].scenario)
-    if figures:
-        from .outputs.figures import figures as draw
-
-        print("figures: " + ", ".join(draw(out, p, rs, args.format)))
-    if layout == "side_by_side":
-        from .outputs.video import write_video
-
-        n = write_video(p, rs, out / "video_side_by_side.mp4", args.floor)
-        print(f"video: video_side_by_side.mp4 ({n} frames)")
-    elif layout == "separate":
-        jobs = [(args.folder / record_name(m), out, args.floor) for m in results]
-        names = run_jobs(video_job, jobs, args.jobs, Progress(list(results)))
-        print("videos: " + ", ".join(names))
+    return guarded(body, failed="replay failed ({error})")  # each file is whole or absent
 
 
 # --- experiments -------------------------------------------------------------------------
@@ -555,13 +441,14 @@ def experiments_main(argv: list[str] | None = None) -> int:
         return _error(f"--out: cannot create '{out}' ({e.strerror or e})", EXIT_INPUT)
     wall = time.perf_counter()
     progress = Progress([])
-    try:
-        done, failed, reused = ex.execute(plan, out, args.jobs, args.scheduler, progress,
-                                          args.resume)
-    except (KeyboardInterrupt, Terminated) as e:
-        print(f"\n{'terminated' if isinstance(e, Terminated) else 'interrupted'}; the finished "
-              f"runs are kept in {out / 'runs'} (--resume goes on from them)", file=sys.stderr)
-        return 143 if isinstance(e, Terminated) else 130
+    ran: list = []
+    code = guarded(lambda: ran.append(ex.execute(plan, out, args.jobs, args.scheduler,
+                                                 progress, args.resume)) or 0,
+                   f"{{how}}; the finished runs are kept in {out / 'runs'} (--resume goes on "
+                   "from them)")
+    if code:
+        return code
+    done, failed, reused = ran[0]
     progress.end()
     print(f"{len(plan.runs())} runs, {reused} already done", file=sys.stderr)
     for r, f in failed:

@@ -21,7 +21,7 @@ LAYERS = [
     {"sim", "episode"},
     {"record"},
     {"outputs"},
-    {"studies", "envs"},
+    {"studies", "envs", "runner"},
     {"cli", "run", "replay", "experiments", "__init__"},
 ]
 
