@@ -73,6 +73,14 @@ class Registry:
             self._loaded.pop(name, None)
         self._entries[name] = entry
 
+    def unregister(self, name: str) -> None:
+        """Remove what user code registered as `name` (a built-in entry stays)."""
+        if name in self._builtin:
+            raise RegistryError(f"{self.kind} {name!r} is built in")
+        self._entries.pop(name, None)
+        self._loaded.pop(name, None)
+        self._configs.pop(name, None)
+
     def names(self) -> tuple[str, ...]:
         return tuple(self._entries)
 

@@ -32,6 +32,20 @@ def scenario(name: str = "static", **changes) -> Scenario:
     return replace(s, **changes) if changes else s
 
 
+@pytest.fixture
+def registered():
+    """register(registry, name, entry) for this test only."""
+    done = []
+
+    def add(registry, name, entry):
+        registry.register(name, entry)
+        done.append((registry, name))
+
+    yield add
+    for registry, name in done:
+        registry.unregister(name)
+
+
 @pytest.fixture(scope="session")
 def static_ideal_runs():
     """300 s on the static field, ideal backend, both methods (shared by several tests)."""

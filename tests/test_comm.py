@@ -101,13 +101,12 @@ class Spy:
 
 
 @pytest.fixture
-def spy():
+def spy(registered):
     from mtg_mujoco.registry import METHODS
 
-    METHODS.register("spy", Spy)
+    registered(METHODS, "spy", Spy)
     Spy.seen = []
-    yield Spy
-    METHODS._entries.pop("spy")
+    return Spy
 
 
 @pytest.mark.parametrize("kind", ["all", "none"])

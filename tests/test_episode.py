@@ -87,11 +87,8 @@ def test_the_episode_ends_after_duration():
 
 
 @pytest.fixture
-def runaway():
-    METHODS.register("runaway", "tests.plugins:Runaway")
-    yield
-    METHODS._entries.pop("runaway")
-    METHODS._loaded.pop("runaway", None)
+def runaway(registered):
+    registered(METHODS, "runaway", "tests.plugins:Runaway")
 
 
 @pytest.mark.parametrize("backend", ["ideal", "mujoco"])

@@ -19,11 +19,8 @@ FAST = ["--no-video", "--set", "duration=10", "--set", "dynamics.backend=ideal"]
 
 
 @pytest.fixture
-def peak():
-    METHODS.register("peak", Peak)
-    yield
-    METHODS._entries.pop("peak")
-    METHODS._loaded.pop("peak", None)
+def peak(registered):
+    registered(METHODS, "peak", Peak)
 
 
 def test_a_registered_object_is_remembered_by_where_it_came_from(peak):
@@ -102,11 +99,8 @@ def test_a_method_registered_under_main_reaches_spawned_workers(tmp_path, comman
 
 
 @pytest.fixture
-def orbit():
-    METHODS.register("orbit", "tests.plugins:Orbit")
-    yield
-    METHODS._entries.pop("orbit")
-    METHODS._loaded.pop("orbit", None)
+def orbit(registered):
+    registered(METHODS, "orbit", "tests.plugins:Orbit")
 
 
 def test_a_method_with_keys_of_its_own_is_one_file_and_a_registry_line(orbit, tmp_path):
@@ -154,13 +148,10 @@ def test_another_kind_takes_its_own_keys_and_leaves_the_old_kinds():
 
 
 @pytest.fixture
-def ring():
+def ring(registered):
     from mtg_mujoco.registry import FIELDS
 
-    FIELDS.register("ring", "tests.plugins:Ring")
-    yield
-    FIELDS._entries.pop("ring")
-    FIELDS._loaded.pop("ring", None)
+    registered(FIELDS, "ring", "tests.plugins:Ring")
 
 
 def test_a_field_kind_with_keys_of_its_own(ring, tmp_path):

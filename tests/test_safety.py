@@ -100,10 +100,8 @@ class HeadOn(Uniform):
 
 
 @pytest.fixture
-def head_on():
-    METHODS.register("head_on", HeadOn)
-    yield
-    METHODS._entries.pop("head_on")
+def head_on(registered):
+    registered(METHODS, "head_on", HeadOn)
 
 
 @pytest.mark.parametrize("backend", ["ideal", "mujoco"])

@@ -198,3 +198,22 @@ class Frames:
 
     def close(self) -> None:
         self.renderer.close()
+
+
+class Renders:
+    """An environment's rgb_array frames of its episode (`p`, `episode`, `render_mode`), the
+    renderer made at the first frame and freed by `close`."""
+
+    _frames: Frames | None = None
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._frames is None:
+            self._frames = Frames(self.p)
+        return self._frames(self.episode)
+
+    def close(self):
+        if self._frames is not None:
+            self._frames.close()
+            self._frames = None

@@ -23,7 +23,7 @@ from ..problem import Problem
 from ..scenario import Scenario, ScenarioError
 from .common import (
     REWARDS,
-    Frames,
+    Renders,
     Reward,
     Views,
     bounds,
@@ -35,7 +35,7 @@ from .common import (
 )
 
 
-class CoverageEnv(gym.Env):
+class CoverageEnv(Renders, gym.Env):
     """A thin adapter over the project's own Episode (its state: `env.episode`)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -69,7 +69,6 @@ class CoverageEnv(gym.Env):
             "deficit": box(b["deficit"], (grid, grid)),
         })
         self._limits = limits(self.observation_space, ("velocities", "phi_hat"))
-        self._frames: Frames | None = None
 
     def _obs(self) -> dict[str, np.ndarray]:
         ep, v = self.episode, self.views
@@ -100,15 +99,3 @@ class CoverageEnv(gym.Env):
             ep.step(np.asarray(action, dtype=float))
             r = self.reward.step(ep)
             return self._obs(), r, False, ep.done, self._info()
-
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        if self._frames is None:
-            self._frames = Frames(self.p)
-        return self._frames(self.episode)
-
-    def close(self):
-        if self._frames is not None:
-            self._frames.close()
-            self._frames = None

@@ -27,7 +27,7 @@ from ..scenario import Scenario, ScenarioError
 from .common import (
     BIG,
     REWARDS,
-    Frames,
+    Renders,
     Reward,
     Views,
     bounds,
@@ -64,7 +64,7 @@ class Samples:
         return out
 
 
-class ParallelCoverageEnv(ParallelEnv):
+class ParallelCoverageEnv(Renders, ParallelEnv):
     """A thin adapter over the project's own Episode (its state: `env.episode`)."""
 
     metadata = {"render_modes": ["rgb_array"], "name": "mtg_mujoco_coverage_v0",
@@ -109,7 +109,6 @@ class ParallelCoverageEnv(ParallelEnv):
         })
         self._spaces = {a: (self._obs_space, self._action) for a in self.possible_agents}
         self._limits = limits(self._obs_space, ("velocity", "samples", "phi_hat"))
-        self._frames: Frames | None = None
 
     @functools.cache  # noqa: B019 - one env's spaces, kept with it
     def observation_space(self, agent: str) -> spaces.Space:
@@ -176,18 +175,6 @@ class ParallelCoverageEnv(ParallelEnv):
         if done:
             self.agents = []
         return obs, rewards, terminations, truncations, infos
-
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        if self._frames is None:
-            self._frames = Frames(self.p)
-        return self._frames(self.episode)
-
-    def close(self):
-        if self._frames is not None:
-            self._frames.close()
-            self._frames = None
 
 
 class _Own:
