@@ -539,6 +539,7 @@ def _check(s: Scenario, source: str) -> None:
         raise ScenarioError(source, "methods", "a non-empty list of distinct methods, each "
                             + METHODS.choices(), list(s.methods))
     _check_field(s, source)
+    _check_plugins(s, source)
     _check_methods(s, source)
     _check_comm(s, source)
     if getattr(s.safety, "gamma", 0.0) * r.control_dt > 1 + 1e-9:
@@ -683,6 +684,24 @@ def build_field(s: Scenario):
 @functools.lru_cache(maxsize=8)
 def _field(f: Field, duration: float, size: tuple[float, float], stamp):
     return FIELDS.get(f.kind)(f, duration, size)
+
+
+PROTOCOL = ("density", "measure", "command")  # what every method has (core/methods.py)
+
+
+def _check_plugins(s: Scenario, source: str) -> None:
+    """Each method is a method (not any object an entry point names), and one with settings of
+    its own names the section they go under."""
+    for name in s.methods:
+        cls = METHODS.get(name)
+        missing = [a for a in PROTOCOL if not callable(getattr(cls, a, None))]
+        if not isinstance(cls, type) or missing:
+            raise ScenarioError(source, "methods", "classes with " + ", ".join(PROTOCOL)
+                                + " (core/methods.py)", name)
+        if getattr(cls, "Config", None) is not None and ":" in name and \
+                not getattr(cls, "section", None):
+            raise ScenarioError(source, "methods", "a method with settings of its own to name "
+                                "its `section` (the key they go under)", name)
 
 
 def _check_comm(s: Scenario, source: str) -> None:

@@ -97,3 +97,9 @@ class Ring:
 
     def paths(self):
         return []
+
+
+class Unnamed(Orbit):
+    """Settings of its own, but no section to put them under."""
+
+    section = None

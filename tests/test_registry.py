@@ -168,3 +168,16 @@ def test_a_field_kind_with_keys_of_its_own(ring, tmp_path):
                      "--set", "field.kind=ring", "--set", "field.radius=4"]) == 0
     r = load_run(out)["uniform"]
     assert r.values.max() > 0.5 and r.scenario.field.radius == 4.0
+
+
+@pytest.mark.parametrize("name", ["os:system", "tests.plugins:OrbitConfig", "numpy:pi"])
+def test_an_entry_point_that_is_no_method_is_refused(name):
+    with pytest.raises(ScenarioError, match="methods: expected classes with density, measure, "
+                                            "command"):
+        scenario("static", methods=[name])
+
+
+def test_an_entry_point_with_settings_names_its_section():
+    with pytest.raises(ScenarioError, match="methods: expected a method with settings of its "
+                                            "own to name its `section`"):
+        scenario("static", methods=["tests.plugins:Unnamed"])
