@@ -40,11 +40,16 @@ class SMC:
             self._mu_int = self._mu_int + dt * mu_k  # mu_k is held over the tick
         self._f_prev, self.t = f, t
 
-    def S_k(self, mu_k: np.ndarray) -> np.ndarray:
-        """S_k for each target (M, K, K)."""
+    def owed(self, mu_k: np.ndarray) -> np.ndarray:
+        """The coverage the team owes each target by now (M, K, K): N t mu_k (eq. cost_function),
+        or N int_0^t mu_k dtau."""
         if self.s_k == "integral":
-            return self.C_k - self.N * self._mu_int
-        return self.C_k - self.N * self.t * mu_k
+            return self.N * self._mu_int
+        return self.N * self.t * mu_k
+
+    def S_k(self, mu_k: np.ndarray) -> np.ndarray:
+        """S_k = C_k - owed for each target (M, K, K)."""
+        return self.C_k - self.owed(mu_k)
 
     def command(self, x: np.ndarray, mu_k: np.ndarray, owner: np.ndarray,
                 C: np.ndarray | None = None) -> np.ndarray:
@@ -57,9 +62,8 @@ class SMC:
         component of u back inward for a robot outside A, which keeps |u_i| = u_max and never
         clips positions.
         """
-        if C is not None:
-            target = self._mu_int if self.s_k == "integral" else self.t * mu_k
-            W = self.basis.Lambda_k * (C - self.N * target[owner])
+        if C is not None:  # each robot's S_k from its own belief of C_k
+            W = self.basis.Lambda_k * (C - self.owed(mu_k)[owner])
             B = self.basis.feedback(x, W)
         else:
             W = self.basis.Lambda_k * self.S_k(mu_k)  # (M, K, K)

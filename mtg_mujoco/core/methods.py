@@ -27,6 +27,7 @@ from scipy.optimize import linear_sum_assignment
 from ..config import TAU_FORGET, between, option, optional
 from .basis import Grid, RBFBasis
 from .ergodic import SMC
+from .model import fold
 from .target import target_density, uniform_density
 
 
@@ -132,12 +133,7 @@ class Gaps(Ergodic):
         self._norm = np.outer((gx**2).sum(1), (gy**2).sum(1))  # |K(x)|^2 on the grid
 
     def measure(self, x: np.ndarray) -> None:
-        Kx = self.rbf.features(x)
-        self.info *= self.rho
-        if len(self.info) == 1:
-            self.info[0] += self.dts * Kx.T @ Kx
-        else:
-            self.info += self.dts * Kx[:, :, None] * Kx[:, None, :]
+        fold(self.info, self.rbf.features(x), self.rho, self.dts)  # the model's Gamma, own rho
 
     def uncertainty(self) -> np.ndarray:
         """u on the grid -> (M, G, G)."""

@@ -48,6 +48,16 @@ def backward_euler_step(a: np.ndarray, Gamma: np.ndarray, lam: np.ndarray, alpha
     return np.linalg.solve(A, (a + alpha * dt * lam)[..., None])[..., 0]
 
 
+def fold(info: np.ndarray, Kx: np.ndarray, rho: float, dts: float) -> None:
+    """info <- rho info + dts sum_i K(x_i) K(x_i)^T in place: the forgetting-weighted information
+    of eq. (adaptive_Gamma), pooled (info (1, m, m)) or one robot's own each (info (N, m, m))."""
+    info *= rho
+    if len(info) == 1:
+        info[0] += dts * Kx.T @ Kx
+    else:
+        info += dts * Kx[:, :, None] * Kx[:, None, :]
+
+
 class EnvModel:
     """Gamma (M, m, m), lam (M, m) and a_hat (M, m) for M models over the RBF features."""
 
@@ -67,13 +77,11 @@ class EnvModel:
     def measure(self, x: np.ndarray, phi: np.ndarray) -> None:
         """Fold the samples phi_i = phi(x_i) (N,) at positions x (N, 2) into Gamma and lambda."""
         Kx = self.rbf.features(x)  # (N, m)
-        self.Gamma *= self.rho
+        fold(self.Gamma, Kx, self.rho, self.dts)
         self.lam *= self.rho
         if self.M == 1:
-            self.Gamma[0] += self.dts * Kx.T @ Kx
             self.lam[0] += self.dts * Kx.T @ phi
         else:
-            self.Gamma += self.dts * Kx[:, :, None] * Kx[:, None, :]
             self.lam += self.dts * Kx * phi[:, None]
 
     def adapt(self, duration: float) -> None:
