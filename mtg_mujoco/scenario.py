@@ -686,7 +686,6 @@ def _field(f: Field, duration: float, size: tuple[float, float], stamp):
     return FIELDS.get(f.kind)(f, duration, size)
 
 
-PROTOCOL = ("density", "measure", "command")  # what every method has (core/methods.py)
 
 
 def _check_plugins(s: Scenario, source: str) -> None:
@@ -694,10 +693,9 @@ def _check_plugins(s: Scenario, source: str) -> None:
     its own names the section they go under."""
     for name in s.methods:
         cls = METHODS.get(name)
-        missing = [a for a in PROTOCOL if not callable(getattr(cls, a, None))]
-        if not isinstance(cls, type) or missing:
-            raise ScenarioError(source, "methods", "classes with " + ", ".join(PROTOCOL)
-                                + " (core/methods.py)", name)
+        if not isinstance(cls, type) or not callable(getattr(cls, "command", None)):
+            raise ScenarioError(source, "methods", "method classes (with density, measure and "
+                                "command: core/methods.py)", name)
         if getattr(cls, "Config", None) is not None and ":" in name and \
                 not getattr(cls, "section", None):
             raise ScenarioError(source, "methods", "a method with settings of its own to name "

@@ -172,8 +172,7 @@ def test_a_field_kind_with_keys_of_its_own(ring, tmp_path):
 
 @pytest.mark.parametrize("name", ["os:system", "tests.plugins:OrbitConfig", "numpy:pi"])
 def test_an_entry_point_that_is_no_method_is_refused(name):
-    with pytest.raises(ScenarioError, match="methods: expected classes with density, measure, "
-                                            "command"):
+    with pytest.raises(ScenarioError, match="methods: expected method classes"):
         scenario("static", methods=[name])
 
 
