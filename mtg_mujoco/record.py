@@ -24,6 +24,7 @@ from .version import __version__
 
 FORMAT = 1  # bump when the layout below changes
 ARRAYS = ("t", "positions", "velocities", "commands", "t_s", "samples", "values", "a_hat")
+OPTIONAL = ("step_velocities", "headings")  # kept when a run has them
 
 
 class RecordError(ValueError):
@@ -54,8 +55,9 @@ def save(path: Path, r: Result) -> None:
             "wall_time": r.wall_time, "metrics": list(r.metrics)}
     arrays = {k: getattr(r, k) for k in ARRAYS}
     arrays.update({f"metric_{k}": v for k, v in r.metrics.items()})
-    if r.step_velocities is not None:
-        arrays["step_velocities"] = r.step_velocities
+    for key in OPTIONAL:
+        if getattr(r, key) is not None:
+            arrays[key] = getattr(r, key)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic(path) as tmp, open(tmp, "wb") as f:
         np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
@@ -73,7 +75,7 @@ def load(path: Path) -> Result:
                                   f"expected {FORMAT}")
             arrays = {k: z[k] for k in ARRAYS}
             metrics = {k: z[f"metric_{k}"] for k in meta["metrics"]}
-            steps = z["step_velocities"] if "step_velocities" in z.files else None
+            extra = {k: z[k] for k in OPTIONAL if k in z.files}
     except RecordError:
         raise
     except Exception as e:  # noqa: BLE001 - any failure to read means not a whole record
@@ -81,8 +83,7 @@ def load(path: Path) -> Result:
             from None
     s = from_dict(yaml.safe_load(meta["scenario"]), str(path))
     return Result(meta["method"], s, metrics=metrics, tracking=meta["tracking"],
-                  warnings=meta["warnings"], wall_time=meta["wall_time"], step_velocities=steps,
-                  **arrays)
+                  warnings=meta["warnings"], wall_time=meta["wall_time"], **extra, **arrays)
 
 
 def load_run(folder: str | Path) -> dict[str, Result]:

@@ -22,9 +22,15 @@ mujoco = _mujoco()
 
 
 class Team(Protocol):
+    """The embodiment: N robots that hold u (N, 2) over a control period. `positions` is the
+    point a method reads (the disc's centre here); a body with a heading reports `headings`
+    (N,) [rad] (None: it has none), and a body with a low-level controller of its own (between
+    u and its actuators) runs it inside `step`, at its own rate."""
+
     n: int
     positions: np.ndarray  # (N, 2)
     velocities: np.ndarray  # (N, 2)
+    headings: np.ndarray | None  # (N,) [rad], or None for a body without one
     totals: Totals  # tracking error, saturation and contact totals since reset
     steps: list[np.ndarray] | None  # per-physics-step velocities (substeps, N, 2) per tick
 
@@ -35,6 +41,8 @@ class Team(Protocol):
 
 class IdealTeam:
     """x_dot = u integrated exactly over the hold: the paper's integrator assumption."""
+
+    headings = None
 
     def __init__(self, s: Scenario, record_steps: bool = False):
         self.n, self.dt, self.substeps = s.team.n_robots, s.rates.control_dt, s.substeps
@@ -60,8 +68,11 @@ class MujocoTeam:
     """The MJCF team: per robot two slide joints and two velocity servos.
 
     The servo force kv (u - v) on mass m is a first-order lag with tau = m / kv; `implicitfast`
-    makes the discrete step v+ = (v + a u) / (1 + a), a = h kv / m, stable for any kv.
+    makes the discrete step v+ = (v + a u) / (1 + a), a = h kv / m, stable for any kv. The
+    servos are the low-level controller (MJCF actuators); the discs have no heading.
     """
+
+    headings = None
 
     def __init__(self, s: Scenario, model: mujoco.MjModel | None = None,
                  record_steps: bool = False):
@@ -69,7 +80,8 @@ class MujocoTeam:
         self.model = model if model is not None else scene.build_model(s)
         self.data = mujoco.MjData(self.model)
         self.substeps, self.h = s.substeps, s.rates.physics_dt
-        self.qadr, self.vadr, self.act = scene.robot_indices(self.model, self.n)
+        self.body = scene.PointMass(self.model, self.n)
+        self.qadr, self.vadr, self.act = self.body.qadr, self.body.vadr, self.body.act
         assert np.array_equal(self.vadr.ravel(), np.arange(2 * self.n)), "unexpected dof order"
         self._vel = np.empty((self.substeps, self.model.nv))
         self._ncon = np.empty(self.substeps, int)
@@ -80,7 +92,7 @@ class MujocoTeam:
 
     def reset(self, x0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[self.qadr] = x0
+        self.body.place(self.data, np.asarray(x0, float))
         mujoco.mj_forward(self.model, self.data)
         self.totals = Totals()
         self._ncon_last = self.data.ncon

@@ -103,6 +103,28 @@ def to_xml(s: Scenario) -> str:
     return spec.to_xml()
 
 
+class PointMass:
+    """The body of models/robot.xml in a built scene: a disc on two slide joints, driven by two
+    velocity servos; its pose is its centre (x, y), with no heading. The backends and the
+    renderer reach the robots through a body, never by joint names (a body with a heading, or
+    an attitude, places its own joints)."""
+
+    heading = False  # does a pose have a heading (x, y, theta)?
+
+    def __init__(self, model: mujoco.MjModel, n: int):
+        self.qadr, self.vadr, self.act = robot_indices(model, n)
+
+    def place(self, data: mujoco.MjData, poses: np.ndarray) -> None:
+        """Put the robots at poses (N, 2) (or (N, 3) with a heading, ignored by a disc)."""
+        data.qpos[self.qadr] = poses[:, :2]
+
+    def positions(self, data: mujoco.MjData) -> np.ndarray:
+        return data.qpos[self.qadr]
+
+    def velocities(self, data: mujoco.MjData) -> np.ndarray:
+        return data.qvel[self.vadr]
+
+
 def robot_indices(model: mujoco.MjModel, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """qpos addresses, dof addresses and actuator ids, each (N, 2) in [x, y] order."""
     def jid(i, a):

@@ -38,6 +38,7 @@ class Result:
     warnings: list[str] = field(default_factory=list)
     wall_time: float = 0.0
     step_velocities: np.ndarray | None = None  # (n * substeps, N, 2) if asked for
+    headings: np.ndarray | None = None  # (n + 1, N) [rad] at the ticks, for bodies with one
 
     def summary(self) -> dict:
         """Final values, means over the metrics.WINDOW of T and the tracking statistics."""
@@ -70,6 +71,7 @@ class Recorder:
         self.values = np.zeros((n_s, N))
         self.a_hat = np.zeros((n_s, M, p.rbf.m))
         self.metrics = {k: np.full(n_s, np.nan) for k in metrics.COLUMNS}
+        self.headings: np.ndarray | None = None
         self._hits = 0
         self._err_sq = 0.0
         self._static_oracle = None if p.truth.moving else p.oracle(p.phi0)
@@ -77,6 +79,10 @@ class Recorder:
     def on_tick(self, ep: Episode, u: np.ndarray | None) -> None:
         j = ep.j
         self.positions[j], self.velocities[j] = ep.x, ep.body.velocities
+        if ep.body.headings is not None:
+            if self.headings is None:
+                self.headings = np.zeros(self.positions.shape[:2])
+            self.headings[j] = ep.body.headings
         if u is not None:
             self.commands[j] = u
 
@@ -129,6 +135,7 @@ class Recorder:
                                    comm_lost=float(ep.model.lost))
         if team.steps is not None:
             result.step_velocities = np.concatenate(team.steps)
+        result.headings = self.headings
         return result
 
 

@@ -103,3 +103,19 @@ class Unnamed(Orbit):
     """Settings of its own, but no section to put them under."""
 
     section = None
+
+
+from mtg_mujoco.robots import IdealTeam  # noqa: E402
+
+
+class Pointing(IdealTeam):
+    """An ideal body with a heading: it turns at once to face where it was last commanded."""
+
+    def reset(self, x0):
+        super().reset(x0)
+        self.headings = np.zeros(self.n)
+
+    def step(self, u):
+        super().step(u)
+        moving = np.linalg.norm(u, axis=1) > 0
+        self.headings = np.where(moving, np.arctan2(u[:, 1], u[:, 0]), self.headings)

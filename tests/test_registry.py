@@ -180,3 +180,18 @@ def test_an_entry_point_with_settings_names_its_section():
     with pytest.raises(ScenarioError, match="methods: expected a method with settings of its "
                                             "own to name its `section`"):
         scenario("static", methods=["tests.plugins:Unnamed"])
+
+
+def test_a_body_with_a_heading_has_it_recorded_and_reloaded(registered, tmp_path):
+    from mtg_mujoco import simulate
+    from mtg_mujoco.record import load, save
+    from mtg_mujoco.registry import BACKENDS
+
+    registered(BACKENDS, "pointing", "tests.plugins:Pointing")
+    s = scenario("static", **{"duration": 5.0, "dynamics.backend": "pointing"})
+    r = simulate(s, "uniform")
+    u = r.commands
+    np.testing.assert_allclose(r.headings[1:], np.arctan2(u[..., 1], u[..., 0]))
+    save(tmp_path / "r.npz", r)
+    np.testing.assert_array_equal(load(tmp_path / "r.npz").headings, r.headings)
+    assert simulate(scenario("static", **{"duration": 5.0}), "uniform").headings is None

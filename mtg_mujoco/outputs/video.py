@@ -82,7 +82,7 @@ class Renderer:
         self.mj, self.s = mujoco, s
         self.model = scene.build_model(s)
         self.data = mujoco.MjData(self.model)
-        self.qadr, _, _ = scene.robot_indices(self.model, s.team.n_robots)
+        self.body = scene.PointMass(self.model, s.team.n_robots)
         w, h = s.video.width, s.video.height
         self.ctx = mujoco.GLContext(w, h)
         self.ctx.make_current()
@@ -154,7 +154,7 @@ class Renderer:
 
     def _render(self, x: np.ndarray) -> None:
         mj = self.mj
-        self.data.qpos[self.qadr] = x
+        self.body.place(self.data, x)
         mj.mj_kinematics(self.model, self.data)
         mj.mj_camlight(self.model, self.data)  # the fixed camera's pose
         mj.mjv_updateScene(self.model, self.data, self.opt, None, self.cam,
