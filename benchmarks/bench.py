@@ -128,28 +128,28 @@ def envs(s, repeat: int, T: float = 60.0) -> None:
     (i, ri), (m, rm) = rates["ideal"], rates["mujoco"]
     print(f"env step: {i:.0f} steps/s ideal, {m:.0f} mujoco; step / simulate per tick: "
           f"{ri:.2f} ideal, {rm:.2f} mujoco")
-    n = 1000  # steps, with random actions drawn before the clock starts
-    actions = np.random.default_rng(0).uniform(-s.team.u_max, s.team.u_max,
-                                               (n, 2, s.team.n_robots, 2)).astype(np.float32)
-    kw = dict(scenario=s, method=method, **{"duration": n * s.rates.control_dt,
-                                            "dynamics.backend": "mujoco"})
+    for ticks, n in ((1, 1000), (5, 200)):  # steps, random actions drawn before the clock
+        actions = np.random.default_rng(0).uniform(
+            -s.team.u_max, s.team.u_max, (n, 2, s.team.n_robots, 2)).astype(np.float32)
+        kw = dict(scenario=s, method=method, ticks=ticks, **{
+            "duration": n * ticks * s.rates.control_dt, "dynamics.backend": "mujoco"})
 
-    def steps(env, acts) -> float:
-        env.reset(seed=0)
-        t = time.perf_counter()
-        for a in acts:
-            env.step(a)
-        return time.perf_counter() - t
+        def steps(env, acts) -> float:
+            env.reset(seed=0)
+            t = time.perf_counter()
+            for a in acts:
+                env.step(a)
+            return time.perf_counter() - t
 
-    single = gymnasium.make("mtg_mujoco/Coverage-v0", **kw)
-    one = min(steps(single, actions[:, 0]) for _ in range(repeat))
-    single.close()
-    vec = gymnasium.vector.AsyncVectorEnv(
-        [lambda: gymnasium.make("mtg_mujoco/Coverage-v0", **kw)] * 2, context="spawn")
-    two = min(steps(vec, actions) for _ in range(repeat))
-    vec.close()
-    print(f"AsyncVectorEnv of 2 (mujoco): {2 * n / two:.0f} steps/s = {2 * one / two:.2f}x one "
-          f"environment's {n / one:.0f}")
+        single = gymnasium.make("mtg_mujoco/Coverage-v0", **kw)
+        one = min(steps(single, actions[:, 0]) for _ in range(repeat))
+        single.close()
+        vec = gymnasium.vector.AsyncVectorEnv(
+            [lambda kw=kw: gymnasium.make("mtg_mujoco/Coverage-v0", **kw)] * 2, context="spawn")
+        two = min(steps(vec, actions) for _ in range(repeat))
+        vec.close()
+        print(f"AsyncVectorEnv of 2 (mujoco, {ticks} tick{'s' * (ticks > 1)} a step): "
+              f"{2 * n / two:.0f} steps/s = {2 * one / two:.2f}x one environment's {n / one:.0f}")
 
 
 def main() -> None:

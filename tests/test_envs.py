@@ -137,3 +137,33 @@ def test_rgb_array_frames_come_from_the_video_renderer():
     env.close()
     assert frame.shape == (128, 160, 3) and frame.dtype == np.uint8
     assert not np.array_equal(frame, first)  # the robots moved
+
+
+def test_a_step_of_several_ticks_holds_the_action_and_adds_their_rewards():
+    one, five = CoverageEnv("static", **SMALL), CoverageEnv("static", ticks=5, **SMALL)
+    one.reset(seed=2)
+    five.reset(seed=2)
+    rng = np.random.default_rng(0)
+    total_one = total_five = 0.0
+    steps = 0
+    done = False
+    while not done:
+        u = rng.uniform(-1, 1, (4, 2))
+        obs5, r5, _, done, _ = five.step(u)
+        total_five += r5
+        for _ in range(5):
+            obs1, r1, *_ = one.step(u)
+            total_one += r1
+        steps += 1
+    assert steps == 10  # 5 s of 0.1 s ticks, five a step
+    np.testing.assert_array_equal(obs5["positions"], obs1["positions"])
+    assert total_five == pytest.approx(total_one, rel=1e-12, abs=1e-15)
+    with pytest.raises(ScenarioError, match="ticks: expected an integer in"):
+        CoverageEnv("static", ticks=0, **SMALL)
+    penv = parallel_env(scenario="static", ticks=5, **SMALL)
+    penv.reset(seed=0)
+    n = 0
+    while penv.agents:
+        penv.step({a: np.zeros(2) for a in penv.agents})
+        n += 1
+    assert n == 10

@@ -70,11 +70,16 @@ if __name__ == "__main__":
         from mtg_mujoco.cli import run_main
         sys.exit(run_main(sys.argv[2:]))
     from mtg_mujoco.cli import experiments_main
-    sys.exit(experiments_main(sys.argv[2:]))
+    if sys.argv[1] == "experiments":
+        sys.exit(experiments_main(sys.argv[2:]))
+    import distributed  # the same on a Dask cluster of two worker processes
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        sys.exit(experiments_main(sys.argv[2:] + ["--scheduler", cluster.scheduler_address]))
 '''
 
 
-@pytest.mark.parametrize("command", ["run", "experiments"])
+@pytest.mark.parametrize("command", ["run", "experiments", "dask"])
 def test_a_method_registered_under_main_reaches_spawned_workers(tmp_path, command):
     script = tmp_path / "mine.py"
     script.write_text(SCRIPT)
@@ -83,9 +88,9 @@ def test_a_method_registered_under_main_reaches_spawned_workers(tmp_path, comman
         argv = ["run", "static", "--out", str(out), *FAST, "--set", "methods=[mine, uniform]",
                 "--jobs", "2"]
     else:
-        argv = ["experiments", "methods", "--scenarios", "static", "--methods", "mine,uniform",
+        argv = [command, "methods", "--scenarios", "static", "--methods", "mine,uniform",
                 "--fields", "0", "--backends", "ideal", "--seeds", "1", "--duration", "10",
-                "--out", str(out), "--jobs", "2"]
+                "--out", str(out), *(["--jobs", "2"] if command == "experiments" else [])]
     p = subprocess.run([sys.executable, str(script), *argv], cwd=tmp_path, capture_output=True,
                        text=True, timeout=300)
     assert p.returncode == 0, p.stderr

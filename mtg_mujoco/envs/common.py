@@ -67,6 +67,13 @@ def make_scenario(scenario: str | Scenario, overrides: dict[str, Any]) -> Scenar
     return replace(s, "environment keyword arguments", **changes) if changes else s
 
 
+def check_int(name: str, value: Any, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ScenarioError("environment keyword arguments", name,
+                            f"an integer in [{lo}, {hi}]", value)
+    return value
+
+
 def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
     if value not in choices:
         raise ScenarioError("environment keyword arguments", name,

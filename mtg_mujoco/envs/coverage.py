@@ -20,7 +20,7 @@ from gymnasium import spaces
 
 from ..episode import Episode, numerics
 from ..problem import Problem
-from ..scenario import Scenario, ScenarioError
+from ..scenario import Scenario
 from .common import (
     REWARDS,
     Renders,
@@ -29,6 +29,7 @@ from .common import (
     bounds,
     box,
     check_choice,
+    check_int,
     clipped,
     limits,
     make_scenario,
@@ -41,23 +42,23 @@ class CoverageEnv(Renders, gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, scenario: str | Scenario = "moving", method: str | None = None,
-                 reward: str = "ergodic", grid: int = 16, render_mode: str | None = None,
-                 **overrides: Any):
+                 reward: str = "ergodic", grid: int = 16, ticks: int = 1,
+                 render_mode: str | None = None, **overrides: Any):
         """`method`: the registered method whose target the team covers (and whose commands
         `MethodPolicy` gives); the scenario's first if None. `grid`: cells per axis of the
-        coarse views. `overrides`: dotted scenario keys."""
+        coarse views. `ticks`: control ticks per step, the action held over them and their
+        rewards added (1: a step is a tick). `overrides`: dotted scenario keys."""
         s = make_scenario(scenario, overrides)
         check_choice("reward", reward, REWARDS)
         check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
-        if isinstance(grid, bool) or not isinstance(grid, int) or not 1 <= grid <= 256:
-            raise ScenarioError("environment keyword arguments", "grid",
-                                "an integer in [1, 256]", grid)
+        check_int("grid", grid, 1, 256)
+        self.ticks = check_int("ticks", ticks, 1, s.n_ticks)
         self.p = Problem(s)
         self.episode = Episode(self.p, method or s.methods[0])
         self.views = Views(self.p, grid)
         self.reward_kind, self.render_mode = reward, render_mode
         self.reward = Reward(self.views, reward)
-        self.metadata = {**self.metadata, "render_fps": 1.0 / s.rates.control_dt}
+        self.metadata = {**self.metadata, "render_fps": 1.0 / (ticks * s.rates.control_dt)}
         N, u = s.team.n_robots, s.team.u_max
         self.action_space = spaces.Box(-u, u, (N, 2), np.float32)
         b = bounds(s)
@@ -95,7 +96,11 @@ class CoverageEnv(Renders, gym.Env):
 
     def step(self, action):
         ep = self.episode
+        u, r = np.asarray(action, dtype=float), 0.0
         with numerics():
-            ep.step(np.asarray(action, dtype=float))
-            r = self.reward.step(ep)
+            for _ in range(self.ticks):
+                ep.step(u)
+                r += self.reward.step(ep)
+                if ep.done:
+                    break
             return self._obs(), r, False, ep.done, self._info()

@@ -33,6 +33,7 @@ from .common import (
     bounds,
     box,
     check_choice,
+    check_int,
     clipped,
     limits,
     make_scenario,
@@ -72,7 +73,10 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
 
     def __init__(self, scenario: str | Scenario = "moving", method: str | None = None,
                  reward: str = "ergodic", share: str = "team", grid: int = 16,
-                 history: int = 8, render_mode: str | None = None, **overrides: Any):
+                 history: int = 8, ticks: int = 1, render_mode: str | None = None,
+                 **overrides: Any):
+        """As CoverageEnv's; `share`: every robot's reward is the team's, or its own model's;
+        `history`: the samples each robot observes."""
         s = make_scenario(scenario, overrides)
         check_choice("reward", reward, REWARDS)
         check_choice("share", share, ("team", "own"))
@@ -80,10 +84,9 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         if share == "own" and reward == "ergodic":
             raise ScenarioError("environment keyword arguments", "share", "team with reward "
                                 "ergodic (the metric is the team's)", share)
-        for key, value, hi in (("grid", grid, 256), ("history", history, 1000)):
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= hi:
-                raise ScenarioError("environment keyword arguments", key,
-                                    f"an integer in [1, {hi}]", value)
+        check_int("grid", grid, 1, 256)
+        check_int("history", history, 1, 1000)
+        self.ticks = check_int("ticks", ticks, 1, s.n_ticks)
         self.p = Problem(s)
         self.episode = Episode(self.p, method or s.methods[0])
         self.samples = Samples(s.team.n_robots, history)
@@ -161,12 +164,15 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         for i, a in enumerate(self.possible_agents):
             if a in actions:
                 u[i] = np.asarray(actions[a], dtype=float)
-        ep.step(u)
-        if self.share == "team":
-            r = self._rewards[0].step(ep)
-            rewards = dict.fromkeys(self.agents, r)
-        else:
-            rewards = {a: self._rewards[i].step(_Own(ep, i)) for i, a in enumerate(self.agents)}
+        total = np.zeros(len(self._rewards))
+        for _ in range(self.ticks):
+            ep.step(u)
+            total += [r.step(_Own(ep, i) if self.share == "own" else ep)
+                      for i, r in enumerate(self._rewards)]
+            if ep.done:
+                break
+        rewards = {a: float(total[i if self.share == "own" else 0])
+                   for i, a in enumerate(self.agents)}
         obs = self._observations()
         done = ep.done
         terminations = dict.fromkeys(self.agents, False)
