@@ -143,6 +143,17 @@ def _no_render() -> str | None:
 # --- run ---------------------------------------------------------------------------------
 
 
+def _writable(folder: Path) -> bool:
+    """Can a file be made in `folder`? (Tried: permissions alone pass /proc for root.)"""
+    import tempfile
+
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe"):
+            return True
+    except OSError:
+        return False
+
+
 def rerun_target(text: str | None, flag: str = "--rerun") -> str | None:
     """A .rrd file or a viewer's address; raises ScenarioError if it is neither, or if
     rerun-sdk is missing."""
@@ -160,9 +171,9 @@ def rerun_target(text: str | None, flag: str = "--rerun") -> str | None:
                                 "rerun+http://HOST:PORT/proxy", text)
         return text
     path = Path(text)
-    if path.suffix != ".rrd" or path.exists() or not path.parent.is_dir():
-        raise ScenarioError(flag, "", "a new .rrd file in an existing folder, or a viewer's "
-                            "address rerun+http://HOST:PORT/proxy", text)
+    if path.suffix != ".rrd" or path.exists() or not _writable(path.parent):
+        raise ScenarioError(flag, "", "a new .rrd file in an existing folder it may write, or "
+                            "a viewer's address rerun+http://HOST:PORT/proxy", text)
     return text
 
 

@@ -72,6 +72,7 @@ def test_the_live_stream_is_the_run_as_it_went(tmp_path):
     (["--rerun", "run.txt"], "--rerun: expected a new .rrd file"),
     (["--rerun", "nosuch/run.rrd"], "--rerun: expected a new .rrd file in an existing folder"),
     (["--rerun", "http://x"], "--rerun: expected a .rrd file or a viewer's address"),
+    (["--rerun", "/proc/x.rrd"], "in an existing folder it may write"),
 ])
 def test_bad_rerun_targets_are_one_line(tmp_path, monkeypatch, capsys, extra, expected):
     monkeypatch.chdir(tmp_path)
