@@ -230,15 +230,20 @@ class Episode:
         if self.done:
             self._tell("on_tick", None)
 
-    def _bounded(self, u, who: str) -> np.ndarray:
-        """u as an (N, 2) float array, finite, with |u_i| <= u_max."""
+    def commands(self, u, who: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+        """u as a float array of `shape` ((N, 2) by default), or CommandError naming `who`."""
+        shape = (self.N, 2) if shape is None else shape
         try:
             u = np.asarray(u, dtype=float)
         except (TypeError, ValueError):
-            raise CommandError(f"{who}: expected an (N, 2) array of numbers") from None
-        if u.shape != (self.N, 2):
-            raise CommandError(f"{who}: expected commands of shape ({self.N}, 2), got "
-                               f"{u.shape}")
+            raise CommandError(f"{who}: expected a {shape} array of numbers") from None
+        if u.shape != shape:
+            raise CommandError(f"{who}: expected commands of shape {shape}, got {u.shape}")
+        return u
+
+    def _bounded(self, u, who: str) -> np.ndarray:
+        """u as an (N, 2) float array, finite, with |u_i| <= u_max."""
+        u = self.commands(u, who)
         bad = ~np.isfinite(u).all(axis=1)
         if bad.any():
             raise CommandError(f"{who}: a command that is not finite for robot "

@@ -167,3 +167,18 @@ def test_a_step_of_several_ticks_holds_the_action_and_adds_their_rewards():
         penv.step({a: np.zeros(2) for a in penv.agents})
         n += 1
     assert n == 10
+
+
+def test_bad_actions_are_refused_naming_the_step():
+    from mtg_mujoco.episode import CommandError
+
+    env = CoverageEnv("static", **SMALL)
+    env.reset()
+    with pytest.raises(CommandError, match=r"step\(action\): expected a \(4, 2\) array"):
+        env.step([["a", "b"]] * 4)
+    with pytest.raises(CommandError, match="not finite for robot 2"):
+        env.step(np.where(np.arange(8).reshape(4, 2) == 4, np.inf, 0.0))
+    penv = parallel_env(scenario="static", **SMALL)
+    penv.reset()
+    with pytest.raises(CommandError, match=r"step: robot_1: expected commands of shape \(2,\)"):
+        penv.step({"robot_1": np.zeros(3)})

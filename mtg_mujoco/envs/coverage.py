@@ -96,7 +96,7 @@ class CoverageEnv(Renders, gym.Env):
 
     def step(self, action):
         ep = self.episode
-        u, r = np.asarray(action, dtype=float), 0.0
+        u, r = ep.commands(action, "step(action)"), 0.0
         with numerics():
             for _ in range(self.ticks):
                 ep.step(u)

@@ -163,7 +163,7 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         u = np.zeros((ep.N, 2))
         for i, a in enumerate(self.possible_agents):
             if a in actions:
-                u[i] = np.asarray(actions[a], dtype=float)
+                u[i] = ep.commands(actions[a], f"step: {a}", (2,))
         total = np.zeros(len(self._rewards))
         for _ in range(self.ticks):
             ep.step(u)
