@@ -427,6 +427,7 @@ def _plan(args):
 
 def experiments_main(argv: list[str] | None = None) -> int:
     from .studies import experiments as ex
+    from .studies.reports import methods_report, paper_report
 
     args = experiments_parser().parse_args(argv)
     _on_sigterm()
@@ -469,77 +470,11 @@ def experiments_main(argv: list[str] | None = None) -> int:
     cmd = "python -m mtg_mujoco.experiments " + " ".join(
         a for a in (argv if argv is not None else sys.argv[1:]) if a != "--resume")
     if args.command == "methods":
-        for line in _methods_report(plan, done, out, args, cmd, wall, reused):
+        for line in methods_report(plan, done, out, args, cmd, wall, reused):
             print(line)
     else:
-        for c, v, why in _report(ex, plan, done, out, args, sw, cmd, wall, reused):
+        for c, v, why in paper_report(plan, done, out, args, sw, cmd, wall, reused,
+                                      Progress([])):
             print(f"{v:>14}  {c}: {why}")
     print(f"results folder: {out}")
     return EXIT_FAILED if failed else 0
-
-
-def _report(ex, plan, done, out, args, sw, cmd, start, reused):
-    """Tables, figures, the sensitivity study and results.md (and the docs copy)."""
-    rows = ex.aggregate(ex.collect(done))
-    table_md = ex.write_table(out, rows, list(plan.base))
-    fig_names = ex.experiment_figures(out, plan, done, args.format)
-    verdicts = ex.claims(rows, ex.oracle_floors(done))
-    sens = ""
-    if sw is not None:
-        from .studies.sweep import run_sweep, write_outputs
-
-        progress = Progress([])
-        srows, traces, failures = run_sweep(sw, args.jobs, progress, scheduler=args.scheduler,
-                                            store=out / "sensitivity" / "runs")
-        progress.end()
-        write_outputs(out / "sensitivity", sw, srows, traces, failures, 0.0, args.format)
-        sens = ex.sensitivity_text(srows, sw, _shown(sw.source))
-    wall = time.perf_counter() - start  # runs, sensitivity study and figures
-    (out / "results.md").write_text(ex.results_md(cmd, plan, done, table_md, verdicts, fig_names,
-                                                  "", sens, wall, reused))
-    if args.docs is not None:  # the same figures beside the repository's RESULTS.md
-        img = args.docs / "results"
-        img.mkdir(parents=True, exist_ok=True)
-        from .outputs.style import resolution
-
-        with resolution(100):  # lighter copies for the repository
-            ex.experiment_figures(img, plan, done, args.format)
-        (args.docs / "RESULTS.md").write_text(ex.results_md(
-            cmd, plan, done, table_md, verdicts, fig_names, "results/", sens, wall, reused))
-    return verdicts
-
-
-def _methods_report(plan, done, out, args, cmd, start, reused) -> list[str]:
-    """ranking.csv / .md, Pareto and NRMSE(t) figures, METHODS.md (and the docs copy)."""
-    from .studies import benchmark as bm
-
-    values = bm.collect(done)
-    rows = bm.aggregate(values)
-    order = bm.group_order(plan)
-    table = bm.write_ranking(out, rows, order)
-    names = bm.figures(out, plan, done, rows, values, args.format)
-    wall = time.perf_counter() - start
-    title = {} if args.report == "METHODS" else {
-        "title": f"{args.report}: every method and variant across seeds"}
-    (out / f"{args.report}.md").write_text(bm.methods_md(cmd, plan, rows, values, table, names,
-                                                         "", wall, reused, done, **title))
-    if args.docs is not None:
-        from .outputs.style import resolution
-
-        folder = args.report.lower()
-        img = args.docs / folder
-        img.mkdir(parents=True, exist_ok=True)
-        with resolution(100):  # lighter copies for the repository
-            bm.figures(img, plan, done, rows, values, args.format)
-        (args.docs / f"{args.report}.md").write_text(bm.methods_md(
-            cmd, plan, rows, values, table, names, f"{folder}/", wall, reused, done, **title))
-    return [s.replace("**", "") for s in bm.verdicts(rows, order)] + \
-        [s for b in plan.backends for s in bm.gaps_goal(values, b)]
-
-
-def _shown(path: str | Path) -> str:
-    """A packaged file as scenarios/NAME, anything else as given."""
-    from .scenario import PACKAGED
-
-    p = Path(path).resolve()
-    return f"scenarios/{p.name}" if p.parent == PACKAGED.resolve() else str(path)
