@@ -40,21 +40,22 @@ def box(spec: tuple[float, float], shape: tuple[int, ...]):
     return spaces.Box(np.float32(spec[0]), np.float32(spec[1]), shape, np.float32)
 
 
-def limits(space, keys: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+def limits(space, keys: tuple[str, ...]) -> dict[str, tuple[np.float32, np.float32]]:
     """The scalar bounds of the boxes `keys` of a Dict space: those a value may leave (every
     box here has one low and one high)."""
-    return {k: (float(space[k].low.flat[0]), float(space[k].high.flat[0])) for k in keys}
+    return {k: (space[k].low.flat[0], space[k].high.flat[0]) for k in keys}
 
 
-def clipped(obs: dict[str, np.ndarray], lims: dict[str, tuple[float, float]]
+def clipped(obs: dict[str, np.ndarray], lims: dict[str, tuple[np.float32, np.float32]]
             ) -> dict[str, np.ndarray]:
-    """Each entry as a new float32 array; those in `lims` clipped to their bounds."""
+    """Each entry as a new float32 array; those in `lims` clipped to their bounds (by the two
+    ufuncs: np.clip's checks cost twice their work on arrays this small)."""
     out = {}
     for k, v in obs.items():
         a = np.array(v, np.float32)
         if k in lims:
             lo, hi = lims[k]
-            np.clip(a, lo, hi, out=a)
+            np.minimum(np.maximum(a, lo, out=a), hi, out=a)
         out[k] = a
     return out
 
