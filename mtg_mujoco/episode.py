@@ -167,7 +167,7 @@ class Episode:
         self.safety = FILTERS.get(s.safety.kind)(
             self.N, self.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
             s.safety.walls) if s.filtered else None
-        self.clipped = 0  # ticks at which the method commanded more than u_max
+        self.clipped = 0  # ticks at which a command above u_max (the method's or given) was clipped
         # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
         self.phi_hat = self.model.phi_hat()
         self.mu = self.method.density(self.phi_hat)

@@ -48,7 +48,8 @@ class Registry:
     def __init__(self, kind: str, entries: dict[str, str], configs: dict[str, str] | None = None):
         self.kind = kind
         self._entries: dict[str, Any] = dict(entries)
-        self._builtin = set(entries)
+        self._builtin = (dict(entries), dict(configs or {}))
+        self._added: set[str] = set()  # registered by user code (built-in names included)
         self._loaded: dict[str, Any] = {}
         # Settings declared apart from a heavy entry (the MuJoCo backend's: validating a
         # scenario imports no MuJoCo); others are the entry's own `Config` attribute.
@@ -65,6 +66,7 @@ class Registry:
         from, so that worker processes import it; see `added`). Its settings, if it has any, are
         its `Config` attribute."""
         self._configs.pop(name, None)
+        self._added.add(name)
         if not isinstance(entry, str):
             where = origin(entry)
             self._loaded[name] = entry
@@ -74,12 +76,18 @@ class Registry:
         self._entries[name] = entry
 
     def unregister(self, name: str) -> None:
-        """Remove what user code registered as `name` (a built-in entry stays)."""
-        if name in self._builtin:
-            raise RegistryError(f"{self.kind} {name!r} is built in")
-        self._entries.pop(name, None)
+        """Undo what user code registered as `name` (a built-in entry it replaced comes back)."""
+        if name not in self._added:
+            raise RegistryError(f"{self.kind} {name!r} was not registered by user code")
+        self._added.discard(name)
         self._loaded.pop(name, None)
-        self._configs.pop(name, None)
+        entries, configs = self._builtin
+        if name in entries:
+            self._entries[name] = entries[name]
+        else:
+            self._entries.pop(name)
+        if name in configs:
+            self._configs[name] = configs[name]
 
     def names(self) -> tuple[str, ...]:
         return tuple(self._entries)
@@ -88,7 +96,7 @@ class Registry:
         """What was registered beyond the built-in entries: entry points, or (for objects that
         cannot be imported by name, e.g. from a script's __main__) the objects, which a spawned
         worker finds in its own copy of the main module."""
-        return {n: e for n, e in self._entries.items() if n not in self._builtin}
+        return {n: self._entries[n] for n in self._entries if n in self._added}
 
     def __contains__(self, name: object) -> bool:
         if not isinstance(name, str):

@@ -727,14 +727,14 @@ MAX_CELL_ROBOTS = 50_000_000  # voronoi: G^2 N distances at every control tick
 
 def _check_methods(s: Scenario, source: str) -> None:
     """What a method's own keys cost: the lawnmower's lanes, Voronoi's distances per tick."""
-    if "lawnmower" in s.methods and s.lawnmower.spacing is not None:
+    spacing = getattr(getattr(s, "lawnmower", None), "spacing", None)  # the built-in's key
+    if "lawnmower" in s.methods and spacing is not None:
         from .core.methods import lanes_per_strip
 
-        lanes = s.team.n_robots * lanes_per_strip(s.domain.size[0], s.team.n_robots,
-                                                  s.lawnmower.spacing)
+        lanes = s.team.n_robots * lanes_per_strip(s.domain.size[0], s.team.n_robots, spacing)
         if lanes > MAX_LANES:
             raise ScenarioError(source, "lawnmower.spacing", f"at most {MAX_LANES} lanes over A "
-                                f"(this is {lanes}): a wider spacing", s.lawnmower.spacing)
+                                f"(this is {lanes}): a wider spacing", spacing)
     if "voronoi" in s.methods and s.domain.grid**2 * s.team.n_robots > MAX_CELL_ROBOTS:
         raise ScenarioError(source, "domain.grid", f"G^2 N <= {MAX_CELL_ROBOTS:g} for voronoi "
                             "(the distances of every cell to every robot, each tick)",

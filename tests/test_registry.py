@@ -29,15 +29,27 @@ def test_a_registered_object_is_remembered_by_where_it_came_from(peak):
     assert METHODS.get("peak") is Peak
 
 
-def test_a_registered_method_and_an_entry_point_run_in_two_workers(peak, tmp_path):
+def test_registered_methods_and_an_entry_point_run_in_two_workers(peak, registered, tmp_path):
+    """A new name, an entry point, and a built-in name registered again: all reach workers."""
     assert scenario("static", methods=["tests.plugins:Peak"]).methods == ("tests.plugins:Peak",)
+    registered(METHODS, "lawnmower", Peak)
+    assert METHODS.added() == {"peak": "tests.plugins:Peak", "lawnmower": "tests.plugins:Peak"}
     out = tmp_path / "run"
     assert run_main(["static", "--out", str(out), *FAST, "--jobs", "2", "--set",
-                     "methods=[peak, 'tests.plugins:Peak', uniform]"]) == 0
+                     "methods=[peak, 'tests.plugins:Peak', lawnmower, uniform]"]) == 0
     runs = load_run(out)
-    assert list(runs) == ["peak", "tests.plugins:Peak", "uniform"]
-    np.testing.assert_array_equal(runs["peak"].positions, runs["tests.plugins:Peak"].positions)
+    assert list(runs) == ["peak", "tests.plugins:Peak", "lawnmower", "uniform"]
+    for name in ("tests.plugins:Peak", "lawnmower"):
+        np.testing.assert_array_equal(runs["peak"].positions, runs[name].positions)
     assert not np.array_equal(runs["peak"].positions, runs["uniform"].positions)
+
+
+def test_unregister_brings_a_built_in_entry_back():
+    METHODS.register("lawnmower", Peak)
+    METHODS.unregister("lawnmower")
+    assert METHODS.get("lawnmower").__name__ == "Lawnmower" and METHODS.added() == {}
+    with pytest.raises(KeyError, match="not registered by user code"):
+        METHODS.unregister("uniform")
 
 
 @pytest.mark.parametrize("name, why", [
