@@ -124,6 +124,8 @@ class Episode:
         self.N, self.u_max, self.dt = s.team.n_robots, s.team.u_max, s.rates.control_dt
         self.dts = 1.0 / s.rates.sample_rate
         self.n_ticks, self.every = s.n_ticks, s.ticks_per_sample
+        self._s2_max = (self.u_max * (1 + SPEED_TOL)) ** 2  # |u_i|^2 within u_max
+        self._who = f"method {method!r}"  # who gave the commands, for a CommandError
         self.body = make_team(s, record_steps)
         self.observers: list = []
         self.j = -1  # no episode until reset
@@ -186,8 +188,10 @@ class Episode:
         """
         if self.j < 0:
             raise RuntimeError("call reset() before step()")
-        if self.done:
+        if self.j >= self.n_ticks:
             raise RuntimeError(f"the episode ended at t = {self.t:g} s; call reset()")
+        if _depth:  # inside simulate(), or an environment's step: numerics already hold
+            return self._step(u)
         with numerics():
             return self._step(u)
 
@@ -195,7 +199,7 @@ class Episode:
         x = self.x
         if u is None:
             u = self.method.command(x, self.mu, self.mu_k, self.coverage, self.model.owner)
-            u = self._bounded(u, f"method {self.name!r}")
+            u = self._bounded(u, self._who)
         else:
             u = self._bounded(u, "step(u)")
         if self.safety is not None:
@@ -244,6 +248,9 @@ class Episode:
     def _bounded(self, u, who: str) -> np.ndarray:
         """u as an (N, 2) float array, finite, with |u_i| <= u_max."""
         u = self.commands(u, who)
+        s2 = np.einsum("ij,ij->i", u, u)  # NaN or inf where a command is not finite
+        if (s2 <= self._s2_max).all():  # every tick of a sound method: nothing more to do
+            return u
         bad = ~np.isfinite(u).all(axis=1)
         if bad.any():
             raise CommandError(f"{who}: a command that is not finite for robot "
