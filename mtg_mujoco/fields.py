@@ -16,6 +16,7 @@ import numpy as np
 from .config import SEED, UNIT_OPEN_CLOSED, between, option
 from .core.basis import Grid
 from .core.field import Bumps, FieldError, Gridded, random_bumps
+from .registry import ENTRY
 
 if TYPE_CHECKING:
     from .scenario import Field
@@ -98,9 +99,19 @@ def read_array(path: Path) -> np.ndarray:
     suffix = path.suffix.lower()
     try:
         if suffix == ".npy":
-            return np.asarray(np.load(path, allow_pickle=False), dtype=float)
+            raw = np.load(path, allow_pickle=False)
+            if raw.dtype.kind not in "biuf":  # complex, structured, text: not a field's values
+                raise FieldError("file", "an array of real numbers", f"dtype {raw.dtype}")
+            return np.asarray(raw, dtype=float)
         if suffix == ".csv":
-            return np.loadtxt(path, delimiter=",", ndmin=2, dtype=float)
+            import warnings
+
+            with warnings.catch_warnings():  # an empty file warns before it fails
+                warnings.simplefilter("ignore")
+                values = np.loadtxt(path, delimiter=",", ndmin=2, dtype=float)
+            if values.size == 0:
+                raise FieldError("file", "a .csv file with values", str(path))
+            return values
         if suffix in IMAGES:
             import imageio.v3 as iio
 
@@ -109,6 +120,8 @@ def read_array(path: Path) -> np.ndarray:
                 img = img[..., :3] @ np.array([0.299, 0.587, 0.114]) if img.shape[2] >= 3 \
                     else img[..., 0]
             return np.flipud(img).T.copy()  # rows top to bottom -> [ix, iy], iy up
+    except FieldError:
+        raise
     except (OSError, ValueError) as e:
         raise FieldError("file", f"a readable {suffix} file ({_first(e)})", str(path)) from None
     raise FieldError("file", "a .npy, .csv, .png or .jpg file", str(path))
@@ -175,14 +188,14 @@ class PythonField:
 
     def __init__(self, cfg: Field, duration: float, size: tuple[float, float]):
         self.name = cfg.callable
-        if not self.name or ":" not in self.name:
+        module, _, attr = (self.name or "").partition(":")
+        if not ENTRY.fullmatch(self.name or ""):
             raise FieldError("callable", '"package.module:function" (kind python)', self.name)
-        module, _, attr = self.name.partition(":")
         try:
             self.f = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as e:
-            raise FieldError("callable", f"an importable function ({_first(e)})",
-                             self.name) from None
+        except Exception as e:  # noqa: BLE001 - any failure to import the user's module
+            raise FieldError("callable", f"an importable function ({type(e).__name__}: "
+                             f"{_first(e)})", self.name) from None
         if not callable(self.f):
             raise FieldError("callable", "a callable", self.name)
         probe = Grid(size[0], size[1], 16)
@@ -194,10 +207,13 @@ class PythonField:
 
     def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
         try:
-            v = np.asarray(self.f(x.copy(), float(t)), dtype=float)
-        except Exception as e:  # noqa: BLE001 - the user's code: say where it failed
+            raw = np.asarray(self.f(x.copy(), float(t)))
+        except (Exception, SystemExit) as e:  # noqa: BLE001 - the user's code: say where
             raise FieldError("callable", f"a function that runs ({type(e).__name__}: "
                              f"{_first(e)})", self.name) from None
+        if raw.dtype.kind not in "biuf":  # complex, text, objects: not values of phi
+            raise FieldError("callable", "real values", f"dtype {raw.dtype}")
+        v = raw.astype(float, copy=False)
         if v.shape != (len(x),):
             raise FieldError("callable", f"values of shape ({len(x)},)", f"shape {v.shape}")
         if not np.all(np.isfinite(v)) or v.min(initial=0.0) < 0:

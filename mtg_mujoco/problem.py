@@ -17,6 +17,7 @@ from .core.methods import Context, Method
 from .core.metrics import nrmse
 from .registry import METHODS
 from .scenario import Scenario, build_field
+from .starts import initial_positions
 
 
 @dataclass(frozen=True)
@@ -76,33 +77,3 @@ class Problem:
 
     def initial_positions(self, seed: int | None = None) -> np.ndarray:
         return initial_positions(self.scenario, seed)
-
-
-def initial_positions(s: Scenario, seed: int | None = None) -> np.ndarray:
-    """Seeded uniform starts in A, away from SMC's invariant sets and from each other.
-
-    The symmetry lines (mid-lines and diagonals) are invariant sets of SMC on a square
-    (Lee & Martinez 2025); starts keep `team.clearance * L` from them. `seed`: the
-    scenario's if None.
-    """
-    if s.team.initial_positions is not None:
-        return np.array(s.team.initial_positions, dtype=float)
-    Lx, Ly = s.domain.size
-    rng = np.random.default_rng([s.seed if seed is None else seed, 0])
-    gap = s.team.clearance * min(Lx, Ly)
-    spacing = 2.5 * s.dynamics.radius
-    if s.filtered:  # start where the barriers hold
-        spacing = max(spacing, 1.05 * s.safe_distance)
-    x = np.empty((s.team.n_robots, 2))
-    for i in range(s.team.n_robots):
-        for _ in range(10_000):
-            p = rng.uniform([0.0, 0.0], [Lx, Ly])
-            u, v = p[0] / Lx, p[1] / Ly  # unit-square coordinates
-            lines = np.array([u - 0.5, v - 0.5, (u - v) / np.sqrt(2), (u + v - 1) / np.sqrt(2)])
-            if np.all(np.abs(lines) * min(Lx, Ly) >= gap) and (
-                    i == 0 or np.min(np.linalg.norm(x[:i] - p, axis=1)) >= spacing):
-                x[i] = p
-                break
-        else:
-            raise RuntimeError("could not place the robots; lower team.clearance")
-    return x

@@ -89,6 +89,8 @@ def load(path: Path) -> Result:
 def load_run(folder: str | Path) -> dict[str, Result]:
     """Every method's Result from a run folder, in the scenario's order of methods."""
     folder = Path(folder)
+    if not folder.is_dir():
+        raise RecordError(f"{folder}: expected a run folder, and there is no such folder")
     found = {p.name[len("run_"):-len(".npz")]: p for p in folder.glob("run_*.npz")}
     if not found:
         raise RecordError(f"{folder}: no run records (run_<method>.npz) in this folder")

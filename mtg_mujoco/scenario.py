@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import math
 import re
+import reprlib
 import types
 import typing
 from dataclasses import dataclass
@@ -19,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
 
 from .config import NONNEG, POSITIVE, SEED, TAU_FORGET, UNIT_CLOSED_OPEN, between, option, optional
@@ -42,8 +44,15 @@ class ScenarioError(ValueError):
         super().__init__(msg)
 
 
+_REPR = reprlib.Repr()  # Python 3.11 takes its limits as attributes
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 3, 6, 6, 6
+_REPR.maxstring = _REPR.maxother = 50
+
+
 def _show(value: Any) -> str:
-    text = repr(value)
+    """A value as a message shows it: short, and bounded whatever its size (a YAML of nested
+    aliases can hold billions of elements)."""
+    text = _REPR.repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -379,12 +388,14 @@ INF = re.compile(r"[+-]?\.?inf(inity)?", re.IGNORECASE)
 def _coerce(tp: Any, value: Any, key: str, source: str) -> Any:
     """Convert YAML data to the annotated type, or raise ScenarioError naming `key`."""
     origin = typing.get_origin(tp)
-    bad = ScenarioError(source, key, _type_name(tp), value)
+    def bad() -> ScenarioError:  # built only when raised: a message costs a repr
+        return ScenarioError(source, key, _type_name(tp), value)
+
     if tp is Any:
         return value
     if origin is dict:  # dotted keys to values, checked where they are used
         if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-            raise bad
+            raise bad()
         return dict(value)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -393,40 +404,42 @@ def _coerce(tp: Any, value: Any, key: str, source: str) -> Any:
         return _coerce(args[0], value, key, source)
     if origin is Literal:
         if value not in typing.get_args(tp):
-            raise bad
+            raise bad()
         return value
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list | tuple):
-            raise bad
+            raise bad()
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(args[0], v, f"{key}[{i}]", source) for i, v in enumerate(value))
         if len(value) != len(args):
-            raise bad
+            raise bad()
         return tuple(_coerce(a, v, f"{key}[{i}]", source)
                      for i, (a, v) in enumerate(zip(args, value)))
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
-            raise bad
+            raise bad()
         return _build(tp, value, key, source)
     if tp is bool:
         if not isinstance(value, bool):
-            raise bad
+            raise bad()
         return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise bad
-        return value
+    if tp is int:  # numpy's integers too (np.int64 from arrays), never a bool
+        if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+            raise bad()
+        return int(value)
     if tp is float:
         if isinstance(value, str) and INF.fullmatch(value.strip()):
             # 'inf' as written by hand (YAML's own spelling is .inf), or by JSON writers.
             return -math.inf if value.strip().startswith("-") else math.inf
-        if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
-            raise bad
+        if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer
+                                                                 | np.floating) \
+                or math.isnan(value):
+            raise bad()
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise bad
+            raise bad()
         return value
     raise TypeError(f"unsupported annotation {tp!r}")
 
@@ -530,6 +543,24 @@ def _check(s: Scenario, source: str) -> None:
     if delay > 0 and not _is_multiple(delay, r.physics_dt):
         raise ScenarioError(source, "dynamics.delay",
                             f"a whole multiple of rates.physics_dt = {r.physics_dt}", delay)
+    if r.physics_dt < MIN_PHYSICS_DT:
+        raise ScenarioError(source, "rates.physics_dt", f"at least {MIN_PHYSICS_DT:g} s (a "
+                            "MuJoCo step of the robots' servos)", r.physics_dt)
+    if s.duration / r.control_dt > MAX_TICKS:
+        raise ScenarioError(source, "duration", f"at most {MAX_TICKS:g} control ticks (duration "
+                            f"/ rates.control_dt; this is {s.duration / r.control_dt:.3g})",
+                            s.duration)
+    record = 6 * s.team.n_robots * (s.duration / r.control_dt)  # positions, velocities, u
+    if record > MAX_RECORD:
+        raise ScenarioError(source, "duration", f"a run record of at most {MAX_RECORD:g} values "
+                            f"(6 N duration / rates.control_dt = {record:.3g}: "
+                            f"{8 * record / 2**30:.2g} GiB): a shorter run or a longer "
+                            "control period", s.duration)
+    steps = s.team.n_robots * s.duration / r.physics_dt
+    if steps > MAX_ROBOT_STEPS:
+        raise ScenarioError(source, "rates.physics_dt", f"at most {MAX_ROBOT_STEPS:g} robot "
+                            f"physics steps (N duration / physics_dt; this is {steps:.3g}, hours "
+                            "of MuJoCo): a longer step or a shorter run", r.physics_dt)
     if not _is_multiple(s.duration, r.control_dt):
         raise ScenarioError(source, "duration", "a whole number of control periods", s.duration)
     if s.n_ticks // s.ticks_per_sample < 2:  # metrics need a sample after the first one
@@ -551,16 +582,58 @@ def _check(s: Scenario, source: str) -> None:
         raise ScenarioError(source, "video.speed", f"at most {MAX_FRAMES} frames (duration x "
                             f"fps / speed; this is {frames:.3g}): a higher speed or a lower fps",
                             s.video.speed)
+    _check_starts(s, source)
+
+
+def _check_starts(s: Scenario, source: str) -> None:
+    """Starts that exist: explicit ones inside A (and apart by the filter's distance, which the
+    barriers must hold from the first tick), or seeded ones that can be placed."""
     pos = s.team.initial_positions
     Lx, Ly = s.domain.size
-    if pos is not None:
-        if len(pos) != s.team.n_robots:
-            raise ScenarioError(source, "team.initial_positions",
-                                f"{s.team.n_robots} positions (team.n_robots)", len(pos))
-        for i, (x, y) in enumerate(pos):
-            if not (0 <= x <= Lx and 0 <= y <= Ly):
-                raise ScenarioError(source, f"team.initial_positions[{i}]",
-                                    f"a point inside [0, {Lx}] x [0, {Ly}]", [x, y])
+    if pos is None:
+        _check_placement(s, source)
+        return
+    if len(pos) != s.team.n_robots:
+        raise ScenarioError(source, "team.initial_positions",
+                            f"{s.team.n_robots} positions (team.n_robots)", len(pos))
+    for i, (x, y) in enumerate(pos):
+        if not (0 <= x <= Lx and 0 <= y <= Ly):
+            raise ScenarioError(source, f"team.initial_positions[{i}]",
+                                f"a point inside [0, {Lx}] x [0, {Ly}]", [x, y])
+    if s.filtered and len(pos) > 1:
+        x = np.array(pos, float)
+        d = np.sqrt(((x[:, None] - x[None]) ** 2).sum(-1)) + np.diag(np.full(len(x), np.inf))
+        i, k = np.unravel_index(np.argmin(d), d.shape)
+        if d[i, k] < s.safe_distance:
+            raise ScenarioError(source, "team.initial_positions", f"starts at least the safety "
+                                f"filter's distance {s.safe_distance:g} m apart (robots {i} and "
+                                f"{k} are {d[i, k]:.3g} m apart)", [list(pos[i]), list(pos[k])])
+
+
+def _check_placement(s: Scenario, source: str) -> None:
+    """The seeded starts can be placed: their discs fit in A away from the symmetry lines (an
+    area bound first, then the placement itself), else the key at fault is named."""
+    from .starts import initial_positions, start_spacing
+
+    Lx, Ly = s.domain.size
+    spacing = start_spacing(s)
+    key = "safety.distance" if s.filtered and spacing > 2.5 * s.dynamics.radius else \
+        "dynamics.radius"
+    c = s.team.clearance
+    free = max(0.0, 1.0 - 4 * c - 4 * math.sqrt(2) * c)  # A less the strips about the lines
+    if s.team.n_robots > 1 and s.team.n_robots * 0.866 * spacing**2 > free * Lx * Ly:
+        key = "team.clearance" if free < 0.5 else key
+        raise ScenarioError(source, key, f"starts that fit: {s.team.n_robots} robots "
+                            f"{spacing:.3g} m apart need more than the {free * Lx * Ly:.3g} "
+                            f"m^2 of A clear of its symmetry lines (team.clearance {c:g})",
+                            getattr(s.safety, "distance", None) if key == "safety.distance"
+                            else s.dynamics.radius if key == "dynamics.radius" else c)
+    try:
+        initial_positions(s)
+    except RuntimeError:
+        raise ScenarioError(source, key, f"starts that can be placed: {s.team.n_robots} robots "
+                            f"{spacing:.3g} m apart in A clear of its symmetry lines (a lower "
+                            "team.clearance, fewer robots, or a smaller distance)") from None
 
 
 def resolve(path: str | Path) -> Path:
@@ -576,23 +649,39 @@ def packaged() -> list[str]:
     return sorted(p.stem for p in PACKAGED.glob("*.yaml"))
 
 
+MAX_ALIASES = 100  # a configuration repeats a few things; a YAML "billion laughs" repeats many
+
+
 class Loader(yaml.SafeLoader):
-    """YAML for configuration: a key given twice is an error, and 1e6 is a number (YAML 1.1
-    wants 1.0e+6)."""
+    """YAML for configuration: a key given twice, a key that is not a plain value, or more than
+    MAX_ALIASES aliases are errors, and 1e6 is a number (YAML 1.1 wants 1.0e+6)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            self._aliases = getattr(self, "_aliases", 0) + 1
+            if self._aliases > MAX_ALIASES:
+                raise BadYaml(self.peek_event().start_mark.line + 1,
+                              f"at most {MAX_ALIASES} aliases (*name)")
+        return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):
         seen = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
+            line = key_node.start_mark.line + 1
+            if not isinstance(key, str | int | float | bool) and key is not None:
+                raise BadYaml(line, "keys that are plain values (a list or mapping is given)")
             if key in seen:
-                raise DuplicateKey(key_node.start_mark.line + 1, key)
+                raise BadYaml(line, f"each key once ('{key}' is given again)")
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
 
-class DuplicateKey(yaml.YAMLError):
-    def __init__(self, line: int, key: Any):
-        self.line, self.key = line, key
+class BadYaml(yaml.YAMLError):
+    """YAML that parses but is not configuration: where (a line) and what was expected."""
+
+    def __init__(self, line: int, expected: str):
+        self.line, self.expected = line, expected
 
 
 Loader.add_implicit_resolver(
@@ -605,9 +694,8 @@ def parse_yaml(text: str, source: str) -> Any:
     """YAML text to plain data with `Loader`; raises ScenarioError naming the line."""
     try:
         return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
-    except DuplicateKey as e:
-        raise ScenarioError(source, f"line {e.line}", f"each key once ('{e.key}' is given "
-                            "again)") from None
+    except BadYaml as e:
+        raise ScenarioError(source, f"line {e.line}", e.expected) from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else "file"
@@ -629,6 +717,10 @@ def read_text(path: Path) -> str:
 
 
 MAX_FRAMES = 100_000
+MAX_TICKS = 10_000_000  # control ticks of one run
+MAX_RECORD = 100_000_000  # values a run record keeps at the ticks (800 MB)
+MAX_ROBOT_STEPS = 2e10  # robot physics steps of one run (about 10 h of MuJoCo here)
+MIN_PHYSICS_DT = 1e-5  # s
 
 
 def _check_bumps(s: Scenario, source: str) -> None:
@@ -860,13 +952,17 @@ def load_scenario(
 
 def replace(scenario: Scenario, source: str = "<replace>", /, **changes: Any) -> Scenario:
     """A copy with nested changes, e.g. replace(s, **{"dynamics.backend": "ideal"}); validated,
-    with errors naming `source` (where the changes came from)."""
+    with errors naming `source` (where the changes came from). A relative `field.file` is
+    relative to the working directory, as with --set (the copy's scenario.yaml re-runs from
+    anywhere)."""
     data = scenario.data()
     for key, value in changes.items():
         try:
             _set_key(data, key, value)
         except ScenarioError as e:
             raise ScenarioError(source, e.key, e.expected) from None
+    if "field.file" in changes:
+        _field_paths(data, Path.cwd())
     return from_dict(data, source)
 
 

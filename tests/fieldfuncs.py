@@ -17,3 +17,26 @@ def negative(x, t):
 
 def wrong_shape(x, t):
     return np.ones((len(x), 2))
+
+
+def complex_values(x, t):
+    return np.ones(len(x)) * (1 + 1j)
+
+
+def exits(x, t):
+    import sys
+
+    sys.exit(3)
+
+
+def smooth(x, t):
+    """A bump at the centre of the 20 m square."""
+    return np.exp(-0.5 * ((x - 10.0) ** 2).sum(axis=1) / 9.0)
+
+
+def glitch(x, t):
+    """`smooth`, but it raises at the sample instant t = 0.5 s (which no probe at validation
+    visits): a setting that fails when it runs."""
+    if 0.4 < t < 0.6:
+        raise RuntimeError("a sensor glitch at t = 0.5 s")
+    return smooth(x, t)

@@ -12,13 +12,16 @@ from .conftest import SCENARIOS
 SMALL = f"""
 study: small
 base: {SCENARIOS / "static.yaml"}
-set: {{duration: 5.0, methods: [adaptive]}}
+set: {{duration: 5.0, methods: [adaptive], field.kind: python,
+       field.callable: "tests.fieldfuncs:smooth"}}
 seeds: [0]
 axes:
   - {{name: tau, key: dynamics.tau, values: [0.02, 0.5]}}
-  # 0.2499 leaves no start off the symmetry lines: that setting fails when it runs
-  - {{name: clearance, key: team.clearance, values: [0.03, 0.2499]}}
+  # glitch raises at t = 0.5 s, which validation does not visit: that setting fails when it runs
+  - {{name: phi, key: field.callable, values: ["tests.fieldfuncs:smooth",
+                                                "tests.fieldfuncs:glitch"]}}
 """
+OK, BAD = "phi=tests.fieldfuncs:smooth", "phi=tests.fieldfuncs:glitch"
 
 
 def write(tmp_path, text, name="sweep.yaml"):
@@ -29,19 +32,19 @@ def write(tmp_path, text, name="sweep.yaml"):
 
 def test_sweep_writes_one_row_per_setting_and_survives_a_failing_one(tmp_path):
     sw = load_sweep(write(tmp_path, SMALL))
-    assert [s.name for s in sw.settings] == ["base", "tau=0.02", "tau=0.5", "clearance=0.03",
-                                             "clearance=0.2499"]
+    assert [s.name for s in sw.settings] == ["base", "tau=0.02", "tau=0.5", OK, BAD]
     rows, _, failures = run_sweep(sw, jobs=2)
     assert len(rows) == 5
     by = {r["setting"]: r for r in rows}
-    assert by["clearance=0.2499"]["status"].startswith("failed: RuntimeError: could not place")
-    for name in ("base", "tau=0.02", "tau=0.5", "clearance=0.03"):
+    assert by[BAD]["status"].startswith("failed: FieldError: field.callable: expected a "
+                                        "function that runs (RuntimeError: a sensor glitch")
+    for name in ("base", "tau=0.02", "tau=0.5", OK):
         r = by[name]
         assert r["status"] == "ok" and np.isfinite(r["nrmse_mean_ratio"])
     assert by["tau=0.5"]["position_lag"] > by["tau=0.02"]["position_lag"]
     assert by["tau=0.5"]["tau"] == 0.5 and by["base"]["tau"] == 0.05
-    # the base and clearance=0.03 are the same scenario: one run, the same numbers
-    assert by["base"]["nrmse_T"] == by["clearance=0.03"]["nrmse_T"]
+    # the base and phi=smooth are the same scenario: one run, the same numbers
+    assert by["base"]["nrmse_T"] == by[OK]["nrmse_T"]
 
 
 def test_cli_sweep_writes_the_table_and_figures(tmp_path, capsys):
@@ -65,8 +68,10 @@ def test_one_setting_runs_as_a_normal_run(tmp_path):
 
 def test_seeds_are_averaged_and_grids_multiply(tmp_path):
     text = SMALL.replace("seeds: [0]", "seeds: [0, 1]").replace(
-        "  # 0.2499 leaves no start off the symmetry lines: that setting fails when it runs\n"
-        "  - {name: clearance, key: team.clearance, values: [0.03, 0.2499]}\n",
+        "  # glitch raises at t = 0.5 s, which validation does not visit: that setting fails when "
+        "it runs\n"
+        '  - {name: phi, key: field.callable, values: ["tests.fieldfuncs:smooth",\n'
+        '                                              "tests.fieldfuncs:glitch"]}\n',
         "  - {name: delay, key: dynamics.delay, values: [0.0, 0.1]}\n") + "mode: grid\n"
     sw = load_sweep(write(tmp_path, text))
     assert len(sw.settings) == 1 + 4
@@ -100,7 +105,7 @@ def test_a_stored_sweep_resumes_without_running_again(tmp_path, monkeypatch):
     store = tmp_path / "store"
     rows, _, _ = run_sweep(sw, jobs=1, store=store)
     files = sorted(store.glob("*.npz"))
-    assert len(files) == 4  # base (= clearance=0.03), tau x 2, their ideal twin; not the failure
+    assert len(files) == 4  # base (= phi=smooth), tau x 2, their ideal twin; not the failure
 
     from mtg_mujoco.studies import sweep
 
@@ -112,7 +117,7 @@ def test_a_stored_sweep_resumes_without_running_again(tmp_path, monkeypatch):
     lost.unlink()  # only that run goes again (and fails here, loudly)
     again, _, _ = run_sweep(sw, jobs=1, store=store)
     bad = {r["setting"] for r in again if r["status"] != "ok"}
-    assert bad == {"tau=0.5", "clearance=0.2499"}
+    assert bad == {"tau=0.5", BAD}
     assert [r for r in again if r["status"] == "ok"] == [r for r in rows
                                                          if r["setting"] not in bad]
 
@@ -130,15 +135,14 @@ def test_a_trace_past_the_end_of_a_shorter_run_is_drawn(tmp_path):
     out = tmp_path / "out"
     assert main([str(write(tmp_path, text)), "--out", str(out), "--jobs", "1"]) == 0
     assert (out / "velocity_trace.png").stat().st_size > 10_000
-    assert "clearance=0.2499" in (out / "failures.log").read_text()
+    assert BAD in (out / "failures.log").read_text()
     assert "Traceback" in (out / "failures.log").read_text()
 
 
 def test_a_sweep_in_which_every_setting_fails_exits_1_and_stays_incomplete(tmp_path, capsys):
-    text = SMALL.replace("values: [0.03, 0.2499]", "values: [0.2499]").replace(
+    text = SMALL.replace('values: ["tests.fieldfuncs:smooth",', 'values: [').replace(
         "  - {name: tau, key: dynamics.tau, values: [0.02, 0.5]}\n", "").replace(
-        "set: {duration: 5.0, methods: [adaptive]}",
-        "set: {duration: 5.0, methods: [adaptive], team.clearance: 0.2499}")
+        'field.callable: "tests.fieldfuncs:smooth"', 'field.callable: "tests.fieldfuncs:glitch"')
     out = tmp_path / "out"
     assert main([str(write(tmp_path, text)), "--out", str(out), "--jobs", "1"]) == 1
     err = capsys.readouterr().err

@@ -131,6 +131,7 @@ class Gaps(Ergodic):
         self._Xx = (gx[:, :, None] * gx[:, None, :]).reshape(len(gx), -1)
         self._Yy = (gy[:, :, None] * gy[:, None, :]).reshape(len(gy), -1)
         self._norm = np.outer((gx**2).sum(1), (gy**2).sum(1))  # |K(x)|^2 on the grid
+        self._unreached = not np.all(self._norm > 0)
 
     def measure(self, x: np.ndarray) -> None:
         fold(self.info, self.rbf.features(x), self.rho, self.dts)  # the model's Gamma, own rho
@@ -141,7 +142,11 @@ class Gaps(Ergodic):
         P = np.linalg.inv(self.info / self.delta + np.eye(m))  # (M, m, m), [a1 a2, b1 b2]
         # sum_{a, b} Kx_a1 Kx_b1 Ky_a2 Ky_b2 P[a1 a2, b1 b2]: regroup P as [a1 b1, a2 b2].
         Q = P.reshape(-1, n, n, n, n).transpose(0, 1, 3, 2, 4).reshape(-1, n * n, n * n)
-        return (self._Xx @ Q @ self._Yy.T) / self._norm
+        # Where no feature reaches x (|K(x)|^2 underflows to 0) nothing is known there: u = 1.
+        quad = self._Xx @ Q @ self._Yy.T  # (M, G, G)
+        if self._unreached:
+            return np.divide(quad, self._norm, out=np.ones_like(quad), where=self._norm > 0)
+        return quad / self._norm
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         if self.beta == 0:

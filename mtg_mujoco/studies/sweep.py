@@ -38,6 +38,11 @@ from .store import Store
 
 TEXT = (lambda v: bool(v), "a non-empty string")
 SOME = (lambda v: len(v) > 0, "a non-empty list")
+DISTINCT = (lambda v: len(v) > 0 and len({repr(x) for x in v}) == len(v),
+            "a non-empty list of distinct values")
+AXES = (lambda v: len(v) > 0 and len({a.name for a in v}) == len(v)
+        and len({a.key for a in v}) == len(v), "a non-empty list of axes with distinct names "
+        "and keys")
 SEEDS = (lambda v: len(v) > 0 and len(set(v)) == len(v) and all(x >= 0 for x in v),
          "a non-empty list of distinct integers >= 0")
 WINDOW_T = (lambda v: 0 <= v[0] < v[1], "[t0, t1] with 0 <= t0 < t1")
@@ -47,7 +52,7 @@ WINDOW_T = (lambda v: 0 <= v[0] < v[1], "[t0, t1] with 0 <= t0 < t1")
 class Axis:
     name: str = option(REQUIRED, TEXT, "the axis' name, used in setting names")
     key: str = option(REQUIRED, TEXT, "the dotted scenario key it varies")
-    values: tuple[Any, ...] = option(REQUIRED, SOME, "the values it takes")
+    values: tuple[Any, ...] = option(REQUIRED, DISTINCT, "the values it takes")
 
 
 @dataclass(frozen=True)
@@ -63,7 +68,7 @@ class SweepFile:
 
     study: str = option(REQUIRED, TEXT, "the study's name")
     base: str = option(REQUIRED, TEXT, "the base scenario file")
-    axes: tuple[Axis, ...] = option(REQUIRED, SOME, "the axes")
+    axes: tuple[Axis, ...] = option(REQUIRED, AXES, "the axes")
     set: dict[str, Any] | None = option(None, None, "overrides applied to every setting")
     seeds: tuple[int, ...] = option((0,), SEEDS, "seeds")
     mode: Literal["one_at_a_time", "grid"] = option("one_at_a_time")

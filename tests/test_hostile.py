@@ -1,0 +1,135 @@
+"""Refused before anything runs, in one line naming the key: what a hostile user tried."""
+
+import numpy as np
+import pytest
+
+from mtg_mujoco import METHODS, simulate
+from mtg_mujoco.cli import replay_main, run_main
+from mtg_mujoco.scenario import ScenarioError, replace
+
+from .conftest import scenario
+
+B = ["--no-video", "--set", "dynamics.backend=ideal", "--set", "duration=20"]
+CBF = ["--set", "safety.kind=cbf"]
+
+
+def sets(*pairs):
+    return [x for p in pairs for x in ("--set", p)]
+
+
+ROWS = [  # (command line after B, the key the one line names, what it says)
+    (CBF + sets("team.initial_positions=[[5,5],[5.1,5],[10,10],[15,15]]"),
+     "team.initial_positions", "starts at least the safety filter's distance"),
+    (CBF + sets("team.initial_positions=[[5,5],[5,5],[10,10],[15,15]]"),
+     "team.initial_positions", "robots 0 and 1 are 0 m apart"),
+    (sets("duration=1e300"), "duration", "at most 1e+07 control ticks"),
+    (sets("duration=1e12"), "duration", "at most 1e+07 control ticks"),
+    (sets("team.n_robots=256", "duration=400000"), "duration", "a run record of at most"),
+    (sets("rates.physics_dt=1e-7", "rates.control_dt=0.1"), "rates.physics_dt", "at least"),
+    (sets("dynamics.backend=mujoco", "rates.physics_dt=0.00002", "duration=300000",
+          "rates.control_dt=0.1"), "rates.physics_dt", "at most 2e+10 robot physics steps"),
+    (CBF + sets("safety.distance=15"), "safety.distance", "starts that fit"),
+    (CBF + sets("safety.distance=50", "safety.gamma=1"), "safety.distance", "starts that fit"),
+    (CBF + sets("team.n_robots=30", "safety.distance=5"), "safety.distance", "starts that fit"),
+    (sets("team.clearance=0.2499", "team.n_robots=50"), "team.clearance", "starts that fit"),
+    (sets("field.kind=python", "field.callable=mtg_hostile_syntax:phi"),
+     "field.callable", "SyntaxError"),
+    (sets("field.kind=python", "field.callable=mtg_hostile_raise:phi"),
+     "field.callable", "RuntimeError: raised on import"),
+    (sets("field.kind=python", "field.callable=:phi"), "field.callable", "package.module"),
+    (sets("field.kind=python", "field.callable=.fields:phi"), "field.callable", "package.module"),
+    (sets("field.kind=python", "field.callable=tests.fieldfuncs:complex_values"),
+     "field.callable", "real values"),
+    (sets("field.kind=python", "field.callable=tests.fieldfuncs:exits"),
+     "field.callable", "SystemExit: 3"),
+]
+
+
+@pytest.fixture
+def bad_modules(tmp_path, monkeypatch):
+    """A module with a syntax error and one that raises on import, importable by name."""
+    (tmp_path / "mtg_hostile_syntax.py").write_text("def phi(x, t):\n    return x[:, 0] +\n")
+    (tmp_path / "mtg_hostile_raise.py").write_text('raise RuntimeError("raised on import")\n')
+    monkeypatch.syspath_prepend(str(tmp_path))
+
+
+@pytest.mark.parametrize("extra, key, says", ROWS)
+def test_bad_input_is_one_line_naming_the_key_before_anything_runs(extra, key, says, tmp_path,
+                                                                   capsys, bad_modules):
+    out = tmp_path / "out"
+    assert run_main(["static", *B, "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert f"{key}: expected" in err and says in err, err
+    assert not out.exists() and not (tmp_path / "out.incomplete").exists()
+
+
+@pytest.mark.parametrize("make, says", [
+    (lambda p: np.save(p / "f.npy", np.ones((4, 4)) * (1 + 1j)), "an array of real numbers"),
+    (lambda p: np.save(p / "f.npy", np.zeros(3, dtype=[("a", "f8")])), "an array of real"),
+    (lambda p: (p / "f.csv").write_text(""), "a .csv file with values"),
+])
+def test_field_files_that_are_no_real_array_are_refused(make, says, tmp_path, capsys):
+    import warnings
+
+    make(tmp_path)
+    name = next(tmp_path.iterdir())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning before the line either
+        code = run_main(["static", *B, "--out", str(tmp_path / "o"), *sets(
+            "field.kind=grid", f"field.file={name}")])
+    assert code == 2 and "field.file: expected " + says in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, says", [
+    ("name: x\n? [a, b]\n: 1\n", "line 2: expected keys that are plain values"),
+    ("methods: [" + ", ".join(["&a [x,x,x,x,x,x,x,x,x]"] + [
+        f"&{n} [" + ",".join([f"*{p}"] * 9) + "]" for p, n in zip("abcdefgh", "bcdefghi")])
+     + "]\n", "methods[0]: expected a string"),
+    ("a: &a [x]\nb: [" + ", ".join(["*a"] * 120) + "]\n", "at most 100 aliases"),
+])
+def test_yaml_that_is_no_configuration_is_one_line_and_quick(text, says, tmp_path, capsys):
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    assert run_main([str(f), "--no-video"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and says in err, err
+
+
+@pytest.mark.parametrize("axes, says", [
+    ("  - {name: g, key: field.gamma, values: [0.1, 0.2]}\n"
+     "  - {name: g, key: field.gamma, values: [0.3]}\n", "axes: expected a non-empty list of axes "
+     "with distinct names and keys"),
+    ("  - {name: g, key: field.gamma, values: [0.1, 0.1]}\n", "values: expected a non-empty list "
+     "of distinct values"),
+])
+def test_a_sweep_with_repeated_axes_or_values_is_refused(axes, says, tmp_path, capsys):
+    f = tmp_path / "sw.yaml"
+    f.write_text(f"study: s\nbase: static.yaml\naxes:\n{axes}")
+    assert run_main([str(f), "--out", str(tmp_path / "o")]) == 2
+    assert says in capsys.readouterr().err
+
+
+def test_gaps_where_no_feature_reaches_is_fully_uncertain_not_nan():
+    s = scenario("static", **{"duration": 5.0, "dynamics.backend": "ideal", "model.n_basis": 2,
+                              "model.width": 0.01})
+    r = simulate(s, "gaps")
+    assert np.all(np.isfinite(r.positions))
+
+
+def test_numpy_integers_are_integers_and_relative_files_are_resolved(tmp_path, monkeypatch):
+    s = replace(scenario("static"), **{"team.n_robots": np.int64(3), "seed": np.int64(2)})
+    assert s.team.n_robots == 3 and type(s.seed) is int
+    with pytest.raises(ScenarioError, match="team.n_robots: expected an integer"):
+        replace(scenario("static"), **{"team.n_robots": np.bool_(True)})
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "g").mkdir()
+    np.save(tmp_path / "g" / "f.npy", np.ones((3, 3)))
+    g = replace(scenario("static"), **{"field.kind": "grid", "field.file": "g/f.npy"})
+    assert g.field.file == str(tmp_path / "g" / "f.npy")
+    assert "lawnmower" in METHODS
+
+
+def test_replay_of_a_missing_folder_says_so(tmp_path, capsys):
+    assert replay_main([str(tmp_path / "nothing")]) == 2
+    assert "there is no such folder" in capsys.readouterr().err
