@@ -71,6 +71,8 @@ class GridConfig:
 class PythonConfig:
     callable: str | None = option(None, None, '"package.module:function", phi(x (P, 2), t) '
                                   "-> (P,) >= 0")
+    moving: bool = option(True, None, "does phi change with t? (false: static, evaluated "
+                          "once; a function that changes is then refused)")
 
 def bumps(cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)) -> Bumps:
     """`field.kind: bumps`: the listed bumps, each from `center` to `end` (or still)."""
@@ -181,7 +183,8 @@ class PythonField:
     """`field.kind: python`: phi(x, t) = f(x, t) for `field.callable` "package.module:function",
     called with x of shape (P, 2) in metres and t in seconds, returning (P,) values >= 0.
 
-    The field moves if f differs on a 16 x 16 probe grid at five times in [0, T].
+    It moves unless `field.moving` says it does not (and then it must not differ on a 16 x 16
+    probe grid at five times in [0, T]).
     """
 
     Config = PythonConfig
@@ -202,8 +205,12 @@ class PythonField:
         first = self.on_grid(probe, 0.0)
         if first.max() <= 0:
             raise FieldError("callable", "a function that is not zero everywhere on A at t = 0")
-        self.moving = any(not np.array_equal(first, self.on_grid(probe, t))
-                          for t in np.linspace(0.0, duration, 5)[1:])
+        # Moving unless declared static: no probe can tell a function that changes only between
+        # the instants it looks at; one declared static that changes at a probe is refused.
+        self.moving = cfg.moving
+        if not self.moving and any(not np.array_equal(first, self.on_grid(probe, t))
+                                   for t in np.linspace(0.0, duration, 5)[1:]):
+            raise FieldError("moving", "true: the function changes with t", False)
 
     def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
         try:

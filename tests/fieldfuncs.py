@@ -40,3 +40,11 @@ def glitch(x, t):
     if 0.4 < t < 0.6:
         raise RuntimeError("a sensor glitch at t = 0.5 s")
     return smooth(x, t)
+
+
+def spill(x, t):
+    """`smooth`, with a spill at (5, 5) during t in [6, 9] s only."""
+    out = smooth(x, t)
+    if 6.0 <= t <= 9.0:
+        out = out + 2.0 * np.exp(-0.5 * ((x - 5.0) ** 2).sum(axis=1))
+    return out

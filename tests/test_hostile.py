@@ -133,3 +133,21 @@ def test_numpy_integers_are_integers_and_relative_files_are_resolved(tmp_path, m
 def test_replay_of_a_missing_folder_says_so(tmp_path, capsys):
     assert replay_main([str(tmp_path / "nothing")]) == 2
     assert "there is no such folder" in capsys.readouterr().err
+
+
+def test_a_python_field_moves_unless_declared_static():
+    from mtg_mujoco.problem import Problem
+
+    base = {"field.kind": "python", "duration": 20.0, "dynamics.backend": "ideal"}
+    s = scenario("static", **base, **{"field.callable": "tests.fieldfuncs:spill"})
+    r = simulate(s, "uniform")  # the spill, between the probes, is in the truth the run uses
+    k = np.searchsorted(r.t_s, 7.5)
+    phi = Problem(s).phi(7.5)
+    assert Problem(s).truth.moving and phi.max() > 1.5
+    assert r.metrics["nrmse"][k] > r.metrics["nrmse"][k - 4]  # the model misses the spill
+    with pytest.raises(ScenarioError, match="field.moving: expected true: the function changes"):
+        scenario("static", **base, **{"field.callable": "tests.fieldfuncs:ridge",
+                                      "field.moving": False})
+    still = scenario("static", **base, **{"field.callable": "tests.fieldfuncs:smooth",
+                                          "field.moving": False})
+    assert not Problem(still).truth.moving
