@@ -111,6 +111,18 @@ def _error(msg: str, code: int) -> int:
     return code
 
 
+def command(main: Callable[..., int]) -> Callable[..., int]:
+    """A command's main: an interrupt or SIGTERM before its work began (while the input is
+    checked, a user's field function called) ends it with 130 or 143 and one line."""
+    import functools
+
+    @functools.wraps(main)
+    def wrapper(argv: list[str] | None = None) -> int:
+        return guarded(lambda: main(argv), "{how} while the input was checked; nothing was "
+                       "written")
+    return wrapper
+
+
 def guarded(body: Callable[[], int], stopped: str = "", failed: str | None = None) -> int:
     """`body()`'s exit code, or the one of how it ended: an interrupt 130 and SIGTERM 143 (saying
     `stopped`, its {how} filled, if given), an error EXIT_FAILED (saying `failed`, its {error}
@@ -216,6 +228,7 @@ def _load(args) -> tuple[Scenario | None, object | None]:
     return load_scenario(args.scenario, overrides, seed=args.seed), None
 
 
+@command
 def run_main(argv: list[str] | None = None) -> int:
     args = run_parser().parse_args(argv)
     _on_sigterm()
@@ -280,6 +293,7 @@ def replay_parser() -> argparse.ArgumentParser:
     return p
 
 
+@command
 def replay_main(argv: list[str] | None = None) -> int:
     args = replay_parser().parse_args(argv)
     _on_sigterm()
@@ -425,6 +439,7 @@ def _plan(args):
                      args.random, _variants(args.variant))
 
 
+@command
 def experiments_main(argv: list[str] | None = None) -> int:
     from .studies import experiments as ex
     from .studies.reports import methods_report, paper_report

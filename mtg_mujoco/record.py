@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .registry import SEARCHED, search
 from .scenario import from_dict
 from .sim import Result
 from .version import __version__
@@ -50,7 +51,7 @@ def record_name(method: str) -> str:
 
 def save(path: Path, r: Result) -> None:
     """Write `r` to `path` (.npz), atomically."""
-    meta = {"format": FORMAT, "mtg_mujoco": __version__, "method": r.method,
+    meta = {"format": FORMAT, "mtg_mujoco": __version__, "method": r.method, "search": SEARCHED,
             "scenario": r.scenario.to_yaml(), "tracking": r.tracking, "warnings": r.warnings,
             "wall_time": r.wall_time, "metrics": list(r.metrics)}
     arrays = {k: getattr(r, k) for k in ARRAYS}
@@ -81,6 +82,7 @@ def load(path: Path) -> Result:
     except Exception as e:  # noqa: BLE001 - any failure to read means not a whole record
         raise RecordError(f"{path}: not a readable run record ({type(e).__name__}: {e})") \
             from None
+    search(*meta.get("search", []))  # where its fields' and methods' modules were found
     s = from_dict(yaml.safe_load(meta["scenario"]), str(path))
     return Result(meta["method"], s, metrics=metrics, tracking=meta["tracking"],
                   warnings=meta["warnings"], wall_time=meta["wall_time"], **extra, **arrays)
@@ -89,6 +91,7 @@ def load(path: Path) -> Result:
 def load_run(folder: str | Path) -> dict[str, Result]:
     """Every method's Result from a run folder, in the scenario's order of methods."""
     folder = Path(folder)
+    search(Path.cwd())  # the modules of its fields and methods, as when it ran
     if not folder.is_dir():
         raise RecordError(f"{folder}: expected a run folder, and there is no such folder")
     found = {p.name[len("run_"):-len(".npz")]: p for p in folder.glob("run_*.npz")}

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import importlib
 import re
+import sys
+from pathlib import Path
 from typing import Any
 
 ENTRY = re.compile(r"[A-Za-z_][\w.]*:[A-Za-z_][\w.]*")  # "package.module:attribute"
@@ -21,6 +23,21 @@ class RegistryError(KeyError):
 
     def __str__(self) -> str:
         return str(self.args[0])
+
+
+def search(*folders: str | Path) -> None:
+    """Let entry points be found in `folders` too (after the import path as it is, so that no
+    package is shadowed): the scenario file's folder and the working folder, the same way for
+    `python -m`, the installed commands, replay and worker processes (which inherit it)."""
+    for folder in folders:
+        text = str(Path(folder).resolve())
+        if text not in SEARCHED:
+            SEARCHED.append(text)
+        if text not in sys.path:
+            sys.path.append(text)
+
+
+SEARCHED: list[str] = []  # the folders `search` added, in order (a run record keeps them)
 
 
 def load(entry: str) -> Any:
@@ -138,16 +155,22 @@ class Registry:
         return entry
 
 
-def added() -> dict[str, dict[str, Any]]:
-    """Every registry's user registrations, to carry to worker processes (`restore`)."""
-    return {k: r.added() for k, r in REGISTRIES.items() if r.added()}
+def added() -> dict[str, Any]:
+    """Every registry's user registrations, and the folders `search` added, to carry to worker
+    processes (`restore`)."""
+    out: dict[str, Any] = {k: r.added() for k, r in REGISTRIES.items() if r.added()}
+    if SEARCHED:
+        out["search"] = list(SEARCHED)
+    return out
 
 
-def restore(extra: dict[str, dict[str, Any]]) -> None:
+def restore(extra: dict[str, Any]) -> None:
     """Register in this process what `added()` returned in another."""
+    search(*extra.get("search", ()))
     for kind, entries in extra.items():
-        for name, entry in entries.items():
-            REGISTRIES[kind].register(name, entry)
+        if kind != "search":
+            for name, entry in entries.items():
+                REGISTRIES[kind].register(name, entry)
 
 
 # phi(x, t): the truth the robots sample (core/field.py).

@@ -23,6 +23,7 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
+from . import registry
 from .config import NONNEG, POSITIVE, SEED, TAU_FORGET, UNIT_CLOSED_OPEN, between, option, optional
 from .registry import BACKENDS, FIELDS, FILTERS, METHODS, Registry
 
@@ -941,6 +942,7 @@ def load_scenario(
     path = resolve(path)
     data = read_yaml(path)
     data.setdefault("name", path.stem)
+    registry.search(path.parent, Path.cwd())  # where its fields' and methods' modules live
     _field_paths(data, path.parent)  # the file's paths are relative to the file
     for key, value in overrides or []:
         _set_key(data, key, value)

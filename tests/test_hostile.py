@@ -151,3 +151,53 @@ def test_a_python_field_moves_unless_declared_static():
     still = scenario("static", **base, **{"field.callable": "tests.fieldfuncs:smooth",
                                           "field.moving": False})
     assert not Problem(still).truth.moving
+
+
+def test_a_scenarios_own_modules_are_found_from_anywhere_and_on_replay(tmp_path):
+    """A field function beside the scenario file: run by the installed command from another
+    folder, replayed from a third (the console script has no working folder on its path)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here, there, elsewhere = (tmp_path / n for n in ("scen", "run", "replay"))
+    for d in (here, there, elsewhere):
+        d.mkdir()
+    (here / "my_phi_beside.py").write_text(
+        "import numpy as np\ndef phi(x, t):\n"
+        "    return np.exp(-0.5 * ((x - 10.0) ** 2).sum(axis=1) / 4.0)\n")
+    (here / "s.yaml").write_text('field: {kind: python, callable: "my_phi_beside:phi"}\n'
+                                 "duration: 5\nvideo: {enabled: false}\n"
+                                 "dynamics: {backend: ideal}\n")
+    bin_ = Path(sys.executable).parent
+    p = subprocess.run([str(bin_ / "mtg-run"), str(here / "s.yaml"), "--out", "r"], cwd=there,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    q = subprocess.run([str(bin_ / "mtg-replay"), str(there / "r"), "--figures"],
+                       cwd=elsewhere, capture_output=True, text=True, timeout=120)
+    assert q.returncode == 0, q.stderr
+    assert (there / "r" / "field.png").exists()
+
+
+def test_sigterm_while_a_slow_field_is_checked_is_143_and_one_line(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "slow_phi_mod.py").write_text(
+        "import pathlib, time\nimport numpy as np\ndef phi(x, t):\n"
+        "    pathlib.Path('called').touch()\n    time.sleep(2)\n    return np.ones(len(x))\n")
+    p = subprocess.Popen([sys.executable, "-m", "mtg_mujoco.run", "static", "--no-video",
+                          "--set", "field.kind=python", "--set", "field.callable=slow_phi_mod:phi",
+                          "--out", "o"], cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    for _ in range(600):  # until it calls the field to check it
+        if (tmp_path / "called").exists():
+            break
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 143
+    assert err.strip().splitlines() == ["terminated (SIGTERM) while the input was checked; "
+                                        "nothing was written"]
+    assert not (tmp_path / "o").exists()
