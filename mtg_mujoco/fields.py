@@ -158,8 +158,9 @@ class GridFile(Gridded):
             raise FieldError("file", "finite values (no NaN or inf)")
         if frames.min() < 0:
             raise FieldError("file", "values >= 0", float(frames.min()))
-        if frames.max() <= 0:
-            raise FieldError("file", "an array that is not all zero")
+        if frames.max() < 1e-300:  # it is scaled to field.scale: 1 / max must be finite
+            raise FieldError("file", "an array whose peak is at least 1e-300 (not all zero)",
+                             float(frames.max()))
         super().__init__(frames, _times(cfg, len(frames)), size, cfg.scale)
 
 

@@ -749,14 +749,38 @@ def _check_field(s: Scenario, source: str) -> None:
         if not s.field.bumps:
             raise ScenarioError(source, "field.bumps", "at least one bump", [])
         _check_bumps(s, source)
-        return
     from .core.field import FieldError
 
     try:
-        build_field(s)
+        _check_over_the_run(s, build_field(s), source)
     except FieldError as e:
         raise ScenarioError(source, f"field.{e.key}", e.expected,
                             dataclasses.MISSING if e.got is None else e.got) from None
+
+
+PHI_RANGE = (1e-150, 1e150)  # max phi on the grid: its squares sum over the grid, finitely
+FIELD_KEY = {"bumps": "bumps", "grid": "file", "random": "sigmas", "python": "callable"}
+
+
+def _check_over_the_run(s: Scenario, truth, source: str) -> None:
+    """phi on the grid the run uses, at 11 instants over [0, T] (once if static): finite, and
+    its peak in PHI_RANGE (every metric divides by it, the target normalises by it)."""
+    from .core.basis import Grid
+
+    grid = Grid(*s.domain.size, s.domain.grid)
+    times = np.linspace(0.0, s.duration, 11) if truth.moving else [0.0]
+    key = f"field.{FIELD_KEY.get(s.field.kind, 'kind')}"
+    for t in times:
+        with np.errstate(all="ignore"):
+            phi = truth.on_grid(grid, float(t))
+        peak = float(np.max(phi)) if np.all(np.isfinite(phi)) else math.inf
+        if not PHI_RANGE[0] <= peak <= PHI_RANGE[1]:
+            what = "zero (or nearly) on the grid" if peak < PHI_RANGE[0] else \
+                "not finite" if math.isinf(peak) else "too large"
+            raise ScenarioError(source, key, f"a field whose peak on the {s.domain.grid} x "
+                                f"{s.domain.grid} grid stays in [{PHI_RANGE[0]:g}, "
+                                f"{PHI_RANGE[1]:g}] over the run (it is {what} at t = {t:g} "
+                                "s)")
 
 
 def build_field(s: Scenario):

@@ -35,10 +35,10 @@ def smooth(x, t):
 
 
 def glitch(x, t):
-    """`smooth`, but it raises at the sample instant t = 0.5 s (which no probe at validation
-    visits): a setting that fails when it runs."""
-    if 0.4 < t < 0.6:
-        raise RuntimeError("a sensor glitch at t = 0.5 s")
+    """`smooth`, but it raises when the robots sample it after t = 1 s (validation looks at it
+    on grids only): a setting that fails when it runs."""
+    if len(x) < 50 and t > 1.0:
+        raise RuntimeError("a sensor glitch at the robots")
     return smooth(x, t)
 
 
@@ -48,3 +48,15 @@ def spill(x, t):
     if 6.0 <= t <= 9.0:
         out = out + 2.0 * np.exp(-0.5 * ((x - 5.0) ** 2).sum(axis=1))
     return out
+
+
+def zero_late(x, t):
+    return np.ones(len(x)) * (t < 7.0)
+
+
+def huge(x, t):
+    return np.full(len(x), 1e308)
+
+
+def tiny(x, t):
+    return np.full(len(x), 1e-320)

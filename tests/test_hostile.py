@@ -42,6 +42,16 @@ ROWS = [  # (command line after B, the key the one line names, what it says)
      "field.callable", "real values"),
     (sets("field.kind=python", "field.callable=tests.fieldfuncs:exits"),
      "field.callable", "SystemExit: 3"),
+    (sets("field.bumps=[{center: [10.05, 10.05], sigma: 0.001}]"), "field.bumps",
+     "zero (or nearly) on the grid at t = 0 s"),
+    (sets("field.bumps=[{center: [10, 10], sigma: 2, end: [1000, 1000]}]"), "field.bumps",
+     "zero (or nearly) on the grid at t = 2 s"),
+    (sets("field.kind=python", "field.callable=tests.fieldfuncs:zero_late"), "field.callable",
+     "zero (or nearly) on the grid at t = 8 s"),
+    (sets("field.kind=python", "field.callable=tests.fieldfuncs:huge"), "field.callable",
+     "too large at t = 0 s"),
+    (sets("field.kind=python", "field.callable=tests.fieldfuncs:tiny"), "field.callable",
+     "zero (or nearly)"),
 ]
 
 
@@ -68,8 +78,10 @@ def test_bad_input_is_one_line_naming_the_key_before_anything_runs(extra, key, s
     (lambda p: np.save(p / "f.npy", np.ones((4, 4)) * (1 + 1j)), "an array of real numbers"),
     (lambda p: np.save(p / "f.npy", np.zeros(3, dtype=[("a", "f8")])), "an array of real"),
     (lambda p: (p / "f.csv").write_text(""), "a .csv file with values"),
+    (lambda p: np.save(p / "f.npy", np.full((4, 4), 1e-310)), "an array whose peak is at least"),
 ])
 def test_field_files_that_are_no_real_array_are_refused(make, says, tmp_path, capsys):
+    """(and a frames file with a frame of zeros: below)"""
     import warnings
 
     make(tmp_path)
@@ -201,3 +213,13 @@ def test_sigterm_while_a_slow_field_is_checked_is_143_and_one_line(tmp_path):
     assert err.strip().splitlines() == ["terminated (SIGTERM) while the input was checked; "
                                         "nothing was written"]
     assert not (tmp_path / "o").exists()
+
+
+def test_a_frames_file_with_a_frame_of_zeros_is_refused(tmp_path, capsys):
+    a = np.ones((3, 10, 10))
+    a[1] = 0.0
+    np.save(tmp_path / "f.npy", a)
+    assert run_main(["static", *B, "--out", str(tmp_path / "o"), *sets(
+        "field.kind=grid", f"field.file={tmp_path / 'f.npy'}", "field.frame_times=[0, 10, 20]")]
+        ) == 2
+    assert "field.file: expected a field whose peak" in capsys.readouterr().err

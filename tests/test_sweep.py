@@ -17,7 +17,7 @@ set: {{duration: 5.0, methods: [adaptive], field.kind: python,
 seeds: [0]
 axes:
   - {{name: tau, key: dynamics.tau, values: [0.02, 0.5]}}
-  # glitch raises at t = 0.5 s, which validation does not visit: that setting fails when it runs
+  # glitch raises where the robots sample it, which validation does not: that setting fails
   - {{name: phi, key: field.callable, values: ["tests.fieldfuncs:smooth",
                                                 "tests.fieldfuncs:glitch"]}}
 """
@@ -68,8 +68,8 @@ def test_one_setting_runs_as_a_normal_run(tmp_path):
 
 def test_seeds_are_averaged_and_grids_multiply(tmp_path):
     text = SMALL.replace("seeds: [0]", "seeds: [0, 1]").replace(
-        "  # glitch raises at t = 0.5 s, which validation does not visit: that setting fails when "
-        "it runs\n"
+        "  # glitch raises where the robots sample it, which validation does not: that setting "
+        "fails\n"
         '  - {name: phi, key: field.callable, values: ["tests.fieldfuncs:smooth",\n'
         '                                              "tests.fieldfuncs:glitch"]}\n',
         "  - {name: delay, key: dynamics.delay, values: [0.0, 0.1]}\n") + "mode: grid\n"
