@@ -311,6 +311,10 @@ def replay_main(argv: list[str] | None = None) -> int:
     if layout and (why := _no_render()):
         return _error(why.replace("--no-video", "--figures"), EXIT_NO_RENDER)
     out = args.out or args.folder
+    if args.out is not None and out.resolve() != args.folder.resolve() and \
+            any(out.glob("run_*.npz")):
+        return _error(f"--out: expected a folder without another run's records, got '{out}'",
+                      EXIT_INPUT)
 
     def body() -> int:
         from .runner import replay
@@ -398,7 +402,30 @@ def _variants(items: list[str]) -> dict[str, dict]:
             raise ScenarioError(f"--variant {name}", e.key, e.expected) from None
         if not out[name]:
             raise ScenarioError("--variant", "", "at least one KEY=VALUE after NAME:", item)
+        if "methods" in out[name] or "seed" in out[name]:  # a variant is of every method, seed
+            raise ScenarioError(f"--variant {name}", "methods" if "methods" in out[name]
+                                else "seed", "a key other than methods and seed (--methods "
+                                "and --seeds choose those)")
     return out
+
+
+def _check_reach(args) -> None:
+    """What an experiment writes and talks to, checked before its first run: --docs a folder
+    (or none yet), --scheduler a cluster that answers (within 10 s)."""
+    if args.docs is not None and args.docs.exists() and not args.docs.is_dir():
+        raise ScenarioError("--docs", "", "a folder (or one to create)", str(args.docs))
+    if args.scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ScenarioError("--scheduler", "", "dask.distributed installed: pip install "
+                                "'mtg_mujoco[dask]'") from None
+        try:
+            Client(args.scheduler, timeout=10).close()
+        except Exception as e:  # noqa: BLE001 - any failure to reach it, said in one line
+            raise ScenarioError("--scheduler", "", "a Dask scheduler that answers ("
+                                f"{type(e).__name__}: {_first_line(e)})",
+                                args.scheduler) from None
 
 
 def _names(text: str, flag: str, what: str) -> list[str]:
@@ -435,6 +462,9 @@ def _plan(args):
         raise ScenarioError("--methods", "", "distinct " + METHODS.choices(), bad or methods)
     if not 0 <= args.fields <= 1000:
         raise ScenarioError("--fields", "", "an integer in [0, 1000]", args.fields)
+    if args.fields and load_scenario(args.random).field.kind != "random":
+        raise ScenarioError("--random", "", "a scenario whose field.kind is random (the fields "
+                            "are drawn by field.seed)", args.random)
     return make_plan(names, args.fields, backends, args.seeds, args.duration, tuple(methods),
                      args.random, _variants(args.variant))
 
@@ -455,6 +485,7 @@ def experiments_main(argv: list[str] | None = None) -> int:
             from .studies.sweep import load_sweep
 
             sw = load_sweep(args.sensitivity)
+        _check_reach(args)
     except ScenarioError as e:
         return _error(str(e), EXIT_INPUT)
     out = args.out or Path("results") / args.command

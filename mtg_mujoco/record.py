@@ -98,6 +98,14 @@ def load_run(folder: str | Path) -> dict[str, Result]:
     if not found:
         raise RecordError(f"{folder}: no run records (run_<method>.npz) in this folder")
     results = {m: load(p) for m, p in found.items()}
+    runs = {}
+    for m, r in results.items():  # one run's records share their scenario, but for `methods`
+        key = {k: v for k, v in r.scenario.to_dict().items() if k != "methods"}
+        runs.setdefault(repr(key), []).append(m)
+    if len(runs) > 1:
+        groups = "; ".join(", ".join(ms) for ms in runs.values())
+        raise RecordError(f"{folder}: records of different runs in one folder ({groups}): "
+                          "expected one run's")
     order = [m for m in next(iter(results.values())).scenario.methods if m in results]
     return {m: results[m] for m in order + sorted(set(results) - set(order))}
 

@@ -223,3 +223,38 @@ def test_a_frames_file_with_a_frame_of_zeros_is_refused(tmp_path, capsys):
         "field.kind=grid", f"field.file={tmp_path / 'f.npy'}", "field.frame_times=[0, 10, 20]")]
         ) == 2
     assert "field.file: expected a field whose peak" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra, says", [
+    (["methods", "--variant", "a:methods=[uniform]"], "--variant a: methods: expected a key "
+     "other than methods and seed"),
+    (["methods", "--random", "static"], "--random: expected a scenario whose field.kind is "
+     "random"),
+    (["paper", "--docs", "FILE"], "--docs: expected a folder"),
+    (["paper", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler: expected a Dask scheduler "
+     "that answers"),
+])
+def test_experiments_check_what_they_write_and_reach_up_front(extra, says, tmp_path, capsys):
+    from mtg_mujoco.cli import experiments_main
+
+    (tmp_path / "FILE").write_text("")
+    extra = [str(tmp_path / "FILE") if x == "FILE" else x for x in extra]
+    out = tmp_path / "res"
+    assert experiments_main([*extra, "--seeds", "1", "--duration", "10", "--backends", "ideal",
+                             "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and says in err, err
+    assert not out.exists()
+
+
+def test_replay_keeps_runs_apart(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out, seed in ((a, "1"), (b, "2")):
+        assert run_main(["static", *B, "--out", str(out), "--seed", seed, "--set",
+                         "duration=5"]) == 0
+    capsys.readouterr()
+    assert replay_main([str(a), "--out", str(b), "--figures"]) == 2  # b holds another run
+    assert "--out: expected a folder without another run's records" in capsys.readouterr().err
+    (a / "run_adaptive.npz").replace(b / "run_adaptive.npz")  # b now mixes two runs
+    assert replay_main([str(b), "--figures"]) == 2
+    assert "records of different runs in one folder" in capsys.readouterr().err
