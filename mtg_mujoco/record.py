@@ -82,10 +82,41 @@ def load(path: Path) -> Result:
     except Exception as e:  # noqa: BLE001 - any failure to read means not a whole record
         raise RecordError(f"{path}: not a readable run record ({type(e).__name__}: {e})") \
             from None
+    missing = [k for k in META if k not in meta]
+    if missing or not isinstance(meta.get("scenario"), str) or \
+            not isinstance(meta.get("method"), str):
+        raise RecordError(f"{path}: not a whole run record (its meta lacks "
+                          f"{', '.join(missing) or 'a scenario or method'})")
     search(*meta.get("search", []))  # where its fields' and methods' modules were found
-    s = from_dict(yaml.safe_load(meta["scenario"]), str(path))
+    data = yaml.safe_load(meta["scenario"])
+    if not isinstance(data, dict) or not data:
+        raise RecordError(f"{path}: not a whole run record (its scenario is empty)")
+    s = from_dict(data, str(path))
+    _check_shapes(path, s, arrays, metrics)
     return Result(meta["method"], s, metrics=metrics, tracking=meta["tracking"],
                   warnings=meta["warnings"], wall_time=meta["wall_time"], **extra, **arrays)
+
+
+META = ("format", "method", "scenario", "tracking", "warnings", "wall_time", "metrics")
+
+
+def _check_shapes(path: Path, s, arrays: dict, metrics: dict) -> None:
+    """Arrays of the shapes its scenario implies, and trajectories that are finite."""
+    N, n = s.team.n_robots, s.n_ticks
+    n_s = n // s.ticks_per_sample + 1
+    want = {"t": (n + 1,), "positions": (n + 1, N, 2), "velocities": (n + 1, N, 2),
+            "commands": (n, N, 2), "t_s": (n_s,), "samples": (n_s, N, 2), "values": (n_s, N)}
+    for k, shape in want.items():
+        if arrays[k].shape != shape:
+            raise RecordError(f"{path}: not a whole run record ({k} has shape "
+                              f"{arrays[k].shape}, its scenario implies {shape})")
+        if not np.all(np.isfinite(arrays[k])):
+            raise RecordError(f"{path}: not a whole run record ({k} is not finite)")
+    if arrays["a_hat"].shape[0] != n_s or any(v.shape != (n_s,) for v in metrics.values()):
+        raise RecordError(f"{path}: not a whole run record (a_hat or a metric is not one "
+                          "value per sample instant)")
+    if "nrmse" in metrics and not np.all(np.isfinite(metrics["nrmse"])):
+        raise RecordError(f"{path}: not a whole run record (its NRMSE is not finite)")
 
 
 def load_run(folder: str | Path) -> dict[str, Result]:

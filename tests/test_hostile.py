@@ -258,3 +258,28 @@ def test_replay_keeps_runs_apart(tmp_path, capsys):
     (a / "run_adaptive.npz").replace(b / "run_adaptive.npz")  # b now mixes two runs
     assert replay_main([str(b), "--figures"]) == 2
     assert "records of different runs in one folder" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("craft, says", [
+    (lambda meta, arrays: meta.pop("scenario"), "its meta lacks scenario"),
+    (lambda meta, arrays: meta.pop("method"), "its meta lacks method"),
+    (lambda meta, arrays: meta.update(scenario=""), "its scenario is empty"),
+    (lambda meta, arrays: arrays.update(positions=arrays["positions"][:-3]),
+     "positions has shape"),
+    (lambda meta, arrays: arrays["metric_nrmse"].__setitem__(2, np.nan), "NRMSE is not finite"),
+])
+def test_crafted_records_are_refused_on_load(craft, says, tmp_path, capsys):
+    import json
+
+    out = tmp_path / "run"
+    assert run_main(["static", *B, "--out", str(out), "--set", "duration=5"]) == 0
+    path = out / "run_uniform.npz"
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    craft(meta, arrays)
+    np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
+    capsys.readouterr()
+    assert replay_main([str(out), "--figures"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and says in err, err
