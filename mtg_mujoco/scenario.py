@@ -36,7 +36,7 @@ class ScenarioError(ValueError):
 
     def __init__(self, source: str, key: str | None, expected: str,
                  got: Any = dataclasses.MISSING):
-        self.source, self.key, self.expected = source, key or "", expected
+        self.source, self.key, self.expected, self.got = source, key or "", expected, got
         # "" is the top level of a file; None the file itself (and a flag has no keys)
         where = key or ("" if key is None or source.startswith("--") else "<top>")
         msg = f"{source}: {where + ': ' if where else ''}expected {expected}"
@@ -973,7 +973,13 @@ def load_scenario(
     _field_paths(data, Path.cwd())  # and those given with --set to the working directory
     if seed is not None:
         data["seed"] = seed
-    return from_dict(data, str(path))
+    try:
+        return from_dict(data, str(path))
+    except ScenarioError as e:  # a key given with --set is named as given there
+        given = [k for k, _ in overrides or []]
+        if any(e.key == k or e.key.startswith((k + ".", k + "[")) for k in given):
+            raise ScenarioError("--set", e.key, e.expected, e.got) from None
+        raise
 
 
 def replace(scenario: Scenario, source: str = "<replace>", /, **changes: Any) -> Scenario:

@@ -283,3 +283,8 @@ def test_crafted_records_are_refused_on_load(craft, says, tmp_path, capsys):
     assert replay_main([str(out), "--figures"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and says in err, err
+
+
+def test_a_bad_value_given_with_set_is_named_as_given(tmp_path, capsys):
+    assert run_main(["static", *B, "--out", str(tmp_path / "o"), *sets("team.n_robots=0")]) == 2
+    assert capsys.readouterr().err.startswith("error: --set: team.n_robots: expected an integer")
