@@ -258,8 +258,11 @@ def run_main(argv: list[str] | None = None) -> int:
                 else:
                     from .outputs.files import run_table
 
-                    text = run_table(run(s, tmp, args.jobs, Progress(s.methods), args.format,
-                                         rerun))
+                    summary = run(s, tmp, args.jobs, Progress(s.methods), args.format, rerun)
+                    text = run_table(summary)
+                    for m, res in summary["methods"].items():  # also in summary.json
+                        for w in res["warnings"]:
+                            print(f"warning: {m}: {w}", file=sys.stderr)
         except RunFolderError as e:
             return _error(str(e), EXIT_INPUT)
         print(text)

@@ -118,6 +118,9 @@ class Recorder:
         warnings = team.warnings()
         if ep.clipped:
             warnings.append(f"commands above u_max clipped: {ep.clipped}x")
+        if ep.safety is not None and ep.safety.stats.failures:
+            warnings.append(f"safety filter: {ep.safety.stats.failures} QPs without a solution; "
+                            "those robots stopped for the tick (at rest every barrier holds)")
         result = Result(ep.name, s, np.arange(s.n_ticks + 1) * dt, self.positions,
                         self.velocities, self.commands, self.t_s, self.samples, self.values,
                         self.a_hat, self.metrics, warnings=warnings)

@@ -288,3 +288,22 @@ def test_crafted_records_are_refused_on_load(craft, says, tmp_path, capsys):
 def test_a_bad_value_given_with_set_is_named_as_given(tmp_path, capsys):
     assert run_main(["static", *B, "--out", str(tmp_path / "o"), *sets("team.n_robots=0")]) == 2
     assert capsys.readouterr().err.startswith("error: --set: team.n_robots: expected an integer")
+
+
+def test_a_qp_that_fails_stops_its_robots_and_is_reported(tmp_path, capsys, monkeypatch):
+    import json
+
+    from mtg_mujoco.core import safety
+
+    monkeypatch.setattr(safety.CBF, "_qp", lambda self, *a: (None, None))  # no QP answers
+    out = tmp_path / "run"
+    assert run_main(["static", *B, "--out", str(out), *CBF, *sets(
+        "methods=[uniform]", "team.n_robots=12", "safety.distance=3")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: uniform: safety filter:" in err and "QPs without a solution" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert any("safety filter" in w for w in summary["methods"]["uniform"]["warnings"])
+    tracking = summary["methods"]["uniform"]["tracking"]
+    assert tracking["qp_failures"] > 0
+    assert tracking["min_distance"] >= 3.0 - 1e-9  # stopped robots keep every barrier
+
