@@ -62,7 +62,7 @@ KEYS = {
     "dynamics.force_limit": mostly(st.one_of(st.none(), st.floats(0.1, 50)), NUMBER),
     "methods": mostly(st.sampled_from([[m] for m in METHODS.names()]),
                       st.just(["bogus"]), st.just([]), ODD),
-    "field.kind": mostly(st.sampled_from(["bumps", "random"]), st.just("nope"), ODD),
+    "field.kind": mostly(st.sampled_from(["bumps", "random", "python"]), st.just("nope"), ODD),
     "field.seed": mostly(st.integers(0, 2**63 - 1), st.integers(-5, 2**64), ODD),
     "field.count": mostly(st.integers(1, 12), st.integers(-2, 200), ODD),
     "field.sigmas": mostly(st.lists(st.floats(0.2, 5), min_size=2, max_size=2).map(sorted),
@@ -73,6 +73,21 @@ KEYS = {
     "gaps.tau": mostly(st.one_of(st.none(), st.floats(0.1, 100)), NUMBER),
     "lawnmower.spacing": mostly(st.one_of(st.none(), st.floats(0.05, 30)), NUMBER),
     "voronoi.gain": mostly(st.floats(0.01, 10), NUMBER),
+    "field.callable": mostly(st.sampled_from([f"tests.fieldfuncs:{f}" for f in (
+        "ridge", "smooth", "spill", "glitch")]), st.sampled_from([
+            f"tests.fieldfuncs:{f}" for f in ("negative", "wrong_shape", "complex_values",
+                                              "exits", "zero_late", "huge", "tiny")]),
+        st.just("nosuch:phi"), ODD),
+    "field.moving": mostly(st.booleans(), ODD),
+    "safety.kind": mostly(st.sampled_from(["none", "cbf"]), st.just("qp"), ODD),
+    "safety.distance": mostly(st.one_of(st.none(), st.floats(0.1, 5)), NUMBER),
+    "safety.gamma": mostly(st.floats(0.1, 10), NUMBER),
+    "team.comm.kind": mostly(st.sampled_from(["all", "none", "disk"]), st.just("mesh"), ODD),
+    "team.comm.radius": mostly(st.floats(0, 30), NUMBER),
+    "team.comm.drop": mostly(st.floats(0, 0.9), NUMBER),
+    "team.comm.coverage": mostly(st.sampled_from(["shared", "exchanged"]), ODD),
+    "team.clearance": mostly(st.floats(0, 0.24), NUMBER),
+    "dynamics.radius": mostly(st.floats(0.05, 2), NUMBER),
 }
 
 
