@@ -6,7 +6,6 @@ Python function (`python`). They read and check their input here, at the edge, a
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -16,7 +15,7 @@ import numpy as np
 from .config import SEED, UNIT_OPEN_CLOSED, between, option
 from .core.basis import Grid
 from .core.field import Bumps, FieldError, Gridded, random_bumps
-from .registry import ENTRY
+from .registry import ENTRY, load
 
 if TYPE_CHECKING:
     from .scenario import Field
@@ -192,11 +191,10 @@ class PythonField:
 
     def __init__(self, cfg: Field, duration: float, size: tuple[float, float]):
         self.name = cfg.callable
-        module, _, attr = (self.name or "").partition(":")
         if not ENTRY.fullmatch(self.name or ""):
             raise FieldError("callable", '"package.module:function" (kind python)', self.name)
         try:
-            self.f = getattr(importlib.import_module(module), attr)
+            self.f = load(self.name)
         except Exception as e:  # noqa: BLE001 - any failure to import the user's module
             raise FieldError("callable", f"an importable function ({type(e).__name__}: "
                              f"{_first(e)})", self.name) from None

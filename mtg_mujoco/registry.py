@@ -62,7 +62,8 @@ class Registry:
     """Names -> lazily imported entry points. A name of the form "package.module:attribute"
     needs no registration: it is its own entry point."""
 
-    def __init__(self, kind: str, entries: dict[str, str], configs: dict[str, str] | None = None):
+    def __init__(self, kind: str, entries: dict[str, str],
+                 configs: dict[str, str | None] | None = None):
         self.kind = kind
         self._entries: dict[str, Any] = dict(entries)
         self._builtin = (dict(entries), dict(configs or {}))
@@ -70,12 +71,13 @@ class Registry:
         self._loaded: dict[str, Any] = {}
         # Settings declared apart from a heavy entry (the MuJoCo backend's: validating a
         # scenario imports no MuJoCo); others are the entry's own `Config` attribute.
-        self._configs: dict[str, str] = dict(configs or {})
+        self._configs: dict[str, str | None] = dict(configs or {})
 
     def config(self, name: str) -> type | None:
         """The dataclass of `name`'s own settings, or None if it has none."""
         if name in self._configs:
-            return load(self._configs[name])
+            entry = self._configs[name]
+            return None if entry is None else load(entry)
         return getattr(self.get(name), "Config", None)
 
     def register(self, name: str, entry: str | Any) -> None:
@@ -148,7 +150,7 @@ class Registry:
             text = entry or name
             try:
                 entry = load(text)
-            except (ImportError, AttributeError) as e:
+            except Exception as e:  # noqa: BLE001 - a module may fail to import in any way
                 raise RegistryError(f"{self.kind} {name!r}: cannot import {text!r} "
                                     f"({type(e).__name__}: {e})") from None
         self._loaded[name] = entry
@@ -194,7 +196,7 @@ METHODS = Registry("method", {
 BACKENDS = Registry("robot backend", {
     "mujoco": "mtg_mujoco.robots:MujocoTeam",
     "ideal": "mtg_mujoco.robots:IdealTeam",
-}, configs={"mujoco": "mtg_mujoco.dynamics:MujocoConfig"})
+}, configs={"mujoco": "mtg_mujoco.dynamics:MujocoConfig", "ideal": None})
 
 # What stands between a method's commands and the robots (core/safety.py); `none` is no filter.
 FILTERS = Registry("safety filter", {

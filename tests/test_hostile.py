@@ -37,6 +37,9 @@ ROWS = [  # (command line after B, the key the one line names, what it says)
     (sets("field.kind=python", "field.callable=mtg_hostile_raise:phi"),
      "field.callable", "RuntimeError: raised on import"),
     (sets("field.kind=python", "field.callable=:phi"), "field.callable", "package.module"),
+    (sets("methods=[mtg_hostile_syntax:Mine]"), "methods", "cannot import "
+     "'mtg_hostile_syntax:Mine' (SyntaxError"),
+    (sets("methods=[mtg_hostile_raise:Mine]"), "methods", "(RuntimeError: raised on import)"),
     (sets("field.kind=python", "field.callable=.fields:phi"), "field.callable", "package.module"),
     (sets("field.kind=python", "field.callable=tests.fieldfuncs:complex_values"),
      "field.callable", "real values"),

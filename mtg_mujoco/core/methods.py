@@ -46,6 +46,15 @@ class Context:
     pooled: bool  # one model for the team (else one per robot)
 
 
+def relative_uncertainty(K: np.ndarray, info: np.ndarray, delta: float) -> np.ndarray:
+    """u(x) = K(x)^T (info / delta + I)^-1 K(x) / |K(x)|^2 at points with features K (P, m),
+    for information info (M, m, m) -> (M, P): 1 where nothing informed x's features, falling
+    toward 0 with the sampling time near x (delta halves it). `Gaps` computes the same on its
+    grid in a separable form."""
+    P = np.linalg.inv(info / delta + np.eye(info.shape[-1]))
+    return np.einsum("pa,mab,pb->mp", K, P, K) / (K**2).sum(axis=1)
+
+
 class Method(Protocol):
     adaptive: bool  # does the target follow the model?
     # Config: type | None, the class of its settings; section: str, their key in a scenario

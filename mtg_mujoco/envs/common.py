@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..core.basis import Grid, RBFBasis
+from ..core.methods import relative_uncertainty
 from ..core.metrics import nrmse
 from ..episode import Episode
 from ..problem import Problem
@@ -103,7 +104,6 @@ class Views:
         self.Lambda_k = p.basis.Lambda_k
         self._phi_hat = (None, -1, None)  # (episode's model, sample index, phi_hat) last made
         self.K = self.rbf.features(self.points)  # (n * n, m)
-        self.K_norm = (self.K**2).sum(1)
         self.delta = s.gaps.prior
         self.scale = p.phi_max  # phi / scale is about 1 at the truth's peak
 
@@ -146,10 +146,7 @@ class Views:
         return float(np.mean(nrmse(ep.phi_hat, ep.p.phi(ep.t))))
 
     def uncertainty(self, Gamma: np.ndarray) -> float:
-        m = Gamma.shape[-1]
-        P = np.linalg.inv(Gamma / self.delta + np.eye(m))  # (M, m, m)
-        quad = np.einsum("pa,mab,pb->mp", self.K, P, self.K)
-        return float(np.mean(quad / self.K_norm))
+        return float(np.mean(relative_uncertainty(self.K, Gamma, self.delta)))
 
 
 class Reward:

@@ -56,7 +56,7 @@ class CoverageEnv(Renders, gym.Env):
         self.p = Problem(s)
         self.episode = Episode(self.p, method or s.methods[0])
         self.views = Views(self.p, grid)
-        self.reward_kind, self.render_mode = reward, render_mode
+        self.render_mode = render_mode
         self.reward = Reward(self.views, reward)
         self.metadata = {**self.metadata, "render_fps": 1.0 / (ticks * s.rates.control_dt)}
         N, u = s.team.n_robots, s.team.u_max

@@ -92,7 +92,7 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         self.samples = Samples(s.team.n_robots, history)
         self.episode.observers.append(self.samples)
         self.views = Views(self.p, grid)
-        self.reward_kind, self.share, self.render_mode = reward, share, render_mode
+        self.share, self.render_mode = share, render_mode
         N = s.team.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(N)]
         self.agents: list[str] = []
