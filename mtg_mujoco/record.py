@@ -7,8 +7,10 @@ name beside its target and renamed into place: a file that exists is whole.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import shutil
 import traceback
 import zipfile
 from collections.abc import Iterator
@@ -19,7 +21,7 @@ import numpy as np
 import yaml
 
 from .registry import SEARCHED, search
-from .scenario import from_dict
+from .scenario import Scenario, from_dict, replace
 from .sim import Result
 from .version import __version__
 
@@ -49,10 +51,43 @@ def record_name(method: str) -> str:
     return f"run_{method}.npz"
 
 
+def digest(path: Path) -> str:
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
+def keep(s: Scenario, folder: Path) -> Scenario:
+    """`s` run on a copy of its field file kept in `folder` (named by its content's hash), so
+    that the folder holds what it ran on, whatever later happens to the original."""
+    src = getattr(s.field, "file", None)  # kinds that read a file have one
+    if not src or Path(src).parent == Path(folder).resolve():
+        return s
+    dst = Path(folder).resolve() / f"field-{digest(Path(src))[:16]}{Path(src).suffix.lower()}"
+    if not dst.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        with atomic(dst) as tmp:
+            shutil.copyfile(src, tmp)
+    return replace(s, "keep", **{"field.file": str(dst)})
+
+
+def portable(s: Scenario, folder: Path) -> dict:
+    """`s` as data, a field file inside `folder` named relative to it (the folder re-runs and
+    replays wherever it is moved)."""
+    data = s.to_dict()
+    f = data.get("field", {})
+    if f.get("file") and Path(f["file"]).parent == Path(folder).resolve():
+        f["file"] = Path(f["file"]).name
+    return data
+
+
 def save(path: Path, r: Result) -> None:
-    """Write `r` to `path` (.npz), atomically."""
+    """Write `r` to `path` (.npz), atomically, its field file kept beside it (`keep`)."""
+    s = keep(r.scenario, path.parent)
+    src = getattr(s.field, "file", None)
+    files = {"field.file": digest(Path(src))} if src else {}
     meta = {"format": FORMAT, "mtg_mujoco": __version__, "method": r.method, "search": SEARCHED,
-            "scenario": r.scenario.to_yaml(), "tracking": r.tracking, "warnings": r.warnings,
+            "scenario": yaml.safe_dump(portable(s, path.parent), sort_keys=False),
+            "files": files, "tracking": r.tracking, "warnings": r.warnings,
             "wall_time": r.wall_time, "metrics": list(r.metrics)}
     arrays = {k: getattr(r, k) for k in ARRAYS}
     arrays.update({f"metric_{k}": v for k, v in r.metrics.items()})
@@ -91,10 +126,30 @@ def load(path: Path) -> Result:
     data = yaml.safe_load(meta["scenario"])
     if not isinstance(data, dict) or not data:
         raise RecordError(f"{path}: not a whole run record (its scenario is empty)")
+    _check_files(path, data, meta.get("files", {}))
     s = from_dict(data, str(path))
     _check_shapes(path, s, arrays, metrics)
     return Result(meta["method"], s, metrics=metrics, tracking=meta["tracking"],
                   warnings=meta["warnings"], wall_time=meta["wall_time"], **extra, **arrays)
+
+
+def _check_files(path: Path, data: dict, files: dict) -> None:
+    """The field file the record ran on, beside it and unchanged (a relative name is relative to
+    the record's folder)."""
+    f = data.get("field")
+    if not isinstance(f, dict) or not isinstance(f.get("file"), str) or not f["file"]:
+        return
+    file = path.parent / f["file"]  # an absolute name stays itself
+    f["file"] = str(file.resolve())
+    want = files.get("field.file") if isinstance(files, dict) else None
+    if want is None:
+        return  # a record from before files were kept
+    if not file.is_file():
+        raise RecordError(f"{path}: the field file it ran on, {file}, is missing (the run "
+                          "folder keeps it: move the folder whole)")
+    if digest(file) != want:
+        raise RecordError(f"{path}: the field file {file} changed since the run (sha256 "
+                          f"{digest(file)[:16]}..., the run's {want[:16]}...)")
 
 
 META = ("format", "method", "scenario", "tracking", "warnings", "wall_time", "metrics")

@@ -52,7 +52,7 @@ def write_outputs(out: Path, p, results: list, fmt: str, wall: float) -> dict:
     files.write_scenario(out / "scenario.yaml", s)
     files.write_metrics(out / "metrics.csv", results)
     figures(out, p, results, fmt)
-    summary = files.summary(s, results, wall)
+    summary = files.summary(s, results, wall, out)
     files.write_json(out / "summary.json", summary)
     return summary
 
@@ -65,11 +65,14 @@ def run(s: Scenario, out: Path, jobs: int | None = None, progress: Progress | No
     """Every method of `s` (in parallel over `jobs` processes), then files, figures, videos;
     `rerun`: a viewer's address to stream every method to live, or a .rrd file to write.
 
-    Methods are independent and deterministic, so the numbers do not depend on `jobs`.
+    Methods are independent and deterministic, so the numbers do not depend on `jobs`. A field
+    file is copied into `out` first and run from there (record.keep).
     """
     from .problem import Problem
+    from .record import keep
 
     wall = time.perf_counter()
+    s = keep(s, out)  # the run folder holds the field file it runs on
     live = None
     if rerun is not None and "://" in rerun:
         import uuid

@@ -310,3 +310,33 @@ def test_a_qp_that_fails_stops_its_robots_and_is_reported(tmp_path, capsys, monk
     assert tracking["qp_failures"] > 0
     assert tracking["min_distance"] >= 3.0 - 1e-9  # stopped robots keep every barrier
 
+
+
+def test_a_run_keeps_the_field_file_it_ran_on(tmp_path, capsys, monkeypatch):
+    """The source changes after the run, the folder is moved: replay, re-run and load_run use the
+    copy the folder keeps; a copy changed in the folder is said, in one line."""
+    from mtg_mujoco.record import load_run
+    from mtg_mujoco.scenario import load_scenario
+
+    monkeypatch.chdir(tmp_path)
+    x = np.linspace(0.0, 1.0, 12)
+    np.save("f.npy", np.outer(np.exp(-(x - 0.3) ** 2 / 0.02), np.exp(-(x - 0.6) ** 2 / 0.03)))
+    grid = sets("field.kind=grid", "field.file=f.npy", "duration=5")
+    assert run_main(["static", *B, *grid, "--out", "a"]) == 0
+    (kept,) = (tmp_path / "a").glob("field-*.npy")
+    assert load_scenario("a/scenario.yaml").field.file == str(kept)
+    np.save("f.npy", np.ones((12, 12)))  # the original changes
+    (tmp_path / "a").rename(tmp_path / "moved")  # and the folder moves
+    monkeypatch.chdir(tmp_path / "moved")
+    first = load_run(".")["adaptive"]
+    assert first.scenario.field.file == str(tmp_path / "moved" / kept.name)
+    capsys.readouterr()
+    assert replay_main([".", "--figures"]) == 0
+    assert run_main(["scenario.yaml", "--no-video", "--out", str(tmp_path / "again")]) == 0
+    assert (tmp_path / "again" / "metrics.csv").read_text() == \
+        (tmp_path / "moved" / "metrics.csv").read_text()
+    np.save(kept.name, np.ones((12, 12)))  # the kept copy is edited
+    capsys.readouterr()
+    assert replay_main([".", "--figures"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "changed since the run" in err, err

@@ -14,9 +14,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from ..core import metrics
-from ..record import atomic
+from ..record import atomic, portable
 from ..scenario import Scenario, plain
 from ..sim import Result
 from ..version import __version__
@@ -75,11 +76,15 @@ def write_metrics(path: Path, results: Sequence[Result]) -> None:
 
 
 def write_scenario(path: Path, s: Scenario) -> None:
+    """`s` as YAML; a field file in the same folder named relative to it."""
     with atomic(path) as tmp:
-        tmp.write_text(s.to_yaml())
+        tmp.write_text(yaml.safe_dump(portable(s, path.parent), sort_keys=False))
 
 
-def summary(s: Scenario, results: Sequence[Result], wall_time: float) -> dict:
+def summary(s: Scenario, results: Sequence[Result], wall_time: float,
+            folder: Path | None = None) -> dict:
+    """summary.json's content; `folder`: where it is written (a field file in it is named
+    relative to it)."""
     methods = {r.method: r.summary() for r in results}
     first = methods[results[0].method]
     return {
@@ -90,7 +95,7 @@ def summary(s: Scenario, results: Sequence[Result], wall_time: float) -> dict:
         "oracle_floor": {"final": first["final"]["oracle"],
                          "window_mean": first["window_mean"]["oracle"]},
         "metrics": metrics.COLUMNS,
-        "config": s.to_dict(),
+        "config": s.to_dict() if folder is None else portable(s, folder),
         "versions": versions(),
         "wall_time_s": wall_time,
     }

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..record import RecordError, load, save
+from ..record import RecordError, keep, load, save
 from ..scenario import Scenario
 from ..sim import Result
 
@@ -32,7 +32,7 @@ class Store:
         except RecordError as e:
             print(f"warning: {e}; running it again", file=sys.stderr)
             return None
-        if r.method != method or r.scenario != s:
+        if r.method != method or r.scenario != keep(s, p.parent):  # the field file it kept
             print(f"warning: {p}: stored for another configuration; running it again",
                   file=sys.stderr)
             return None
