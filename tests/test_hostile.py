@@ -340,3 +340,27 @@ def test_a_run_keeps_the_field_file_it_ran_on(tmp_path, capsys, monkeypatch):
     assert replay_main([".", "--figures"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "changed since the run" in err, err
+
+
+def test_readmes_table_of_the_default_runs_is_what_its_command_prints():
+    """README's "What the default runs show" is scripts/defaults.py's output (rows, columns and
+    the line naming the command), so it is regenerated, never typed."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("defaults", root / "scripts" / "defaults.py")
+    defaults = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(defaults)
+    runs = defaults.jobs(duration=1.0)
+    text = defaults.table(runs, [simulate(s, m) for s, m in runs])
+    readme = (root / "README.md").read_text()
+    block = readme.split(defaults.BEGIN)[1].split(defaults.END)[0].strip()
+
+    def layout(t):  # the made-by line's command, the header, and each row's first three cells
+        lines = t.splitlines()
+        return (lines[0].split(" on ")[0], lines[2],
+                [row.split(" | ")[:3] for row in lines[4:]])
+
+    assert layout(block) == layout(text)
+    assert len(layout(text)[2]) == 2 * len(defaults.ROWS)
