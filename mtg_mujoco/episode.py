@@ -104,7 +104,7 @@ def make_model(p: Problem, seed: int) -> EnvModel | Network:
     period = 1 if c.period is None else round(c.period / dts)
     return Network(p.rbf, N, kind=c.kind, radius=c.radius, period=period,
                    delay=round(c.delay / dts), drop=c.drop, seed=seed, complete=s.pooled,
-                   coverage=s.ergodic.n_coeffs if c.coverage == "exchanged" else 0,
+                   coverage=p.basis.shape if c.coverage == "exchanged" else None,
                    zeta=c.zeta, **common)
 
 

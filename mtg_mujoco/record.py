@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 from .registry import SEARCHED, search
-from .scenario import Scenario, from_dict, replace
+from .scenario import FILES, Scenario, from_dict, replace
 from .sim import Result
 from .version import __version__
 
@@ -56,35 +56,43 @@ def digest(path: Path) -> str:
         return hashlib.file_digest(f, "sha256").hexdigest()
 
 
+def files_of(s: Scenario) -> dict[str, str]:
+    """The files a scenario reads: "field.file" and "domain.file" -> path."""
+    return {f"{sec}.file": f for sec in FILES if (f := getattr(getattr(s, sec), "file", None))}
+
+
 def keep(s: Scenario, folder: Path) -> Scenario:
-    """`s` run on a copy of its field file kept in `folder` (named by its content's hash), so
-    that the folder holds what it ran on, whatever later happens to the original."""
-    src = getattr(s.field, "file", None)  # kinds that read a file have one
-    if not src or Path(src).parent == Path(folder).resolve():
-        return s
-    dst = Path(folder).resolve() / f"field-{digest(Path(src))[:16]}{Path(src).suffix.lower()}"
-    if not dst.is_file():
-        folder.mkdir(parents=True, exist_ok=True)
-        with atomic(dst) as tmp:
-            shutil.copyfile(src, tmp)
-    return replace(s, "keep", **{"field.file": str(dst)})
+    """`s` run on copies of the files it reads kept in `folder` (each named by its content's
+    hash), so that the folder holds what it ran on, whatever later happens to the originals."""
+    folder = Path(folder).resolve()
+    changes = {}
+    for key, src in files_of(s).items():
+        if Path(src).parent == folder:
+            continue
+        dst = folder / f"{key.split('.')[0]}-{digest(Path(src))[:16]}{Path(src).suffix.lower()}"
+        if not dst.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            with atomic(dst) as tmp:
+                shutil.copyfile(src, tmp)
+        changes[key] = str(dst)
+    return replace(s, "keep", **changes) if changes else s
 
 
 def portable(s: Scenario, folder: Path) -> dict:
-    """`s` as data, a field file inside `folder` named relative to it (the folder re-runs and
-    replays wherever it is moved)."""
+    """`s` as data, files inside `folder` named relative to it (the folder re-runs and replays
+    wherever it is moved)."""
     data = s.to_dict()
-    f = data.get("field", {})
-    if f.get("file") and Path(f["file"]).parent == Path(folder).resolve():
-        f["file"] = Path(f["file"]).name
+    for sec in FILES:
+        f = data.get(sec, {})
+        if f.get("file") and Path(f["file"]).parent == Path(folder).resolve():
+            f["file"] = Path(f["file"]).name
     return data
 
 
 def save(path: Path, r: Result) -> None:
     """Write `r` to `path` (.npz), atomically, its field file kept beside it (`keep`)."""
     s = keep(r.scenario, path.parent)
-    src = getattr(s.field, "file", None)
-    files = {"field.file": digest(Path(src))} if src else {}
+    files = {k: digest(Path(f)) for k, f in files_of(s).items()}
     meta = {"format": FORMAT, "mtg_mujoco": __version__, "method": r.method, "search": SEARCHED,
             "scenario": yaml.safe_dump(portable(s, path.parent), sort_keys=False),
             "files": files, "tracking": r.tracking, "warnings": r.warnings,
@@ -134,22 +142,23 @@ def load(path: Path) -> Result:
 
 
 def _check_files(path: Path, data: dict, files: dict) -> None:
-    """The field file the record ran on, beside it and unchanged (a relative name is relative to
-    the record's folder)."""
-    f = data.get("field")
-    if not isinstance(f, dict) or not isinstance(f.get("file"), str) or not f["file"]:
-        return
-    file = path.parent / f["file"]  # an absolute name stays itself
-    f["file"] = str(file.resolve())
-    want = files.get("field.file") if isinstance(files, dict) else None
-    if want is None:
-        return  # a record from before files were kept
-    if not file.is_file():
-        raise RecordError(f"{path}: the field file it ran on, {file}, is missing (the run "
-                          "folder keeps it: move the folder whole)")
-    if digest(file) != want:
-        raise RecordError(f"{path}: the field file {file} changed since the run (sha256 "
-                          f"{digest(file)[:16]}..., the run's {want[:16]}...)")
+    """The files the record ran on, beside it and unchanged (a relative name is relative to the
+    record's folder)."""
+    for sec in FILES:
+        f = data.get(sec)
+        if not isinstance(f, dict) or not isinstance(f.get("file"), str) or not f["file"]:
+            continue
+        file = path.parent / f["file"]  # an absolute name stays itself
+        f["file"] = str(file.resolve())
+        want = files.get(f"{sec}.file") if isinstance(files, dict) else None
+        if want is None:
+            continue  # a record from before files were kept
+        if not file.is_file():
+            raise RecordError(f"{path}: the {sec} file it ran on, {file}, is missing (the run "
+                              "folder keeps it: move the folder whole)")
+        if digest(file) != want:
+            raise RecordError(f"{path}: the {sec} file {file} changed since the run (sha256 "
+                              f"{digest(file)[:16]}..., the run's {want[:16]}...)")
 
 
 META = ("format", "method", "scenario", "tracking", "warnings", "wall_time", "metrics")

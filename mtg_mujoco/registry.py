@@ -183,6 +183,13 @@ FIELDS = Registry("field kind", {
     "python": "mtg_mujoco.fields:PythonField",
 })
 
+# The free space of A (core/domain.py).
+DOMAINS = Registry("domain kind", {
+    "rectangle": "mtg_mujoco.domains:rectangle",
+    "polygon": "mtg_mujoco.domains:polygon",
+    "map": "mtg_mujoco.domains:occupancy",
+})
+
 # How the team moves, given what the model believes (core/methods.py).
 METHODS = Registry("method", {
     "adaptive": "mtg_mujoco.core.methods:Adaptive",
@@ -203,4 +210,5 @@ FILTERS = Registry("safety filter", {
     "cbf": "mtg_mujoco.core.safety:CBF",
 })
 
-REGISTRIES = {"fields": FIELDS, "methods": METHODS, "backends": BACKENDS, "filters": FILTERS}
+REGISTRIES = {"domains": DOMAINS, "fields": FIELDS, "methods": METHODS, "backends": BACKENDS,
+              "filters": FILTERS}

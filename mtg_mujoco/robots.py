@@ -13,7 +13,9 @@ from typing import Protocol
 import numpy as np
 
 from . import scene
+from .core.domain import slide
 from .core.metrics import Totals
+from .domains import team_region
 from .gl import mujoco as _mujoco
 from .registry import BACKENDS
 from .scenario import Scenario
@@ -47,6 +49,8 @@ class IdealTeam:
     def __init__(self, s: Scenario, record_steps: bool = False):
         self.n, self.dt, self.substeps = s.team.n_robots, s.rates.control_dt, s.substeps
         self.record = record_steps
+        # walls: a move into one keeps its part along it (the robots' centres never enter)
+        self.domain = None if s.domain.kind == "rectangle" else team_region(s)[0]
 
     def reset(self, x0: np.ndarray) -> None:
         self.positions = np.array(x0, dtype=float)
@@ -55,8 +59,13 @@ class IdealTeam:
         self.steps = [] if self.record else None
 
     def step(self, u: np.ndarray) -> None:
-        self.positions = self.positions + self.dt * u
-        self.velocities = np.array(u, dtype=float)
+        if self.domain is None:
+            self.positions = self.positions + self.dt * u
+            self.velocities = np.array(u, dtype=float)
+        else:
+            new = slide(self.domain, self.positions, self.dt * np.asarray(u, float))
+            self.velocities = (new - self.positions) / self.dt
+            self.positions = new
         if self.steps is not None:
             self.steps.append(np.repeat(self.velocities[None], self.substeps, axis=0))
 
@@ -89,6 +98,14 @@ class MujocoTeam:
         self._frc = None if limit is None else np.empty((self.substeps, self.model.nu))
         self._limit = None if limit is None else limit * (1 - 1e-9)
         self.record = record_steps
+        walls = [i for i in range(self.model.ngeom)
+                 if mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, i)
+                 .startswith(scene.WALL)] if s.domain.kind != "rectangle" else []
+        self._wall = None
+        if walls:
+            self._wall = np.zeros(self.model.ngeom, bool)
+            self._wall[walls] = True
+            self._wcon = np.zeros(self.substeps, int)
 
     def reset(self, x0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
@@ -117,11 +134,19 @@ class MujocoTeam:
             mujoco.mj_step(m, d)
             vel[j] = qvel
             ncon[j] = d.ncon
+            if self._wall is not None and d.ncon:  # contacts with walls are counted apart
+                g = d.contact.geom
+                walls = np.count_nonzero(self._wall[g[:, 0]] | self._wall[g[:, 1]])
+                ncon[j] -= walls
+                self._wcon[j] = walls
             if self._frc is not None:
                 self._frc[j] = frc
         v = vel[:, : 2 * self.n]
         e = v - ctrl
         tot.err_sq += float(np.einsum("ij,ij->", e, e)) * h
+        if self._wall is not None:
+            tot.wall_time += np.count_nonzero(self._wcon) * h
+            self._wcon[:] = 0
         if self._ncon_last or ncon.any():  # most ticks touch nothing
             tot.contact_time += np.count_nonzero(ncon) * h
             rises = np.diff(ncon, prepend=self._ncon_last)

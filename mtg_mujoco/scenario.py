@@ -25,7 +25,8 @@ import yaml
 
 from . import registry
 from .config import NONNEG, POSITIVE, SEED, TAU_FORGET, UNIT_CLOSED_OPEN, between, option, optional
-from .registry import BACKENDS, FIELDS, FILTERS, METHODS, Registry
+from .domains import build_domain, team_region
+from .registry import BACKENDS, DOMAINS, FIELDS, FILTERS, METHODS, Registry
 
 # The scenario files shipped inside the package, found by name from anywhere.
 PACKAGED = Path(str(resources.files("mtg_mujoco") / "scenarios"))
@@ -93,12 +94,6 @@ NAME = (lambda v: re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}", v) is not Non
 
 
 _opt, _f = optional, option
-
-
-@dataclass(frozen=True)
-class Domain:
-    size: tuple[float, float] = _f((20.0, 20.0), PAIR_SIZE, "[Lx, Ly] in m")
-    grid: int = _f(100, between(2, 1000), "G: cells per axis of the cell-centred grid")
 
 
 @dataclass(frozen=True)
@@ -180,6 +175,18 @@ OWN = dataclasses.field(default=None, metadata={"hidden": True})  # a Tagged sec
 
 
 @dataclass(frozen=True)
+class Domain(Tagged):
+    """A = [0, Lx] x [0, Ly] and the free space in it; each kind's own keys in domains.py."""
+
+    TAG = ("kind", DOMAINS)
+    kind: str = _f("rectangle", _one_of(DOMAINS), "the free space: rectangle (all of A) | "
+                   "polygon (outline, holes) | map (an occupancy file)")
+    size: tuple[float, float] = _f((20.0, 20.0), PAIR_SIZE, "[Lx, Ly] in m")
+    grid: int = _f(100, between(2, 1000), "G: cells per axis of the cell-centred grid")
+    own: Any = OWN
+
+
+@dataclass(frozen=True)
 class Field(Tagged):
     """phi: the truth the robots sample. Each kind's own keys are in mtg_mujoco/fields.py."""
 
@@ -222,7 +229,11 @@ class Safety(Tagged):
 
 @dataclass(frozen=True)
 class Ergodic:
-    n_coeffs: int = _f(10, between(1, 100), "K: cosine wave numbers per axis")
+    n_coeffs: int = _f(10, between(1, 100), "K: cosine wave numbers per axis (laplacian: the "
+                       "first K^2 eigenfunctions)")
+    basis: Literal["cosine", "laplacian"] | None = _f(
+        None, None, "f_k: cosine (of the rectangle A) | laplacian (the Neumann eigenfunctions "
+        "of the free space) | null: cosine on an empty rectangle, laplacian otherwise")
     s_k: Literal["paper", "integral"] = _f("paper", None, "S_k = C_k - N t mu_k | - N int mu_k")
     boundary: Literal["reflect", "none"] = _f("reflect", None, "outward u of a robot outside A")
 
@@ -318,6 +329,14 @@ class Scenario:
     @property
     def n_ticks(self) -> int:
         return round(self.duration / self.rates.control_dt)
+
+    @property
+    def basis_kind(self) -> str:
+        """The ergodic basis: ergodic.basis, or cosine on an empty rectangle and laplacian on
+        any other domain."""
+        if self.ergodic.basis is not None:
+            return self.ergodic.basis
+        return "cosine" if self.domain.kind == "rectangle" else "laplacian"
 
     def data(self) -> dict:
         """The resolved configuration as nested dicts, each method's section after `target`
@@ -570,6 +589,7 @@ def _check(s: Scenario, source: str) -> None:
     if not s.methods or len(set(s.methods)) != len(s.methods):
         raise ScenarioError(source, "methods", "a non-empty list of distinct methods, each "
                             + METHODS.choices(), list(s.methods))
+    _check_domain(s, source)
     _check_field(s, source)
     _check_plugins(s, source)
     _check_methods(s, source)
@@ -601,6 +621,15 @@ def _check_starts(s: Scenario, source: str) -> None:
         if not (0 <= x <= Lx and 0 <= y <= Ly):
             raise ScenarioError(source, f"team.initial_positions[{i}]",
                                 f"a point inside [0, {Lx}] x [0, {Ly}]", [x, y])
+    dom = build_domain(s)
+    if not dom.empty:
+        x = np.array(pos, float)
+        c = dom.cells(x)
+        room = dom.distance[c[:, 0], c[:, 1]]
+        for i in np.flatnonzero(room < s.dynamics.radius):
+            raise ScenarioError(source, f"team.initial_positions[{i}]", "a point in the free "
+                                f"space at least dynamics.radius = {s.dynamics.radius:g} m from "
+                                f"any wall ({room[i]:.3g} m here)", list(pos[i]))
     if s.filtered and len(pos) > 1:
         x = np.array(pos, float)
         d = np.sqrt(((x[:, None] - x[None]) ** 2).sum(-1)) + np.diag(np.full(len(x), np.inf))
@@ -622,6 +651,7 @@ def _check_placement(s: Scenario, source: str) -> None:
         "dynamics.radius"
     c = s.team.clearance
     free = max(0.0, 1.0 - 4 * c - 4 * math.sqrt(2) * c)  # A less the strips about the lines
+    free *= team_region(s)[0].area / (Lx * Ly)  # of the free space the team starts in
     if s.team.n_robots > 1 and s.team.n_robots * 0.866 * spacing**2 > free * Lx * Ly:
         key = "team.clearance" if free < 0.5 else key
         raise ScenarioError(source, key, f"starts that fit: {s.team.n_robots} robots "
@@ -741,6 +771,38 @@ def _check_bumps(s: Scenario, source: str) -> None:
                             "about 6 sigma of it): phi is zero on A otherwise")
 
 
+MAX_EIGEN_CELLS = 40_000  # free cells of a laplacian basis (G = 200 on an open map)
+
+
+def _check_domain(s: Scenario, source: str) -> None:
+    """A free space that exists, a basis it can carry, methods that know of walls."""
+    from .domains import DomainError
+
+    try:
+        dom = build_domain(s)
+    except DomainError as e:
+        raise ScenarioError(source, f"domain.{e.key}", e.expected, e.got) from None
+    if not dom.free.any():
+        raise ScenarioError(source, f"domain.{'file' if s.domain.kind == 'map' else 'kind'}",
+                            f"a free space with at least one free cell of the {s.domain.grid} x "
+                            f"{s.domain.grid} grid (it is all wall)", s.domain.kind)
+    if dom.empty:
+        return
+    region, _ = team_region(s)
+    cells = int(region.free.sum())
+    if s.basis_kind == "laplacian" and s.ergodic.n_coeffs**2 > cells:
+        raise ScenarioError(source, "ergodic.n_coeffs", f"K^2 at most the {cells} free cells "
+                            "the team can reach (laplacian basis)", s.ergodic.n_coeffs)
+    if s.basis_kind == "laplacian" and cells > MAX_EIGEN_CELLS:
+        raise ScenarioError(source, "domain.grid", f"at most {MAX_EIGEN_CELLS} free cells for "
+                            f"the laplacian basis (this is {cells})", s.domain.grid)
+    flat = [m for m in s.methods if m in ("lawnmower", "voronoi")]
+    if flat:
+        raise ScenarioError(source, "methods", "methods that know of walls (adaptive, uniform, "
+                            "gaps, or a method of your own) on a domain that is not an empty "
+                            f"rectangle; {', '.join(flat)} not yet", list(s.methods))
+
+
 def _check_field(s: Scenario, source: str) -> None:
     """Bumps are checked here; every other kind is built once, which reads and checks its input
     (a file, a function) and names the key it rejects. (A key of another kind was refused when
@@ -770,12 +832,16 @@ def _check_over_the_run(s: Scenario, truth, source: str) -> None:
     grid = Grid(*s.domain.size, s.domain.grid)
     times = np.linspace(0.0, s.duration, 11) if truth.moving else [0.0]
     key = f"field.{FIELD_KEY.get(s.field.kind, 'kind')}"
+    free = None if s.domain.kind == "rectangle" else team_region(s)[0].free
     for t in times:
         with np.errstate(all="ignore"):
             phi = truth.on_grid(grid, float(t))
+        if free is not None:  # what counts is phi on the free space the team covers
+            phi = np.where(free, phi, 0.0)
         peak = float(np.max(phi)) if np.all(np.isfinite(phi)) else math.inf
         if not PHI_RANGE[0] <= peak <= PHI_RANGE[1]:
-            what = "zero (or nearly) on the grid" if peak < PHI_RANGE[0] else \
+            what = ("zero (or nearly) on the grid" if free is None else "zero (or nearly) on "
+                    "the free space") if peak < PHI_RANGE[0] else \
                 "not finite" if math.isinf(peak) else "too large"
             raise ScenarioError(source, key, f"a field whose peak on the {s.domain.grid} x "
                                 f"{s.domain.grid} grid stays in [{PHI_RANGE[0]:g}, "
@@ -801,6 +867,8 @@ def build_field(s: Scenario):
 @functools.lru_cache(maxsize=8)
 def _field(f: Field, duration: float, size: tuple[float, float], stamp):
     return FIELDS.get(f.kind)(f, duration, size)
+
+
 
 
 
@@ -858,11 +926,16 @@ def _check_methods(s: Scenario, source: str) -> None:
                             s.domain.grid)
 
 
+FILES = ("field", "domain")  # the sections whose `file` is a path
+
+
 def _field_paths(data: dict, base: Path) -> None:
-    """Make a relative `field.file` absolute, from `base` (a resolved scenario re-runs anywhere)."""
-    f = data.get("field")
-    if isinstance(f, dict) and isinstance(f.get("file"), str) and f["file"]:
-        f["file"] = str((base / Path(f["file"]).expanduser()).resolve())
+    """Make a relative `field.file` or `domain.file` absolute, from `base` (a resolved scenario
+    re-runs anywhere)."""
+    for section in FILES:
+        f = data.get(section)
+        if isinstance(f, dict) and isinstance(f.get("file"), str) and f["file"]:
+            f["file"] = str((base / Path(f["file"]).expanduser()).resolve())
 
 
 def read_yaml(path: Path) -> dict:
@@ -993,7 +1066,7 @@ def replace(scenario: Scenario, source: str = "<replace>", /, **changes: Any) ->
             _set_key(data, key, value)
         except ScenarioError as e:
             raise ScenarioError(source, e.key, e.expected) from None
-    if "field.file" in changes:
+    if any(f"{sec}.file" in changes for sec in FILES):
         _field_paths(data, Path.cwd())
     return from_dict(data, source)
 

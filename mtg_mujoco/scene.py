@@ -44,6 +44,8 @@ def _robot_spec(s: Scenario) -> mujoco.MjSpec:
     spec.body("robot").pos = [0.0, 0.0, radius]  # resting on the floor plane
     hull.mass = d.mass
     hull.contype = hull.conaffinity = 1 if d.contact else 0
+    if s.domain.kind != "rectangle":  # walls (conaffinity 2) always touch the robots
+        hull.contype |= 2
     for name, L in (("x", Lx), ("y", Ly)):
         spec.joint(name).range = [-d.wall_margin, L + d.wall_margin]
     for name in ("vx", "vy"):
@@ -84,12 +86,46 @@ def build_spec(s: Scenario) -> mujoco.MjSpec:
     cam.pos = [Lx / 2, Ly / 2, half / math.tan(math.radians(fovy / 2))]
     spec.light("sun").pos = [Lx / 2, Ly / 2, 2 * max(Lx, Ly)]
 
+    _walls(spec, s)
     robot = _robot_spec(s)
     for i in range(s.team.n_robots):
         frame = spec.worldbody.add_frame()
         spec.attach(robot, prefix=f"r{i}_", frame=frame)
         spec.geom(f"r{i}_hull").rgba = [*robot_color(i), 1.0]
     return spec
+
+
+WALL = "wall"  # the prefix of the walls' geom names
+WALL_RGBA = [0.32, 0.32, 0.36, 1.0]
+
+
+def _walls(spec: mujoco.MjSpec, s: Scenario) -> None:
+    """Static boxes where the domain is occupied (cells merged into rectangles) and a rim just
+    outside A, as tall as a robot; they touch robots only (contype 0, conaffinity 2)."""
+    if s.domain.kind == "rectangle":
+        return
+    from .core.domain import rectangles
+    from .domains import team_region
+
+    region = team_region(s)[0]
+    Lx, Ly = s.domain.size
+    hx, hy = region.h
+    height = 3.0 * s.dynamics.radius
+    boxes = [((a * hx + (b + 1) * hx) / 2, (c * hy + (e + 1) * hy) / 2,
+              (b + 1 - a) * hx / 2, (e + 1 - c) * hy / 2)
+             for a, b, c, e in rectangles(~region.free)]
+    rim = 0.5
+    boxes += [(Lx / 2, -rim / 2, Lx / 2 + rim, rim / 2),
+              (Lx / 2, Ly + rim / 2, Lx / 2 + rim, rim / 2),
+              (-rim / 2, Ly / 2, rim / 2, Ly / 2), (Lx + rim / 2, Ly / 2, rim / 2, Ly / 2)]
+    for k, (x, y, sx, sy) in enumerate(boxes):
+        g = spec.worldbody.add_geom()
+        g.name = f"{WALL}{k}"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.pos = [x, y, height / 2]
+        g.size = [sx, sy, height / 2]
+        g.contype, g.conaffinity = 0, 2
+        g.rgba = WALL_RGBA
 
 
 def build_model(s: Scenario) -> mujoco.MjModel:

@@ -92,9 +92,11 @@ class Recorder:
         self.a_hat[k] = ep.model.a_hat
         phi, phi_hat = p.phi(t), ep.phi_hat
         row = self.metrics
-        row["nrmse"][k] = np.mean(metrics.nrmse(phi_hat, phi))
-        row["nrmse_hi"][k] = np.mean(metrics.nrmse(phi_hat, phi,
-                                                   phi >= metrics.SUPPORT * phi.max()))
+        free = p.free  # None: all of A
+        row["nrmse"][k] = np.mean(metrics.nrmse(phi_hat, phi, free))
+        hi = phi >= metrics.SUPPORT * phi.max()
+        row["nrmse_hi"][k] = np.mean(metrics.nrmse(phi_hat, phi, hi if free is None else
+                                                   hi & free))
         row["oracle"][k] = self._static_oracle if self._static_oracle is not None else \
             p.oracle(phi)
         if smc.t > 0:
@@ -121,6 +123,11 @@ class Recorder:
         if ep.safety is not None and ep.safety.stats.failures:
             warnings.append(f"safety filter: {ep.safety.stats.failures} QPs without a solution; "
                             "those robots stopped for the tick (at rest every barrier holds)")
+        if self.p.left_out > 0:
+            total = self.p.domain.area + self.p.left_out
+            warnings.append(f"domain: the free space is in pieces; the team covers the ones it "
+                            f"starts in ({self.p.domain.area:.4g} of {total:.4g} m^2) and leaves "
+                            f"out {self.p.left_out:.4g} m^2 (targets and metrics too)")
         result = Result(ep.name, s, np.arange(s.n_ticks + 1) * dt, self.positions,
                         self.velocities, self.commands, self.t_s, self.samples, self.values,
                         self.a_hat, self.metrics, warnings=warnings)

@@ -24,12 +24,17 @@ def initial_positions(s: Scenario, seed: int | None = None) -> np.ndarray:
     """Seeded uniform starts in A, away from SMC's invariant sets and from each other.
 
     The symmetry lines (mid-lines and diagonals) are invariant sets of SMC on a square
-    (Lee & Martinez 2025); starts keep `team.clearance * L` from them. `seed`: the
-    scenario's if None.
+    (Lee & Martinez 2025); starts keep `team.clearance * L` from them. On a domain with walls
+    they are drawn in the piece of free space the team covers, 1.25 radii from any wall.
+    `seed`: the scenario's if None.
     """
     if s.team.initial_positions is not None:
         return np.array(s.team.initial_positions, dtype=float)
+    from .domains import team_region
+
     Lx, Ly = s.domain.size
+    region = None if s.domain.kind == "rectangle" else team_region(s)[0]
+    room = 1.25 * s.dynamics.radius  # a disc clear of the walls, with a margin
     rng = np.random.default_rng([s.seed if seed is None else seed, 0])
     gap = s.team.clearance * min(Lx, Ly)
     spacing = start_spacing(s)
@@ -39,6 +44,10 @@ def initial_positions(s: Scenario, seed: int | None = None) -> np.ndarray:
             p = rng.uniform([0.0, 0.0], [Lx, Ly])
             u, v = p[0] / Lx, p[1] / Ly  # unit-square coordinates
             lines = np.array([u - 0.5, v - 0.5, (u - v) / np.sqrt(2), (u + v - 1) / np.sqrt(2)])
+            if region is not None:
+                c = region.cells(p[None])[0]
+                if region.distance[c[0], c[1]] < room:
+                    continue
             if np.all(np.abs(lines) * min(Lx, Ly) >= gap) and (
                     i == 0 or np.min(np.linalg.norm(x[:i] - p, axis=1)) >= spacing):
                 x[i] = p

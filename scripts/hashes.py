@@ -31,7 +31,8 @@ def digest(r) -> str:
     for a in (r.positions, r.velocities, r.commands, r.samples, r.values, r.a_hat,
               *(r.metrics[k] for k in sorted(r.metrics))):
         h.update(np.ascontiguousarray(a, dtype=float).tobytes())
-    stats = {k: v for k, v in r.tracking.items() if not k.startswith("qp_time")}  # wall times
+    stats = {k: v for k, v in r.tracking.items()  # wall times; keys added since, always 0 here
+             if not k.startswith("qp_time") and k not in ("wall_contact",)}
     h.update(json.dumps(stats, sort_keys=True).encode())
     return h.hexdigest()[:16]
 

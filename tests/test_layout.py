@@ -15,7 +15,7 @@ PKG = ROOT / "mtg_mujoco"
 LAYERS = [
     {"version", "registry", "config", "colors", "gl"},
     {"core"},
-    {"scenario", "fields", "dynamics", "starts"},
+    {"scenario", "fields", "domains", "dynamics", "starts"},
     {"problem"},
     {"scene", "robots"},
     {"sim", "episode"},

@@ -44,6 +44,7 @@ class CosineBasis:
 
     def __init__(self, grid: Grid, K: int):
         self.grid, self.K = grid, K
+        self.shape = (K, K)  # of its coefficient arrays, [k1, k2]
         k = np.arange(K)
         self.wx = k * np.pi / grid.Lx  # (K,) angular wave numbers per axis
         self.wy = k * np.pi / grid.Ly

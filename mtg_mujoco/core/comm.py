@@ -46,7 +46,8 @@ class Network:
 
     def __init__(self, rbf: RBFBasis, n_robots: int, *, alpha: float, tau_forget: float,
                  dts: float, integrator: str, kind: str, radius: float, period: int,
-                 delay: int, drop: float, seed: int, complete: bool, coverage: int = 0,
+                 delay: int, drop: float, seed: int, complete: bool,
+                 coverage: tuple[int, int] | None = None,
                  zeta: float = 0.0):
         self.rbf, self.alpha, self.dts, self.N = rbf, alpha, dts, n_robots
         self.kind, self.radius, self.drop = kind, radius, drop
@@ -67,14 +68,14 @@ class Network:
         self.M_max = N
         self._shared = complete  # one model for the team until the robots differ
         self.messages = self.lost = 0
-        # Coverage exchange (K > 0): robot i's latest copy of each robot r's own coverage
-        # (N, N, K, K), its stamp (the sample instant it was sent), and their sum over r != i.
-        self.cov = coverage > 0
+        # Coverage exchange (`coverage`: the shape of a coefficient array): robot i's latest
+        # copy of each robot r's own coverage (N, N, *shape), its stamp (the sample instant it
+        # was sent), and their sum over r != i.
+        self.cov = coverage is not None
         if self.cov:
-            K = coverage
-            self.cov_est = np.zeros((N, N, K, K))
+            self.cov_est = np.zeros((N, N, *coverage))
             self.cov_stamp = np.full((N, N), -1)
-            self.others = np.zeros((N, K, K))
+            self.others = np.zeros((N, *coverage))
         # Consensus (zeta > 0): the a_j robot i last received [i, j], and from whom this round.
         self.zeta = zeta
         if zeta > 0:

@@ -3,7 +3,8 @@
 C_k(t) = sum_i int_0^t f_k(x_i) dtau, accumulated from the robots' actual positions (trapezoid rule
 at the control tick); S_k = C_k - N t mu_k (eq. cost_function, S_k = N t s_k), or optionally
 C_k - N int_0^t mu_k dtau; B_i = sum_k Lambda_k S_k grad f_k(x_i); u_i = -u_max B_i / |B_i|
-(eq. feedback_law). Coefficients are (K, K) arrays; targets are stacked (M, K, K).
+(eq. feedback_law). Coefficients are arrays of the basis' `shape` ((K, K) for the cosine basis,
+(1, n) for the Laplacian one); targets are stacked (M, *shape).
 """
 
 from __future__ import annotations
@@ -13,18 +14,18 @@ from collections.abc import Callable
 import numpy as np
 
 from .basis import CosineBasis
+from .laplacian import LaplacianBasis
 
 
 class SMC:
     """Coverage state and feedback law for a team of N robots sharing one C_k."""
 
-    def __init__(self, basis: CosineBasis, n_robots: int, u_max: float, s_k: str = "paper",
-                 boundary: str = "reflect"):
+    def __init__(self, basis: CosineBasis | LaplacianBasis, n_robots: int, u_max: float,
+                 s_k: str = "paper", boundary: str = "reflect"):
         self.basis, self.N, self.u_max, self.s_k = basis, n_robots, u_max, s_k
         self.boundary = boundary
         self.size = np.array([basis.grid.Lx, basis.grid.Ly])
-        K = basis.K
-        self.C_k = np.zeros((K, K))
+        self.C_k = np.zeros(basis.shape)
         self.t = 0.0
         self._f_prev: np.ndarray | None = None  # sum_i f_k(x_i) at the last tick
         self._mu_int: np.ndarray | None = None  # int_0^t mu_k dtau, for s_k = "integral"
@@ -93,7 +94,7 @@ class Exchanged:
 
     def __init__(self, smc: SMC, others: Callable[[], np.ndarray]):
         self.smc, self.others = smc, others
-        self.own = np.zeros((smc.N, smc.basis.K, smc.basis.K))
+        self.own = np.zeros((smc.N, *smc.basis.shape))
         self.t = 0.0
         self._prev: np.ndarray | None = None
 

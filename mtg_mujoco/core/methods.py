@@ -44,6 +44,7 @@ class Context:
     floor: float  # eps: targets are floored at eps max(phi_hat) (target.floor)
     tau_forget: float  # the model's forgetting time [s]
     pooled: bool  # one model for the team (else one per robot)
+    free: np.ndarray | None = None  # (G, G) the free space the team covers (None: all of A)
 
 
 def relative_uncertainty(K: np.ndarray, info: np.ndarray, delta: float) -> np.ndarray:
@@ -87,10 +88,10 @@ class Adaptive(Ergodic):
     """The paper's method: mu = phi_hat / int phi_hat, floored (eq. target_distribution_def)."""
 
     def __init__(self, ctx: Context, cfg: None = None):
-        self.floor, self.grid = ctx.floor, ctx.grid
+        self.floor, self.grid, self.free = ctx.floor, ctx.grid, ctx.free
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
-        return target_density(phi_hat, self.grid, self.floor)
+        return target_density(phi_hat, self.grid, self.floor, self.free)
 
 
 class Uniform(Ergodic):
@@ -99,7 +100,7 @@ class Uniform(Ergodic):
     adaptive = False
 
     def __init__(self, ctx: Context, cfg: None = None):
-        self.mu = uniform_density(ctx.grid)
+        self.mu = uniform_density(ctx.grid, ctx.free)
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         return np.broadcast_to(self.mu, phi_hat.shape)
@@ -126,7 +127,7 @@ class Gaps(Ergodic):
 
     def __init__(self, ctx: Context, cfg: Config):
         grid, rbf = ctx.grid, ctx.rbf
-        self.grid, self.rbf, self.floor = grid, rbf, ctx.floor
+        self.grid, self.rbf, self.floor, self.free = grid, rbf, ctx.floor, ctx.free
         self.beta, self.delta = cfg.beta, cfg.prior
         tau = ctx.tau_forget if cfg.tau is None else cfg.tau
         self.dts = ctx.dts
@@ -159,10 +160,11 @@ class Gaps(Ergodic):
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         if self.beta == 0:
-            return target_density(phi_hat, self.grid, self.floor)
-        peak = np.maximum(phi_hat.max(axis=(-2, -1), keepdims=True), 0.0)
+            return target_density(phi_hat, self.grid, self.floor, self.free)
+        on = phi_hat if self.free is None else np.where(self.free, phi_hat, 0.0)
+        peak = np.maximum(on.max(axis=(-2, -1), keepdims=True), 0.0)
         return target_density(phi_hat + self.beta * peak * self.uncertainty(), self.grid,
-                              self.floor)
+                              self.floor, self.free)
 
 
 def lanes_per_strip(Lx: float, N: int, spacing: float) -> int:
@@ -252,7 +254,7 @@ class Voronoi(Base):
 
     def __init__(self, ctx: Context, cfg: Config):
         grid = ctx.grid
-        self.grid, self.floor = grid, ctx.floor
+        self.grid, self.floor, self.free = grid, ctx.floor, ctx.free
         self.u_max, self.gain = ctx.u_max, cfg.gain
         X, Y = np.meshgrid(grid.xs, grid.ys, indexing="ij")
         self.cells = np.stack([X.ravel(), Y.ravel()], axis=1)  # (G * G, 2), [ix, iy] order

@@ -31,6 +31,7 @@ class Totals:
     saturated_time: float = 0.0  # robot-axis-seconds at the force limit
     contact_time: float = 0.0  # seconds with at least one robot-robot contact
     contact_onsets: int = 0  # contacts begun
+    wall_time: float = 0.0  # seconds with at least one robot-wall contact
 
 # Per-sample columns of metrics.csv, with what each means.
 COLUMNS = {
@@ -94,7 +95,8 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
     - ideal_dev_rms / _max: distance from the path an ideal integrator would fly with the same
       commands over the whole run, x0 + int u dt, m;
     - saturation: fraction of robot-axis time at the force limit; contact: fraction of time with
-      a robot-robot contact; contacts_per_min: contact onsets per minute;
+      a robot-robot contact; contacts_per_min: contact onsets per minute; wall_contact:
+      fraction of time with a robot-wall contact;
       path_length and effort (int |u|^2 dt) per robot.
     """
     x = positions
@@ -113,6 +115,7 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
         "saturation": float(totals.saturated_time / (2 * N * T)),
         "contact": float(totals.contact_time / T),
         "contacts_per_min": float(totals.contact_onsets / (T / 60.0)),
+        "wall_contact": float(totals.wall_time / T),
         "path_length": float(np.linalg.norm(np.diff(x, axis=0), axis=-1).sum() / N),
         "effort": float((commands**2).sum() * dt / N),
     }

@@ -28,6 +28,7 @@ EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
 EGL_HINT = (f"off-screen rendering needs EGL (MUJOCO_GL=egl): install the Debian packages "
             f"{EGL_PACKAGES} (apt-get install {EGL_PACKAGES}), or pass --no-video")
 SAMPLE_RGB = (SAMPLE * 255).astype(np.uint8)
+WALL_RGB = (60, 60, 66)  # the heat-map under walls (the walls themselves are geoms)
 TOLERANCE = 2  # colour levels of 255: a heat-map that changed less is not uploaded again
 
 
@@ -198,6 +199,7 @@ class Floor:
         s = p.scenario
         self.p, self.r, self.kind = p, r, floor
         self.texels, self.rbf = p.texels(s.video.texture)
+        self.free = p.free_on(self.texels)  # walls shown dark (None: no walls)
         self.rule = p.method(r.method, (self.texels, self.rbf))
         self._measured = -1  # the last sample the rule has seen
         self.lut = _colormap()
@@ -233,7 +235,10 @@ class Floor:
                 np.abs(idx.astype(np.int16) - self.shown).max() <= TOLERANCE:
             return None
         self.shown = idx
-        return np.take(self.lut, idx.T[::-1], axis=0)
+        rgb = np.take(self.lut, idx, axis=0)
+        if self.free is not None:
+            rgb[~self.free] = WALL_RGB
+        return rgb.transpose(1, 0, 2)[::-1]
 
     def marks(self, j: int, k: int, project) -> list[tuple[np.ndarray, np.ndarray, int]]:
         """(pixels (P, 2) as (col, row), colours (P, 3), dot size) to paint at tick j, in order:

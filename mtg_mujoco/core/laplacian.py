@@ -1,0 +1,202 @@
+"""SMC's basis on a free space that is not a rectangle: the Neumann eigenfunctions of its Laplacian.
+
+The cosine basis "sees through" walls: its functions ignore them, so robots are drawn toward what
+lies behind one and press against it. The eigenfunctions f_k of the Laplacian on the free cells
+(Neumann: no flux through a wall or the edge of A) respect the walls by construction (Xu et al.
+2024, measure-preserving flows for ergodic search in convoluted environments). Here they are the
+eigenvectors of the free cells' graph Laplacian (4-neighbours, -Lap f = lambda f), normalised so
+that sum f_k^2 dA = 1 over the free cells, sorted by eigenvalue. With lambda_k in 1/m^2 the
+Sobolev weight is the cosine basis's in its units: Lambda_k = (1 + lambda_k L^2 / pi^2)^(-3/2)
+with L = sqrt(Lx Ly) (on an L x L square lambda_k = pi^2 |k|^2 / L^2, today's weight exactly;
+on a non-square box the geometric mean of its sides).
+
+Coefficients are (1, n) arrays (the cosine basis's are (K, K)), so every (..., a, b) convention of
+SMC holds for both.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse import coo_matrix, diags
+from scipy.sparse.linalg import eigsh
+
+from .domain import Domain
+
+OFFSETS = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])  # a bilinear stencil's corners
+MIDDLE = np.array([[1, 2], [0, 3], [0, 3], [1, 2]])  # the two corners between k and 3 - k
+XN, YN = (1, 0, 3, 2), (2, 3, 0, 1)  # each corner's neighbour along x and along y
+VERSION = 1  # of the cached eigenfunctions' layout and solver; bump when either changes
+
+
+def laplacian(domain: Domain):
+    """The free cells' Neumann graph Laplacian (sparse, (F, F), 1/m^2) and the cells' (ix, iy)."""
+    free, (hx, hy) = domain.free, domain.h
+    G = domain.grid.G
+    index = np.full((G, G), -1)
+    cells = np.argwhere(free)
+    index[free] = np.arange(len(cells))
+    rows, cols, w = [], [], []
+    for (a, b), weight in (((np.s_[:-1, :], np.s_[1:, :]), 1.0 / hx**2),
+                           ((np.s_[:, :-1], np.s_[:, 1:]), 1.0 / hy**2)):
+        ok = free[a] & free[b]
+        rows.append(index[a][ok])
+        cols.append(index[b][ok])
+        w.append(np.full(int(ok.sum()), weight))
+    r, c, v = (np.concatenate(x) for x in (rows, cols, w))
+    F = len(cells)
+    A = coo_matrix((v, (r, c)), shape=(F, F))
+    A = (A + A.T).tocsr()
+    return diags(np.asarray(A.sum(axis=1)).ravel()) - A, cells
+
+
+def eigenpairs(domain: Domain, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The n smallest eigenvalues (n,) [1/m^2] and eigenfunctions (n, G, G) on the free cells
+    (0 on walls), orthonormal under sum f_j f_k dA.
+
+    Shift-invert Lanczos about -sigma, sigma = Weyl's estimate of lambda_n (4 pi n / area):
+    the wanted eigenvalues then map to (1/(2 sigma), 1/sigma], well apart, whatever the pieces
+    (each adds a zero eigenvalue). A shift near 0 instead makes 1/(lambda + sigma) of the zero
+    modes dwarf the rest and the iteration crawl. The start vector is fixed, so the result is
+    deterministic; small problems are solved densely.
+    """
+    L, cells = laplacian(domain)
+    F = L.shape[0]
+    G = domain.grid.G
+    n = min(n, F)
+    if F <= 1500:
+        lam, vec = np.linalg.eigh(L.toarray())
+        lam, vec = lam[:n], vec[:, :n]
+    else:
+        sigma = 4.0 * np.pi * n / domain.area
+        v0 = np.linspace(1.0, 2.0, F)
+        lam, vec = eigsh(L.tocsc(), k=n, sigma=-sigma, which="LM", v0=v0, tol=1e-10)
+        order = np.argsort(lam)
+        lam, vec = lam[order], vec[:, order]
+    lam = np.maximum(lam, 0.0)  # the zero modes, to rounding
+    # the sign of each eigenvector is arbitrary: make its largest entry positive
+    big = np.abs(vec).argmax(axis=0)
+    vec = vec * np.sign(vec[big, np.arange(n)])
+    f = np.zeros((n, G, G))
+    f[:, cells[:, 0], cells[:, 1]] = vec.T / np.sqrt(domain.grid.dA)
+    return lam, f
+
+
+def cache_folder() -> Path:
+    root = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(root) / "mtg_mujoco"
+
+
+def cached_eigenpairs(domain: Domain, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """`eigenpairs`, kept in the user's cache folder by the hash of the domain's mask and grid
+    (an unwritable cache is only slower)."""
+    g = domain.grid
+    key = hashlib.sha256(np.packbits(domain.free).tobytes() +
+                         repr((g.Lx, g.Ly, g.G, n, VERSION)).encode()).hexdigest()[:24]
+    path = cache_folder() / f"laplacian-{key}.npz"
+    try:
+        with np.load(path) as z:
+            lam, f = z["lam"], z["f"]
+        if f.shape[1:] == (g.G, g.G):
+            return lam, f
+    except (OSError, ValueError, KeyError):
+        pass
+    lam, f = eigenpairs(domain, n)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.stem}.{os.getpid()}.part.npz")
+        np.savez(tmp, lam=lam, f=f)
+        os.replace(tmp, path)
+    except OSError:
+        pass
+    return lam, f
+
+
+class LaplacianBasis:
+    """f_k, the Neumann eigenfunctions of the free space, with CosineBasis's interface.
+
+    Between cell centres f_k is interpolated bilinearly; a corner of the interpolation stencil
+    that is a wall (or a diagonal behind a wall's corner) mirrors its free neighbour across the
+    wall's face, so no gradient points through a wall: Neumann at the face.
+    """
+
+    def __init__(self, domain: Domain, n: int, cache: bool = True):
+        self.domain, self.grid = domain, domain.grid
+        lam, f = (cached_eigenpairs if cache else eigenpairs)(domain, n)
+        self.n = len(lam)
+        self.shape = (1, self.n)
+        self.lam = lam
+        g = self.grid
+        L2 = g.Lx * g.Ly  # L = sqrt(Lx Ly)
+        self.Lambda_k = ((1.0 + lam * L2 / np.pi**2) ** -1.5)[None, :]
+        self.f = f  # (n, G, G), 0 on walls
+        # tables padded by one wall cell all round, values last: (G + 2, G + 2, n)
+        self._F = np.pad(np.moveaxis(f, 0, -1), ((1, 1), (1, 1), (0, 0)))
+        self._free = np.pad(domain.free, 1, constant_values=False)
+        self._near = np.pad(np.moveaxis(domain.nearest, 0, -1), ((1, 1), (1, 1), (0, 0)),
+                            mode="edge") + 1  # padded indices
+
+    def _stencil(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each position's bilinear stencil: corner values (N, 4, n), corners ordered
+        (i, j), (i+1, j), (i, j+1), (i+1, j+1), and the fractions (N, 2) within it."""
+        G = self.grid.G
+        u = np.clip(np.asarray(x, float) / self.domain.h + 0.5, 0.0, G + 1 - 1e-9)  # padded
+        i0 = np.floor(u).astype(int)  # cell centre i sits at padded index i + 1
+        corners = i0[:, None, :] + OFFSETS  # (N, 4, 2)
+        wall = ~self._free[corners[..., 0], corners[..., 1]]  # (N, 4)
+        cell = np.minimum(np.floor(u + 0.5).astype(int), G)  # x's own cell, padded
+        home = self._near[cell[:, 0], cell[:, 1]]  # ... or the nearest free one
+        rows = np.arange(len(u))
+        at = (home - i0) @ np.array([1, 2])  # home's place in the stencil (if it is in it)
+        inside = np.all((home >= i0) & (home <= i0 + 1), axis=1)
+        # the corner diagonal to home is behind a wall's corner if both others are walls
+        m1, m2 = MIDDLE[np.where(inside, at, 0)].T
+        blocked = inside & wall[rows, m1] & wall[rows, m2]
+        wall[rows[blocked], 3 - at[blocked]] = True
+        vals = self._F[corners[..., 0], corners[..., 1]]  # (N, 4, n)
+        own = self._F[home[:, 0], home[:, 1]]  # (N, n)
+        # A wall corner mirrors its free neighbour across the wall's face: along x if that is
+        # free, else along y, else the robot's own cell; then no difference (no gradient)
+        # crosses a face, and the interpolant is still bilinear.
+        out = vals.copy()
+        for c in range(4):
+            wx, wy = wall[:, XN[c]], wall[:, YN[c]]
+            src = np.where(~wx[:, None], vals[:, XN[c]],
+                           np.where(~wy[:, None], vals[:, YN[c]], own))
+            out[:, c] = np.where(wall[:, c, None], src, vals[:, c])
+        return out, u - i0
+
+    def values(self, x: np.ndarray) -> np.ndarray:
+        """f_k at positions x (N, 2) -> (N, 1, n)."""
+        v, fr = self._stencil(x)
+        fx, fy = fr.T
+        w = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], axis=1)
+        return np.einsum("nc,nck->nk", w, v)[:, None, :]
+
+    def values_sum(self, x: np.ndarray) -> np.ndarray:
+        """sum_i f_k(x_i) -> (1, n)."""
+        return self.values(x).sum(axis=0)
+
+    def gradients(self, x: np.ndarray) -> np.ndarray:
+        """grad f_k at positions x (N, 2) -> (N, 1, n, 2)."""
+        v, fr = self._stencil(x)
+        fx, fy = fr[:, :1], fr[:, 1:]
+        gx = ((1 - fy) * (v[:, 1] - v[:, 0]) + fy * (v[:, 3] - v[:, 2])) / self.domain.h[0]
+        gy = ((1 - fx) * (v[:, 2] - v[:, 0]) + fx * (v[:, 3] - v[:, 1])) / self.domain.h[1]
+        return np.stack([gx, gy], axis=-1)[:, None]
+
+    def project(self, density: np.ndarray) -> np.ndarray:
+        """<density, f_k> over the free cells: (..., G, G) -> (..., 1, n)."""
+        G = self.grid.G
+        flat = density.reshape(*density.shape[:-2], G * G)
+        return (flat @ self.f.reshape(self.n, G * G).T * self.grid.dA)[..., None, :]
+
+    def feedback(self, x: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """B_i = sum_k W_k grad f_k(x_i) -> (N, 2), for W (1, n) or (N, 1, n)."""
+        g = self.gradients(x)[:, 0]  # (N, n, 2)
+        W = np.asarray(W)
+        w = W[0] if W.ndim == 2 else W[:, 0]
+        return np.einsum("nk,nkd->nd", np.broadcast_to(w, g.shape[:2]), g)

@@ -1,0 +1,216 @@
+"""Domains that are not an empty rectangle: the free space, its Laplacian basis, walls on both
+backends, and bad domains refused in one line."""
+
+import numpy as np
+import pytest
+
+from mtg_mujoco import simulate
+from mtg_mujoco.cli import run_main
+from mtg_mujoco.core.basis import CosineBasis, Grid
+from mtg_mujoco.core.domain import Domain, rectangles, slide
+from mtg_mujoco.core.ergodic import SMC
+from mtg_mujoco.core.laplacian import LaplacianBasis, eigenpairs, laplacian
+from mtg_mujoco.problem import Problem
+
+from .conftest import scenario
+
+B = ["--no-video", "--set", "dynamics.backend=ideal", "--set", "duration=10"]
+# three walls 0.4 m thick with 1.6 m gaps, alternately at the top and the bottom: a serpentine
+SERPENTINE = {"domain.kind": "polygon", "domain.outline": [[0, 0], [20, 0], [20, 20], [0, 20]],
+              "domain.holes": [[[5, 0], [5.4, 0], [5.4, 18.4], [5, 18.4]],
+                               [[10, 1.6], [10.4, 1.6], [10.4, 20], [10, 20]],
+                               [[15, 0], [15.4, 0], [15.4, 18.4], [15, 18.4]]]}
+
+
+def small_map():
+    free = np.ones((7, 7), bool)
+    free[3, :5] = False  # a wall from the bottom, open at the top
+    free[5, 2:] = False
+    free[0, 6] = False
+    return Domain(Grid(7.0, 7.0, 7), free)
+
+
+def test_distances_and_geodesics_match_brute_force_on_a_small_map():
+    d = small_map()
+    G, free = 7, d.free
+    cells = [(i, j) for i in range(G) for j in range(G)]
+    # Floyd-Warshall on the same moves: 4-neighbours, and diagonals past no wall's corner
+    D = np.full((G * G, G * G), np.inf)
+    for i, j in cells:
+        D[i * G + j, i * G + j] = 0.0 if free[i, j] else np.inf
+        for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)):
+            a, b = i + di, j + dj
+            if 0 <= a < G and 0 <= b < G and free[i, j] and free[a, b] and \
+                    free[a, j] and free[i, b]:
+                D[i * G + j, a * G + b] = np.hypot(di, dj)
+    for k in range(G * G):
+        D = np.minimum(D, D[:, k:k + 1] + D[k:k + 1, :])
+    src = np.array([[0, 0], [6, 6], [4, 1]])
+    got = d.geodesic(src)
+    for s, g in zip(src, got, strict=True):
+        want = D[s[0] * G + s[1]].reshape(G, G)
+        assert np.allclose(np.where(np.isinf(want), -1, want), np.where(np.isinf(g), -1, g))
+    walls = [c for c in cells if not free[c]]
+    for i, j in cells:  # to the nearest wall cell's face (or A's edge), brute force
+        if free[i, j]:
+            faces = [np.hypot(i - a, j - b) - 0.5 for a, b in walls] + \
+                [i + 0.5, j + 0.5, G - i - 0.5, G - j - 0.5]
+            assert d.distance[i, j] == pytest.approx(min(faces))
+    assert d.pieces.max() == 1
+
+
+def test_rectangles_cover_exactly_the_occupied_cells():
+    occ = ~small_map().free
+    got = np.zeros_like(occ, int)
+    for a, b, c, e in rectangles(occ):
+        got[a:b + 1, c:e + 1] += 1
+    assert np.array_equal(got, occ.astype(int))
+
+
+def test_on_an_empty_square_the_laplacian_basis_is_the_cosine_one():
+    grid = Grid(20.0, 20.0, 100)
+    lap = LaplacianBasis(Domain(grid, np.ones((100, 100), bool)), 100, cache=False)
+    k = np.arange(12)
+    exact = np.sort((np.pi**2 * (k[:, None] ** 2 + k[None] ** 2) / 400.0).ravel())
+    assert np.allclose(lap.lam[1:20], exact[1:20], rtol=0.01) and abs(lap.lam[0]) < 1e-9
+    f = lap.f.reshape(lap.n, -1)
+    assert np.allclose(f @ f.T * grid.dA, np.eye(lap.n), atol=1e-9)  # orthonormal
+    cos = CosineBasis(grid, 10)
+    # Lambda_k is the cosine basis' weight at the same eigenvalue
+    assert np.allclose(np.sort(lap.Lambda_k[0])[::-1][:20],
+                       np.sort(cos.Lambda_k.ravel())[::-1][:20], rtol=0.03)
+    # the ergodic metric of one fixed trajectory against the uniform target, within 1%
+    rng = np.random.default_rng(3)
+    x = np.cumsum(rng.normal(0.0, 0.3, (4000, 4, 2)), axis=0) % 40.0
+    x = np.where(x > 20.0, 40.0 - x, x)  # a random walk folded into A
+    metrics = []
+    for basis in (cos, lap):
+        smc = SMC(basis, 4, 1.0)
+        mu_k = basis.project(np.full((100, 100), 1 / 400.0))[None]
+        for j, xj in enumerate(x):
+            smc.accumulate(xj, 0.1 * j, mu_k)
+        metrics.append(float(smc.metric(mu_k)[0]))
+    assert metrics[1] == pytest.approx(metrics[0], rel=0.01)
+
+
+def test_laplacian_eigenfunctions_solve_their_equation_and_respect_walls():
+    s = scenario("static", **SERPENTINE)
+    p = Problem(s)
+    lap = p.basis
+    assert isinstance(lap, LaplacianBasis)
+    L, cells = laplacian(p.domain)
+    for k in (1, 5, 30):  # -Lap f_k = lambda_k f_k on the free cells
+        v = lap.f[k][cells[:, 0], cells[:, 1]]
+        assert np.abs(L @ v - lap.lam[k] * v).max() < 1e-6 * np.abs(L @ v).max()
+    # Neumann at a wall's face: no gradient component through it (wall at x in [5, 5.4])
+    y = np.linspace(2.0, 17.0, 31) + 0.07  # off the lines of cell centres (kinks)
+    west = np.stack([np.full_like(y, 4.95), y], axis=1)  # just before the wall
+    east = np.stack([np.full_like(y, 5.45), y], axis=1)  # just after it
+    for x in (west, east):
+        g = lap.gradients(x)[:, 0]  # (P, n, 2)
+        assert np.abs(g[..., 0]).max() < 1e-9 * np.abs(g).max()
+    # and by finite differences, along the wall the gradient is the interpolant's
+    e = 1e-6
+    dx = (lap.values(west + [0, e]) - lap.values(west - [0, e]))[:, 0] / (2 * e)
+    assert np.allclose(dx, lap.gradients(west)[:, 0, :, 1], atol=1e-5)
+
+
+def test_the_basis_is_cached_by_the_domains_hash(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    d = small_map()
+    a = LaplacianBasis(d, 20)
+    assert len(list((tmp_path / "mtg_mujoco").glob("laplacian-*.npz"))) == 1
+    b = LaplacianBasis(d, 20)
+    assert np.array_equal(a.f, b.f) and np.array_equal(a.lam, b.lam)
+    assert np.allclose(eigenpairs(d, 20)[1], a.f)
+
+
+def test_a_polygon_and_a_map_of_the_same_shape_give_the_same_mask(tmp_path):
+    import imageio.v3 as iio
+
+    poly = Problem(scenario("static", **SERPENTINE)).domain.free
+    img = np.where(poly, 255, 0).astype(np.uint8).T[::-1]  # rows top (y = Ly) down
+    iio.imwrite(tmp_path / "m.png", img)
+    np.save(tmp_path / "m.npy", ~poly)
+    for f in ("m.png", "m.npy"):
+        s = scenario("static", **{"domain.kind": "map", "domain.file": str(tmp_path / f)})
+        assert np.array_equal(Problem(s).domain.free, poly), f
+
+
+def test_a_map_is_read_as_seen(tmp_path):
+    import imageio.v3 as iio
+
+    img = np.full((10, 20), 255, np.uint8)  # 10 rows (y), 20 columns (x)
+    img[0, 0] = 0  # the top-left pixel: x = 0, y = Ly
+    iio.imwrite(tmp_path / "m.png", img)
+    s = scenario("static", **{"domain.kind": "map", "domain.file": str(tmp_path / "m.png"),
+                              "domain.size": [20.0, 10.0], "domain.grid": 20})
+    free = Problem(s).domain.free
+    assert not free[0, 19] and free.sum() == 20 * 20 - 2  # a 1 x 1 m pixel: 2 cells of 0.5 m
+
+
+@pytest.mark.parametrize("sets, key", [
+    (["domain.kind=map", "domain.file=nothing.png"], "domain.file: expected an existing file"),
+    (["domain.kind=map", "domain.file=bad.png"], "domain.file: expected a readable"),
+    (["domain.kind=map", "domain.file=walls.npy"], "domain.file: expected a free space"),
+    (["domain.kind=polygon", "domain.outline=[[0,0],[10,10],[10,0],[0,10]]"],
+     "domain.outline: expected a simple polygon (Self-intersection"),
+    (["domain.kind=polygon", "domain.outline=[[0,0],[10,0],[10,10]]",
+      "domain.holes=[[[12,1],[13,1],[13,2]]]"], "domain.holes[0]: expected a hole inside"),
+    (["domain.kind=polygon", "domain.outline=[[0,0],[30,0],[30,10]]"],
+     "domain.outline: expected points inside A"),
+    (["domain.kind=polygon"], "domain.outline: expected a list of [x, y] points"),
+    (["domain.kind=polygon", "domain.outline=[[0,0],[20,0],[20,20],[0,20]]",
+      "domain.holes=[[[4,4],[16,4],[16,16],[4,16]]]", "team.initial_positions=[[10,10]]",
+      "team.n_robots=1"], "team.initial_positions[0]: expected a point in the free space"),
+    (["domain.kind=rectangle", "domain.outline=[[0,0],[1,0],[1,1]]"], "domain.outline"),
+    (["domain.kind=polygon", "domain.outline=[[0,0],[20,0],[20,20],[0,20]]",
+      "domain.holes=[[[4,4],[6,4],[6,6]]]", "methods=[lawnmower]"],
+     "methods: expected methods that know of walls"),
+])
+def test_bad_domains_are_one_line_naming_the_key(sets, key, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bad.png").write_bytes(b"not a png")
+    np.save(tmp_path / "walls.npy", np.ones((5, 5), bool))
+    args = [x for s in sets for x in ("--set", s)]
+    assert run_main(["static", *B, *args, "--out", "o"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and key in err, err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps"])
+def test_no_robot_centre_is_ever_in_a_wall(backend, method):
+    s = scenario("static", **SERPENTINE, **{"dynamics.backend": backend, "duration": 40.0})
+    r = simulate(s, method)
+    p = Problem(s)
+    x = r.positions.reshape(-1, 2)
+    assert p.domain.is_free(x).all()
+    if backend == "mujoco":  # the disc stays out too, to MuJoCo's contact softness
+        c = p.domain.cells(x)
+        assert p.domain.distance[c[:, 0], c[:, 1]].min() > s.dynamics.radius - 0.1
+        assert "wall_contact" in r.tracking
+    assert np.isfinite(r.metrics["nrmse"]).all()
+
+
+def test_sliding_keeps_the_part_along_the_wall():
+    d = small_map()  # cells of 1 m; cell (3, 0..4) is wall
+    x = np.array([[2.5, 1.5], [2.5, 1.5], [2.5, 6.5]])
+    step = np.array([[1.0, 0.3], [1.0, 0.0], [1.0, 0.0]])
+    got = slide(d, x, step)
+    assert np.allclose(got, [[2.5, 1.8], [2.5, 1.5], [3.5, 6.5]])
+
+
+def test_pieces_the_team_cannot_reach_are_left_out_and_said():
+    cut = {"domain.kind": "polygon", "domain.outline": [[0, 0], [20, 0], [20, 20], [0, 20]],
+           "domain.holes": [[[14, 0], [15, 0], [15, 20], [14, 20]]], "duration": 10.0,
+           "dynamics.backend": "ideal"}
+    s = scenario("static", **cut)
+    p = Problem(s)
+    assert p.left_out == pytest.approx(5 * 20, rel=0.02) and p.domain.pieces.max() == 1
+    assert (p.initial_positions()[:, 0] < 14).all()
+    r = simulate(s, "uniform")
+    assert any("leaves out" in w for w in r.warnings)
+    mu = p.method("uniform").density(np.zeros((1, 100, 100)))[0]
+    assert mu[p.domain.free].sum() * p.grid.dA == pytest.approx(1.0) and mu[75:].max() == 0
