@@ -4,6 +4,7 @@ import pytest
 
 from mtg_mujoco import scene
 from mtg_mujoco.robots import IdealTeam, MujocoTeam
+from mtg_mujoco.starts import initial_positions
 from mtg_mujoco.studies.sweep import is_sweep, load_sweep
 
 from .conftest import SCENARIOS, scenario
@@ -56,8 +57,11 @@ def test_force_limit_bounds_the_acceleration():
 
 def random_run(s, seconds=30.0, seed=0):
     team = MujocoTeam(s)
-    team.reset(START[: s.team.n_robots] if s.team.n_robots <= 4 else
-               np.random.default_rng(seed).uniform(1, 19, (s.team.n_robots, 2)))
+    if s.domain.kind != "rectangle":
+        team.reset(initial_positions(s))
+    else:
+        team.reset(START[: s.team.n_robots] if s.team.n_robots <= 4 else
+                   np.random.default_rng(seed).uniform(1, 19, (s.team.n_robots, 2)))
     rng = np.random.default_rng(seed)
     for j in range(int(seconds / s.rates.control_dt)):
         u = rng.uniform(-1, 1, (s.team.n_robots, 2))
@@ -73,7 +77,8 @@ def test_every_scene_compiles_and_random_commands_raise_no_warning(name):
     s = scenario(name)
     team = random_run(s)
     assert team.warnings() == []
-    assert team.totals.contact_time > 0  # the corner pile-up made contacts
+    # the corner pile-up made contacts (with walls: against them, from starts in the free space)
+    assert team.totals.contact_time + team.totals.wall_time > 0
     assert np.all(np.isfinite(team.positions))
 
 

@@ -143,7 +143,7 @@ class Views:
 
     def nrmse(self, ep: Episode) -> float:
         """The model's NRMSE against the truth now (privileged: the truth is not observed)."""
-        return float(np.mean(nrmse(ep.phi_hat, ep.p.phi(ep.t))))
+        return float(np.mean(nrmse(ep.phi_hat, ep.p.phi(ep.t), ep.p.free)))
 
     def uncertainty(self, Gamma: np.ndarray) -> float:
         return float(np.mean(relative_uncertainty(self.K, Gamma, self.delta)))
