@@ -71,6 +71,8 @@ class Recorder:
         self.values = np.zeros((n_s, N))
         self.a_hat = np.zeros((n_s, M, p.rbf.m))
         self.metrics = {k: np.full(n_s, np.nan) for k in metrics.COLUMNS}
+        self._blocks = metrics.blocks(p.grid).ravel()
+        self._mass, self._n = np.zeros(metrics.BLOCKS**2), 0  # the target's, summed per sample
         self.headings: np.ndarray | None = None
         self._hits = 0
         self._err_sq = 0.0
@@ -103,6 +105,9 @@ class Recorder:
             row["erg_target"][k] = np.mean(smc.metric(ep.mu_k))
             row["erg_true"][k] = smc.metric(p.basis.project(phi / p.grid.integrate(phi)))
         # Sampling efficiency: share of all samples so far taken where phi is high.
+        mu = ep.mu.mean(axis=0).ravel()
+        self._mass += np.bincount(self._blocks, weights=mu, minlength=len(self._mass)) * p.grid.dA
+        self._n += 1
         self._hits += np.count_nonzero(p.truth(x, t) >= metrics.HIGH * phi.max())
         row["efficiency"][k] = self._hits / ((k + 1) * len(x))
         err_sq = ep.body.totals.err_sq
@@ -133,6 +138,9 @@ class Recorder:
                         self.a_hat, self.metrics, warnings=warnings)
         result.tracking = metrics.tracking(self.positions, self.velocities, self.commands, dt,
                                            s.team.u_max, team.totals)
+        free = self.p.domain.free
+        result.tracking.update(metrics.spread(self.positions, self.velocities, s.team.u_max,
+                                              self.p.grid, free, self._mass / max(self._n, 1)))
         if s.team.n_robots > 1:  # the closest approach, at the control ticks
             closest = pair_distances(self.positions)
             result.tracking["min_distance"] = float(closest.min())

@@ -24,6 +24,7 @@ from mtg_mujoco.sim import simulate
 from mtg_mujoco.studies.sweep import is_sweep, load_sweep
 
 DURATION = 20.0
+NEW = ("wall_contact", "coverage_1m", "stuck_time", "block_tv")  # measures added since
 
 
 def digest(r) -> str:
@@ -32,7 +33,7 @@ def digest(r) -> str:
               *(r.metrics[k] for k in sorted(r.metrics))):
         h.update(np.ascontiguousarray(a, dtype=float).tobytes())
     stats = {k: v for k, v in r.tracking.items()  # wall times; keys added since, always 0 here
-             if not k.startswith("qp_time") and k not in ("wall_contact",)}
+             if not k.startswith("qp_time") and k not in NEW}
     h.update(json.dumps(stats, sort_keys=True).encode())
     return h.hexdigest()[:16]
 

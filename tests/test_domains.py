@@ -214,3 +214,34 @@ def test_pieces_the_team_cannot_reach_are_left_out_and_said():
     assert any("leaves out" in w for w in r.warnings)
     mu = p.method("uniform").density(np.zeros((1, 100, 100)))[0]
     assert mu[p.domain.free].sum() * p.grid.dA == pytest.approx(1.0) and mu[75:].max() == 0
+
+
+def test_no_robot_stops_for_good_in_a_walls_corner():
+    """A free cell with walls on two sides: the stencil of its corner quadrant has no other
+    free corner; the gradient there is the cell's own, so robots do not stall (they did, 80% of
+    the time on the lake, before)."""
+    free = np.ones((20, 20), bool)
+    free[:5, :] = False
+    free[:, :5] = False
+    d = Domain(Grid(4.0, 4.0, 20), free)
+    lap = LaplacianBasis(d, 30, cache=False)
+    corner = np.array([[1.01, 1.01]])  # in cell (5, 5), towards the wall corner
+    assert np.abs(lap.gradients(corner)[0, 0, 1:]).max() > 1e-3
+    s = scenario("static", **SERPENTINE, **{"dynamics.backend": "ideal", "duration": 60.0})
+    r = simulate(s, "uniform")
+    assert r.tracking["stuck_time"] < 0.05 and r.tracking["coverage_1m"] > 0.5
+
+
+def test_spread_measures_against_hand_counts():
+    from mtg_mujoco.core import metrics
+
+    grid = Grid(4.0, 4.0, 4)  # 1 m cells, 16 blocks of one cell each
+    free = np.ones((4, 4), bool)
+    x = np.array([[[0.5, 0.5]], [[0.5, 0.5]], [[3.5, 0.5]], [[3.5, 0.5]]])  # (4 ticks, 1, 2)
+    v = np.array([[[0, 0]], [[0, 0]], [[3, 0]], [[0, 0.05]]], float)
+    mass = np.full(16, 1 / 16)
+    m = metrics.spread(x, v, 1.0, grid, free, mass)
+    # within 1 m of (0.5, 0.5) or (3.5, 0.5): the two cells, and one neighbour each way
+    assert m["coverage_1m"] == pytest.approx(6 / 16)
+    assert m["stuck_time"] == pytest.approx(2 / 3)  # speeds 0, 3, 0.05 after the start
+    assert m["block_tv"] == pytest.approx(0.5 * (2 * abs(0.5 - 1 / 16) + 14 / 16))

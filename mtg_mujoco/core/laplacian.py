@@ -120,7 +120,9 @@ class LaplacianBasis:
 
     Between cell centres f_k is interpolated bilinearly; a corner of the interpolation stencil
     that is a wall (or a diagonal behind a wall's corner) mirrors its free neighbour across the
-    wall's face, so no gradient points through a wall: Neumann at the face.
+    wall's face, so no gradient points through a wall: Neumann at the face. Where a stencil has
+    no free corner but the robot's own (in a wall's corner) that interpolant is flat, and a
+    robot would stop for good; there the gradient is the cell's centred difference instead.
     """
 
     def __init__(self, domain: Domain, n: int, cache: bool = True):
@@ -138,6 +140,25 @@ class LaplacianBasis:
         self._free = np.pad(domain.free, 1, constant_values=False)
         self._near = np.pad(np.moveaxis(domain.nearest, 0, -1), ((1, 1), (1, 1), (0, 0)),
                             mode="edge") + 1  # padded indices
+        self._cell_grad = self._centred(f)  # (G + 2, G + 2, n, 2), padded like _F
+
+    def _centred(self, f: np.ndarray) -> np.ndarray:
+        """Each cell's gradient by centred differences, a wall neighbour mirroring the cell
+        (Neumann), padded: the fallback where a stencil has no other free corner."""
+        free = self.domain.free
+        F = np.pad(f, ((0, 0), (1, 1), (1, 1)), mode="edge")
+        fr = np.pad(free, 1, constant_values=False)
+        out = []
+        for axis, h in ((1, self.domain.h[0]), (2, self.domain.h[1])):
+            hi = np.roll(F, -1, axis)[:, 1:-1, 1:-1]
+            lo = np.roll(F, 1, axis)[:, 1:-1, 1:-1]
+            ok_hi = np.roll(fr, -1, axis - 1)[1:-1, 1:-1]
+            ok_lo = np.roll(fr, 1, axis - 1)[1:-1, 1:-1]
+            own = F[:, 1:-1, 1:-1]
+            g = (np.where(ok_hi, hi, own) - np.where(ok_lo, lo, own)) / (2 * h)
+            out.append(np.where(free, g, 0.0))
+        g = np.stack(out, axis=-1)  # (n, G, G, 2)
+        return np.pad(np.moveaxis(g, 0, 2), ((1, 1), (1, 1), (0, 0), (0, 0)))
 
     def _stencil(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each position's bilinear stencil: corner values (N, 4, n), corners ordered
@@ -167,6 +188,8 @@ class LaplacianBasis:
             src = np.where(~wx[:, None], vals[:, XN[c]],
                            np.where(~wy[:, None], vals[:, YN[c]], own))
             out[:, c] = np.where(wall[:, c, None], src, vals[:, c])
+        self._alone = wall.sum(axis=1) >= 3  # only the robot's own corner is free
+        self._home = home
         return out, u - i0
 
     def values(self, x: np.ndarray) -> np.ndarray:
@@ -186,7 +209,11 @@ class LaplacianBasis:
         fx, fy = fr[:, :1], fr[:, 1:]
         gx = ((1 - fy) * (v[:, 1] - v[:, 0]) + fy * (v[:, 3] - v[:, 2])) / self.domain.h[0]
         gy = ((1 - fx) * (v[:, 2] - v[:, 0]) + fx * (v[:, 3] - v[:, 1])) / self.domain.h[1]
-        return np.stack([gx, gy], axis=-1)[:, None]
+        g = np.stack([gx, gy], axis=-1)
+        if self._alone.any():  # in a wall's corner the stencil is flat: the cell's own slope
+            h = self._home[self._alone]
+            g[self._alone] = self._cell_grad[h[:, 0], h[:, 1]]
+        return g[:, None]
 
     def project(self, density: np.ndarray) -> np.ndarray:
         """<density, f_k> over the free cells: (..., G, G) -> (..., 1, n)."""

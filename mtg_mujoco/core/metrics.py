@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .basis import Grid
+
 # Runs are summarised by their mean over [0.1 T, 0.9 T]: on a moving field the value at T only
 # measures the s-curve's final jump, and the first 10% is the transient of a_hat(0) = 0.
 WINDOW = (0.1, 0.9)
@@ -119,3 +121,39 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
         "path_length": float(np.linalg.norm(np.diff(x, axis=0), axis=-1).sum() / N),
         "effort": float((commands**2).sum() * dt / N),
     }
+
+
+REACH = 1.0  # m: a cell is covered once a robot's path came this close to its centre
+STUCK = 0.1  # a robot is stuck below this fraction of u_max
+BLOCKS = 4  # the free space's partition for block_tv: BLOCKS x BLOCKS blocks of A
+
+
+def blocks(grid: Grid) -> np.ndarray:
+    """Each cell's block of the BLOCKS x BLOCKS partition of A, (G, G) ints."""
+    b = np.minimum((np.arange(grid.G) * BLOCKS) // grid.G, BLOCKS - 1)
+    return b[:, None] * BLOCKS + b[None, :]
+
+
+def spread(positions: np.ndarray, velocities: np.ndarray, u_max: float, grid: Grid,
+           free: np.ndarray, mass: np.ndarray) -> dict[str, float]:
+    """How the team spread over the free space `free` (G, G) during a run (positions and
+    velocities (n + 1, N, 2) at the control ticks):
+
+    - coverage_1m: share of free cells whose centre some robot's path came within REACH of;
+    - stuck_time: share of robot-time spent below STUCK u_max;
+    - block_tv: total variation 0.5 sum_b |time share in b - target mass in b| over the
+      BLOCKS x BLOCKS blocks of A (their free parts), `mass` (BLOCKS^2,) the target's mass
+      per block averaged over the run.
+    """
+    from scipy.spatial import cKDTree
+
+    X, Y = np.meshgrid(grid.xs, grid.ys, indexing="ij")
+    centres = np.stack([X[free], Y[free]], axis=1)
+    x = positions.reshape(-1, 2)
+    near, _ = cKDTree(x).query(centres, distance_upper_bound=REACH * (1 + 1e-9))  # <= REACH
+    covered = float(np.mean(np.isfinite(near))) if len(centres) else 0.0
+    speed = np.linalg.norm(velocities[1:], axis=-1)
+    cells = np.clip((x / [grid.Lx / grid.G, grid.Ly / grid.G]).astype(int), 0, grid.G - 1)
+    share = np.bincount(blocks(grid)[cells[:, 0], cells[:, 1]], minlength=BLOCKS**2) / len(x)
+    return {"coverage_1m": covered, "stuck_time": float(np.mean(speed < STUCK * u_max)),
+            "block_tv": float(0.5 * np.abs(share - mass).sum())}
