@@ -160,9 +160,10 @@ class LaplacianBasis:
         g = np.stack(out, axis=-1)  # (n, G, G, 2)
         return np.pad(np.moveaxis(g, 0, 2), ((1, 1), (1, 1), (0, 0), (0, 0)))
 
-    def _stencil(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _stencil(self, x: np.ndarray):
         """Each position's bilinear stencil: corner values (N, 4, n), corners ordered
-        (i, j), (i+1, j), (i, j+1), (i+1, j+1), and the fractions (N, 2) within it."""
+        (i, j), (i+1, j), (i, j+1), (i+1, j+1); the fractions (N, 2) within it; whether only
+        the robot's own corner is free (N,); and the robot's (padded) cell (N, 2)."""
         G = self.grid.G
         u = np.clip(np.asarray(x, float) / self.domain.h + 0.5, 0.0, G + 1 - 1e-9)  # padded
         i0 = np.floor(u).astype(int)  # cell centre i sits at padded index i + 1
@@ -188,13 +189,11 @@ class LaplacianBasis:
             src = np.where(~wx[:, None], vals[:, XN[c]],
                            np.where(~wy[:, None], vals[:, YN[c]], own))
             out[:, c] = np.where(wall[:, c, None], src, vals[:, c])
-        self._alone = wall.sum(axis=1) >= 3  # only the robot's own corner is free
-        self._home = home
-        return out, u - i0
+        return out, u - i0, wall.sum(axis=1) >= 3, home
 
     def values(self, x: np.ndarray) -> np.ndarray:
         """f_k at positions x (N, 2) -> (N, 1, n)."""
-        v, fr = self._stencil(x)
+        v, fr, _, _ = self._stencil(x)
         fx, fy = fr.T
         w = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], axis=1)
         return np.einsum("nc,nck->nk", w, v)[:, None, :]
@@ -205,14 +204,13 @@ class LaplacianBasis:
 
     def gradients(self, x: np.ndarray) -> np.ndarray:
         """grad f_k at positions x (N, 2) -> (N, 1, n, 2)."""
-        v, fr = self._stencil(x)
+        v, fr, alone, home = self._stencil(x)
         fx, fy = fr[:, :1], fr[:, 1:]
         gx = ((1 - fy) * (v[:, 1] - v[:, 0]) + fy * (v[:, 3] - v[:, 2])) / self.domain.h[0]
         gy = ((1 - fx) * (v[:, 2] - v[:, 0]) + fx * (v[:, 3] - v[:, 1])) / self.domain.h[1]
         g = np.stack([gx, gy], axis=-1)
-        if self._alone.any():  # in a wall's corner the stencil is flat: the cell's own slope
-            h = self._home[self._alone]
-            g[self._alone] = self._cell_grad[h[:, 0], h[:, 1]]
+        if alone.any():  # in a wall's corner the stencil is flat: the cell's own slope
+            g[alone] = self._cell_grad[home[alone, 0], home[alone, 1]]
         return g[:, None]
 
     def project(self, density: np.ndarray) -> np.ndarray:
