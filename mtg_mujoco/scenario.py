@@ -783,9 +783,11 @@ def _check_domain(s: Scenario, source: str) -> None:
     except DomainError as e:
         raise ScenarioError(source, f"domain.{e.key}", e.expected, e.got) from None
     if not dom.free.any():
-        raise ScenarioError(source, f"domain.{'file' if s.domain.kind == 'map' else 'kind'}",
+        key = {"map": "file", "polygon": "outline"}.get(s.domain.kind, "kind")
+        raise ScenarioError(source, f"domain.{key}",
                             f"a free space with at least one free cell of the {s.domain.grid} x "
-                            f"{s.domain.grid} grid (it is all wall)", s.domain.kind)
+                            f"{s.domain.grid} grid (it is all wall)",
+                            getattr(s.domain, key, s.domain.kind))
     if dom.empty:
         return
     region, _ = team_region(s)
