@@ -132,7 +132,9 @@ def occupancy(cfg, grid: Grid) -> Domain:
 polygon.Config, occupancy.Config = PolygonConfig, MapConfig
 
 
-def _stamp(path: str | None):
+def stamp(path: str | None) -> tuple[int, int] | None:
+    """A file's (mtime, size), so that a cache of what was built from it sees it change (None:
+    no file, or none there: the kind says what is wrong with it)."""
     try:
         st = Path(path).stat() if path else None
     except OSError:
@@ -143,7 +145,7 @@ def _stamp(path: str | None):
 def build_domain(s: Scenario) -> Domain:
     """The scenario's free space (a core.domain.Domain), built once per process for the same
     settings and file."""
-    return _domain(s.domain, _stamp(getattr(s.domain, "file", None)))
+    return _domain(s.domain, stamp(getattr(s.domain, "file", None)))
 
 
 @functools.lru_cache(maxsize=8)

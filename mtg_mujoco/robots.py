@@ -50,7 +50,7 @@ class IdealTeam:
         self.n, self.dt, self.substeps = s.team.n_robots, s.rates.control_dt, s.substeps
         self.record = record_steps
         # walls: a move into one keeps its part along it (the robots' centres never enter)
-        self.domain = None if s.domain.kind == "rectangle" else team_region(s)[0]
+        self.domain = team_region(s)[0] if s.walls else None
 
     def reset(self, x0: np.ndarray) -> None:
         self.positions = np.array(x0, dtype=float)
@@ -100,7 +100,7 @@ class MujocoTeam:
         self.record = record_steps
         walls = [i for i in range(self.model.ngeom)
                  if mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, i)
-                 .startswith(scene.WALL)] if s.domain.kind != "rectangle" else []
+                 .startswith(scene.WALL)] if s.walls else []
         self._wall = None
         if walls:
             self._wall = np.zeros(self.model.ngeom, bool)

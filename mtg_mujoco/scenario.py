@@ -25,7 +25,7 @@ import yaml
 
 from . import registry
 from .config import NONNEG, POSITIVE, SEED, TAU_FORGET, UNIT_CLOSED_OPEN, between, option, optional
-from .domains import build_domain, team_region
+from .domains import build_domain, stamp, team_region
 from .registry import BACKENDS, DOMAINS, FIELDS, FILTERS, METHODS, Registry
 
 # The scenario files shipped inside the package, found by name from anywhere.
@@ -331,12 +331,17 @@ class Scenario:
         return round(self.duration / self.rates.control_dt)
 
     @property
+    def walls(self) -> bool:
+        """Does the domain have walls (any kind but the empty rectangle)?"""
+        return self.domain.kind != "rectangle"
+
+    @property
     def basis_kind(self) -> str:
         """The ergodic basis: ergodic.basis, or cosine on an empty rectangle and laplacian on
         any other domain."""
         if self.ergodic.basis is not None:
             return self.ergodic.basis
-        return "cosine" if self.domain.kind == "rectangle" else "laplacian"
+        return "laplacian" if self.walls else "cosine"
 
     def data(self) -> dict:
         """The resolved configuration as nested dicts, each method's section after `target`
@@ -834,7 +839,7 @@ def _check_over_the_run(s: Scenario, truth, source: str) -> None:
     grid = Grid(*s.domain.size, s.domain.grid)
     times = np.linspace(0.0, s.duration, 11) if truth.moving else [0.0]
     key = f"field.{FIELD_KEY.get(s.field.kind, 'kind')}"
-    free = None if s.domain.kind == "rectangle" else team_region(s)[0].free
+    free = team_region(s)[0].free if s.walls else None
     for t in times:
         with np.errstate(all="ignore"):
             phi = truth.on_grid(grid, float(t))
@@ -856,21 +861,12 @@ def build_field(s: Scenario):
     the same file (validation and the Problem share it: a file is read, a function probed, once).
     """
     f = s.field
-    stamp, path = None, getattr(f, "file", None)
-    if path:
-        try:
-            st = Path(path).stat()
-            stamp = (st.st_mtime_ns, st.st_size)
-        except OSError:
-            stamp = None  # the field kind says what is wrong with it
-    return _field(f, s.duration, s.domain.size, stamp)
+    return _field(f, s.duration, s.domain.size, stamp(getattr(f, "file", None)))
 
 
 @functools.lru_cache(maxsize=8)
 def _field(f: Field, duration: float, size: tuple[float, float], stamp):
     return FIELDS.get(f.kind)(f, duration, size)
-
-
 
 
 

@@ -44,7 +44,7 @@ def _robot_spec(s: Scenario) -> mujoco.MjSpec:
     spec.body("robot").pos = [0.0, 0.0, radius]  # resting on the floor plane
     hull.mass = d.mass
     hull.contype = hull.conaffinity = 1 if d.contact else 0
-    if s.domain.kind != "rectangle":  # walls (conaffinity 2) always touch the robots
+    if s.walls:  # walls (conaffinity 2) always touch the robots
         hull.contype |= 2
     for name, L in (("x", Lx), ("y", Ly)):
         spec.joint(name).range = [-d.wall_margin, L + d.wall_margin]
@@ -101,8 +101,8 @@ WALL_RGBA = [0.32, 0.32, 0.36, 1.0]
 
 def _walls(spec: mujoco.MjSpec, s: Scenario) -> None:
     """Static boxes where the domain is occupied (cells merged into rectangles) and a rim just
-    outside A, as tall as a robot; they touch robots only (contype 0, conaffinity 2)."""
-    if s.domain.kind == "rectangle":
+    outside A, three robot radii tall; they touch robots only (contype 0, conaffinity 2)."""
+    if not s.walls:
         return
     from .core.domain import rectangles
     from .domains import team_region

@@ -33,7 +33,7 @@ def initial_positions(s: Scenario, seed: int | None = None) -> np.ndarray:
     from .domains import team_region
 
     Lx, Ly = s.domain.size
-    region = None if s.domain.kind == "rectangle" else team_region(s)[0]
+    region = team_region(s)[0] if s.walls else None
     room = 1.25 * s.dynamics.radius  # a disc clear of the walls, with a margin
     rng = np.random.default_rng([s.seed if seed is None else seed, 0])
     gap = s.team.clearance * min(Lx, Ly)

@@ -57,7 +57,7 @@ def test_force_limit_bounds_the_acceleration():
 
 def random_run(s, seconds=30.0, seed=0):
     team = MujocoTeam(s)
-    if s.domain.kind != "rectangle":
+    if s.walls:
         team.reset(initial_positions(s))
     else:
         team.reset(START[: s.team.n_robots] if s.team.n_robots <= 4 else

@@ -141,6 +141,9 @@ class LaplacianBasis:
         self._near = np.pad(np.moveaxis(domain.nearest, 0, -1), ((1, 1), (1, 1), (0, 0)),
                             mode="edge") + 1  # padded indices
         self._cell_grad = self._centred(f)  # (G + 2, G + 2, n, 2), padded like _F
+        # the last stencil: SMC reads f_k and grad f_k at the same positions (its coverage at
+        # the end of one tick, its command at the start of the next), so it is built once
+        self._last: tuple | None = None  # (key, stencil)
 
     def _centred(self, f: np.ndarray) -> np.ndarray:
         """Each cell's gradient by centred differences, a wall neighbour mirroring the cell
@@ -163,7 +166,16 @@ class LaplacianBasis:
     def _stencil(self, x: np.ndarray):
         """Each position's bilinear stencil: corner values (N, 4, n), corners ordered
         (i, j), (i+1, j), (i, j+1), (i+1, j+1); the fractions (N, 2) within it; whether only
-        the robot's own corner is free (N,); and the robot's (padded) cell (N, 2)."""
+        the robot's own corner is free (N,); and the robot's (padded) cell (N, 2). Read-only."""
+        x = np.asarray(x, float)
+        key = (x.shape, x.tobytes())
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        out = self._build_stencil(x)
+        self._last = (key, out)
+        return out
+
+    def _build_stencil(self, x: np.ndarray):
         G = self.grid.G
         u = np.clip(np.asarray(x, float) / self.domain.h + 0.5, 0.0, G + 1 - 1e-9)  # padded
         i0 = np.floor(u).astype(int)  # cell centre i sits at padded index i + 1
