@@ -89,6 +89,11 @@ class Domain:
         m = coo_matrix((w, (r, c)), shape=(G * G, G * G))
         return (m + m.T).tocsr()
 
+    @cached_property
+    def interpolant(self) -> Interpolant:
+        """Interpolation of grid functions on this free space that respects its walls."""
+        return Interpolant(self)
+
     def geodesic(self, sources: np.ndarray) -> np.ndarray:
         """Shortest free-path distances [m] from each source cell (S, 2) to every cell,
         (S, G, G); inf where a cell is a wall or in another piece."""
@@ -145,3 +150,101 @@ def slide(domain: Domain, x: np.ndarray, step: np.ndarray) -> np.ndarray:
     out = np.where(take_x[:, None], along_x, np.where(take_y[:, None], along_y, xb))
     new[bad] = out
     return new
+
+
+OFFSETS = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])  # a bilinear stencil's corners
+MIDDLE = np.array([[1, 2], [0, 3], [0, 3], [1, 2]])  # the two corners between k and 3 - k
+XN, YN = np.array([1, 0, 3, 2]), np.array([2, 3, 0, 1])  # each corner's x and y neighbour
+
+
+class Interpolant:
+    """Grid functions (n, G, G) on the free space, and their gradients, at any position.
+
+    Between cell centres a function is interpolated bilinearly; a corner of the stencil that is
+    a wall (or a diagonal behind a wall's corner) mirrors its free neighbour across the wall's
+    face (along x if that is free, else along y, else the robot's own cell), so no difference,
+    and no gradient, crosses a face: Neumann at the face. Where only the robot's own corner is
+    free (in a wall's corner) that interpolant is flat, and a robot steered by its gradient
+    would stop for good; there the gradient is the cell's centred difference instead. The
+    stencil of the last positions is kept: callers read values and gradients at the same ones.
+    """
+
+    def __init__(self, domain: Domain):
+        self.domain, self.G = domain, domain.grid.G
+        self._free = np.pad(domain.free, 1, constant_values=False)
+        self._near = np.pad(np.moveaxis(domain.nearest, 0, -1), ((1, 1), (1, 1), (0, 0)),
+                            mode="edge") + 1  # padded indices
+        self._last: tuple | None = None  # (key, stencil)
+
+    def table(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What `values` and `gradients` read for functions f (n, G, G): their values and their
+        cells' centred gradients, padded by a wall cell all round, (G+2, G+2, n[, 2])."""
+        return np.pad(np.moveaxis(f, 0, -1), ((1, 1), (1, 1), (0, 0))), self._centred(f)
+
+    def _centred(self, f: np.ndarray) -> np.ndarray:
+        """Each cell's gradient by centred differences, a wall neighbour mirroring the cell."""
+        free = self.domain.free
+        F = np.pad(f, ((0, 0), (1, 1), (1, 1)), mode="edge")
+        out = []
+        for axis, h in ((1, self.domain.h[0]), (2, self.domain.h[1])):
+            hi = np.roll(F, -1, axis)[:, 1:-1, 1:-1]
+            lo = np.roll(F, 1, axis)[:, 1:-1, 1:-1]
+            ok_hi = np.roll(self._free, -1, axis - 1)[1:-1, 1:-1]
+            ok_lo = np.roll(self._free, 1, axis - 1)[1:-1, 1:-1]
+            own = F[:, 1:-1, 1:-1]
+            g = (np.where(ok_hi, hi, own) - np.where(ok_lo, lo, own)) / (2 * h)
+            out.append(np.where(free, g, 0.0))
+        g = np.stack(out, axis=-1)  # (n, G, G, 2)
+        return np.pad(np.moveaxis(g, 0, 2), ((1, 1), (1, 1), (0, 0), (0, 0)))
+
+    def stencil(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """For positions x (N, 2): the padded cell each stencil corner reads (N, 4, 2), corners
+        ordered (i, j), (i+1, j), (i, j+1), (i+1, j+1); the fractions within it (N, 2); whether
+        only the robot's own corner is free (N,); the robot's padded cell (N, 2). Read-only."""
+        x = np.asarray(x, float)
+        key = (x.shape, x.tobytes())
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self._stencil(x))
+        return self._last[1]
+
+    def _stencil(self, x: np.ndarray):
+        G = self.G
+        u = np.clip(x / self.domain.h + 0.5, 0.0, G + 1 - 1e-9)  # centre i at padded i + 1
+        i0 = np.floor(u).astype(int)
+        corners = i0[:, None, :] + OFFSETS  # (N, 4, 2)
+        wall = ~self._free[corners[..., 0], corners[..., 1]]  # (N, 4)
+        cell = np.minimum(np.floor(u + 0.5).astype(int), G)  # x's own cell, padded
+        home = self._near[cell[:, 0], cell[:, 1]]  # ... or the nearest free one
+        rows = np.arange(len(u))
+        at = (home - i0) @ np.array([1, 2])  # home's place in the stencil (if it is in it)
+        inside = np.all((home >= i0) & (home <= i0 + 1), axis=1)
+        # the corner diagonal to home is behind a wall's corner if both others are walls
+        m1, m2 = MIDDLE[np.where(inside, at, 0)].T
+        blocked = inside & wall[rows, m1] & wall[rows, m2]
+        wall[rows[blocked], 3 - at[blocked]] = True
+        wx, wy = wall[:, XN], wall[:, YN]  # (N, 4): is each corner's neighbour a wall?
+        src = np.where((wall & ~wx)[..., None], corners[:, XN],
+                       np.where((wall & wx & ~wy)[..., None], corners[:, YN],
+                                np.where((wall & wx & wy)[..., None], home[:, None], corners)))
+        return src, u - i0, wall.sum(axis=1) >= 3, home
+
+    def values(self, table: tuple[np.ndarray, np.ndarray], x: np.ndarray) -> np.ndarray:
+        """The functions of `table` at positions x (N, 2) -> (N, n)."""
+        src, fr, _, _ = self.stencil(x)
+        v = table[0][src[..., 0], src[..., 1]]  # (N, 4, n)
+        fx, fy = fr.T
+        w = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], axis=1)
+        return np.einsum("nc,nck->nk", w, v)
+
+    def gradients(self, table: tuple[np.ndarray, np.ndarray], x: np.ndarray) -> np.ndarray:
+        """Their gradients at positions x (N, 2) -> (N, n, 2)."""
+        src, fr, alone, home = self.stencil(x)
+        v = table[0][src[..., 0], src[..., 1]]
+        fx, fy = fr[:, :1], fr[:, 1:]
+        h = self.domain.h
+        gx = ((1 - fy) * (v[:, 1] - v[:, 0]) + fy * (v[:, 3] - v[:, 2])) / h[0]
+        gy = ((1 - fx) * (v[:, 2] - v[:, 0]) + fx * (v[:, 3] - v[:, 1])) / h[1]
+        g = np.stack([gx, gy], axis=-1)
+        if alone.any():  # in a wall's corner the stencil is flat: the cell's own slope
+            g[alone] = table[1][home[alone, 0], home[alone, 1]]
+        return g

@@ -26,9 +26,6 @@ from scipy.sparse.linalg import eigsh
 
 from .domain import Domain
 
-OFFSETS = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])  # a bilinear stencil's corners
-MIDDLE = np.array([[1, 2], [0, 3], [0, 3], [1, 2]])  # the two corners between k and 3 - k
-XN, YN = (1, 0, 3, 2), (2, 3, 0, 1)  # each corner's neighbour along x and along y
 VERSION = 1  # of the cached eigenfunctions' layout and solver; bump when either changes
 
 
@@ -116,14 +113,8 @@ def cached_eigenpairs(domain: Domain, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class LaplacianBasis:
-    """f_k, the Neumann eigenfunctions of the free space, with CosineBasis's interface.
-
-    Between cell centres f_k is interpolated bilinearly; a corner of the interpolation stencil
-    that is a wall (or a diagonal behind a wall's corner) mirrors its free neighbour across the
-    wall's face, so no gradient points through a wall: Neumann at the face. Where a stencil has
-    no free corner but the robot's own (in a wall's corner) that interpolant is flat, and a
-    robot would stop for good; there the gradient is the cell's centred difference instead.
-    """
+    """f_k, the Neumann eigenfunctions of the free space, with CosineBasis's interface; between
+    cell centres they are read through the domain's wall-respecting `Interpolant`."""
 
     def __init__(self, domain: Domain, n: int, cache: bool = True):
         self.domain, self.grid = domain, domain.grid
@@ -135,80 +126,12 @@ class LaplacianBasis:
         L2 = g.Lx * g.Ly  # L = sqrt(Lx Ly)
         self.Lambda_k = ((1.0 + lam * L2 / np.pi**2) ** -1.5)[None, :]
         self.f = f  # (n, G, G), 0 on walls
-        # tables padded by one wall cell all round, values last: (G + 2, G + 2, n)
-        self._F = np.pad(np.moveaxis(f, 0, -1), ((1, 1), (1, 1), (0, 0)))
-        self._free = np.pad(domain.free, 1, constant_values=False)
-        self._near = np.pad(np.moveaxis(domain.nearest, 0, -1), ((1, 1), (1, 1), (0, 0)),
-                            mode="edge") + 1  # padded indices
-        self._cell_grad = self._centred(f)  # (G + 2, G + 2, n, 2), padded like _F
-        # the last stencil: SMC reads f_k and grad f_k at the same positions (its coverage at
-        # the end of one tick, its command at the start of the next), so it is built once
-        self._last: tuple | None = None  # (key, stencil)
-
-    def _centred(self, f: np.ndarray) -> np.ndarray:
-        """Each cell's gradient by centred differences, a wall neighbour mirroring the cell
-        (Neumann), padded: the fallback where a stencil has no other free corner."""
-        free = self.domain.free
-        F = np.pad(f, ((0, 0), (1, 1), (1, 1)), mode="edge")
-        fr = np.pad(free, 1, constant_values=False)
-        out = []
-        for axis, h in ((1, self.domain.h[0]), (2, self.domain.h[1])):
-            hi = np.roll(F, -1, axis)[:, 1:-1, 1:-1]
-            lo = np.roll(F, 1, axis)[:, 1:-1, 1:-1]
-            ok_hi = np.roll(fr, -1, axis - 1)[1:-1, 1:-1]
-            ok_lo = np.roll(fr, 1, axis - 1)[1:-1, 1:-1]
-            own = F[:, 1:-1, 1:-1]
-            g = (np.where(ok_hi, hi, own) - np.where(ok_lo, lo, own)) / (2 * h)
-            out.append(np.where(free, g, 0.0))
-        g = np.stack(out, axis=-1)  # (n, G, G, 2)
-        return np.pad(np.moveaxis(g, 0, 2), ((1, 1), (1, 1), (0, 0), (0, 0)))
-
-    def _stencil(self, x: np.ndarray):
-        """Each position's bilinear stencil: corner values (N, 4, n), corners ordered
-        (i, j), (i+1, j), (i, j+1), (i+1, j+1); the fractions (N, 2) within it; whether only
-        the robot's own corner is free (N,); and the robot's (padded) cell (N, 2). Read-only."""
-        x = np.asarray(x, float)
-        key = (x.shape, x.tobytes())
-        if self._last is not None and self._last[0] == key:
-            return self._last[1]
-        out = self._build_stencil(x)
-        self._last = (key, out)
-        return out
-
-    def _build_stencil(self, x: np.ndarray):
-        G = self.grid.G
-        u = np.clip(np.asarray(x, float) / self.domain.h + 0.5, 0.0, G + 1 - 1e-9)  # padded
-        i0 = np.floor(u).astype(int)  # cell centre i sits at padded index i + 1
-        corners = i0[:, None, :] + OFFSETS  # (N, 4, 2)
-        wall = ~self._free[corners[..., 0], corners[..., 1]]  # (N, 4)
-        cell = np.minimum(np.floor(u + 0.5).astype(int), G)  # x's own cell, padded
-        home = self._near[cell[:, 0], cell[:, 1]]  # ... or the nearest free one
-        rows = np.arange(len(u))
-        at = (home - i0) @ np.array([1, 2])  # home's place in the stencil (if it is in it)
-        inside = np.all((home >= i0) & (home <= i0 + 1), axis=1)
-        # the corner diagonal to home is behind a wall's corner if both others are walls
-        m1, m2 = MIDDLE[np.where(inside, at, 0)].T
-        blocked = inside & wall[rows, m1] & wall[rows, m2]
-        wall[rows[blocked], 3 - at[blocked]] = True
-        vals = self._F[corners[..., 0], corners[..., 1]]  # (N, 4, n)
-        own = self._F[home[:, 0], home[:, 1]]  # (N, n)
-        # A wall corner mirrors its free neighbour across the wall's face: along x if that is
-        # free, else along y, else the robot's own cell; then no difference (no gradient)
-        # crosses a face, and the interpolant is still bilinear.
-        out = vals.copy()
-        for c in range(4):
-            wx, wy = wall[:, XN[c]], wall[:, YN[c]]
-            src = np.where(~wx[:, None], vals[:, XN[c]],
-                           np.where(~wy[:, None], vals[:, YN[c]], own))
-            out[:, c] = np.where(wall[:, c, None], src, vals[:, c])
-        return out, u - i0, wall.sum(axis=1) >= 3, home
+        self._at = domain.interpolant
+        self._table = self._at.table(f)
 
     def values(self, x: np.ndarray) -> np.ndarray:
         """f_k at positions x (N, 2) -> (N, 1, n)."""
-        v, fr, _, _ = self._stencil(x)
-        fx, fy = fr.T
-        w = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], axis=1)
-        return np.einsum("nc,nck->nk", w, v)[:, None, :]
+        return self._at.values(self._table, x)[:, None, :]
 
     def values_sum(self, x: np.ndarray) -> np.ndarray:
         """sum_i f_k(x_i) -> (1, n)."""
@@ -216,14 +139,7 @@ class LaplacianBasis:
 
     def gradients(self, x: np.ndarray) -> np.ndarray:
         """grad f_k at positions x (N, 2) -> (N, 1, n, 2)."""
-        v, fr, alone, home = self._stencil(x)
-        fx, fy = fr[:, :1], fr[:, 1:]
-        gx = ((1 - fy) * (v[:, 1] - v[:, 0]) + fy * (v[:, 3] - v[:, 2])) / self.domain.h[0]
-        gy = ((1 - fx) * (v[:, 2] - v[:, 0]) + fx * (v[:, 3] - v[:, 1])) / self.domain.h[1]
-        g = np.stack([gx, gy], axis=-1)
-        if alone.any():  # in a wall's corner the stencil is flat: the cell's own slope
-            g[alone] = self._cell_grad[home[alone, 0], home[alone, 1]]
-        return g[:, None]
+        return self._at.gradients(self._table, x)[:, None]
 
     def project(self, density: np.ndarray) -> np.ndarray:
         """<density, f_k> over the free cells: (..., G, G) -> (..., 1, n)."""
