@@ -197,6 +197,7 @@ METHODS = Registry("method", {
     "gaps": "mtg_mujoco.core.methods:Gaps",
     "lawnmower": "mtg_mujoco.core.methods:Lawnmower",
     "voronoi": "mtg_mujoco.core.methods:Voronoi",
+    "hedac": "mtg_mujoco.core.hedac:Hedac",
 })
 
 # How the robots realise the commands (robots.py).

@@ -806,8 +806,8 @@ def _check_domain(s: Scenario, source: str) -> None:
     flat = [m for m in s.methods if m in ("lawnmower", "voronoi")]
     if flat:
         raise ScenarioError(source, "methods", "methods that know of walls (adaptive, uniform, "
-                            "gaps, or a method of your own) on a domain that is not an empty "
-                            f"rectangle; {', '.join(flat)} not yet", list(s.methods))
+                            "gaps, hedac, or a method of your own) on a domain that is not an "
+                            f"empty rectangle; {', '.join(flat)} not yet", list(s.methods))
 
 
 def _check_field(s: Scenario, source: str) -> None:

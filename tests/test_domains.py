@@ -180,7 +180,7 @@ def test_bad_domains_are_one_line_naming_the_key(sets, key, tmp_path, monkeypatc
 
 
 @pytest.mark.parametrize("backend", ["ideal", "mujoco"])
-@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps"])
+@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps", "hedac"])
 def test_no_robot_centre_is_ever_in_a_wall(backend, method):
     s = scenario("static", **SERPENTINE, **{"dynamics.backend": backend, "duration": 40.0})
     r = simulate(s, method)
@@ -245,3 +245,42 @@ def test_spread_measures_against_hand_counts():
     assert m["coverage_1m"] == pytest.approx(6 / 16)
     assert m["stuck_time"] == pytest.approx(2 / 3)  # speeds 0, 3, 0.05 after the start
     assert m["block_tv"] == pytest.approx(0.5 * (2 * abs(0.5 - 1 / 16) + 14 / 16))
+
+
+def hedac(free, length=1.0, L=20.0):
+    from mtg_mujoco.core.basis import RBFBasis
+    from mtg_mujoco.core.hedac import Hedac
+    from mtg_mujoco.core.methods import Context
+
+    G = free.shape[0]
+    grid = Grid(L, L, G)
+    ctx = Context(grid, RBFBasis(grid, 4, 1.0), 1, 1.0, 0.1, 0.5, 0.01, np.inf, True, free)
+    return Hedac(ctx, Hedac.Config(length=length))
+
+
+def test_hedacs_potential_solves_its_equation_and_decays_as_the_closed_form():
+    from scipy.special import k0
+
+    h = hedac(np.ones((100, 100), bool))
+    s = np.zeros((100, 100))
+    s[50, 50] = 1.0  # a point source at (10.1, 10.1)
+    u = h.potential(s)
+    L, cells = laplacian(h.domain)
+    v = u[cells[:, 0], cells[:, 1]]
+    assert np.abs(v + L @ v - s[cells[:, 0], cells[:, 1]]).max() < 1e-12
+    # -ell^2 Lap u + u = delta: u ~ K0(r / ell), the modified Bessel function, away from the
+    # source (r >> h) and from the walls (10 ell away)
+    r = np.array([2.0, 3.0, 4.0])
+    got = u[50 + (r / 0.2).astype(int), 50]
+    want = k0(r / 1.0)
+    assert np.allclose(got / got[0], want / want[0], rtol=0.05)
+
+
+def test_hedacs_heat_does_not_pass_through_walls():
+    free = np.ones((40, 40), bool)
+    free[19:21, :] = False  # a wall across A, closed
+    s = np.zeros((40, 40))
+    s[5, 20] = 1.0
+    assert hedac(free.copy(), L=8.0).potential(s)[21:].max() == 0
+    free[19:21, 30:34] = True  # a door
+    assert hedac(free, L=8.0).potential(s)[21:].max() > 0

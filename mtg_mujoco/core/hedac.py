@@ -1,0 +1,98 @@
+"""HEDAC: coverage by a heat-equation potential (Ivic, Crnkovic and Mezic 2017; with obstacles,
+Ivic et al. 2019). Its potential respects walls by construction.
+
+The coverage still owed is a heat source s = max(mu - c, 0)^2, with c(x, t) = (1 / (N t))
+sum_i int_0^t K(x - x_i) dtau the team's time-averaged coverage through a Gaussian kernel K of
+width sigma (a density, as mu). The potential u is the stationary temperature of a plate that
+conducts and cools: -ell^2 Lap u + u = s on the free space, Neumann (insulated) at walls, with
+ell = sqrt(alpha / beta) how far an uncovered region's heat reaches. Each robot climbs it:
+u_i = u_max grad u(x_i) / |grad u(x_i)|. On the grid -Lap is the free cells' graph Laplacian
+(no edge into a wall: no heat flows through one), factorised once; u is solved again at every
+sample instant, and read between cell centres by the domain's wall-respecting interpolant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.sparse import identity
+from scipy.sparse.linalg import splu
+
+from ..config import between, option
+from .domain import Domain
+from .ergodic import SMC
+from .laplacian import laplacian
+from .methods import Base, Context
+from .target import target_density, uniform_density
+
+
+class Hedac(Base):
+    """u_i = u_max grad u / |grad u| up the potential of the coverage still owed (see above);
+    the target is the `adaptive` one (the model's, floored) or uniform (`hedac.target`)."""
+
+    section = "hedac"
+
+    @dataclass(frozen=True)
+    class Config:
+        length: float = option(2.0, between(0.05, 1e3, "a number of metres"), "ell = sqrt("
+                               "alpha / beta): how far the heat of uncovered ground reaches [m]")
+        sigma: float = option(1.0, between(0.01, 1e3, "a number of metres"),
+                              "width of the coverage kernel K [m]")
+        target: Literal["model", "uniform"] = option(
+            "model", None, "what is owed: the model's target (as adaptive) | uniform")
+
+    def __init__(self, ctx: Context, cfg: Config):
+        grid = ctx.grid
+        free = np.ones((grid.G, grid.G), bool) if ctx.free is None else ctx.free
+        self.grid, self.free, self.floor = grid, ctx.free, ctx.floor
+        self.adaptive = cfg.target == "model"
+        self.mu = None if self.adaptive else uniform_density(grid, ctx.free)
+        self.u_max, self.dt, self.N = ctx.u_max, ctx.dt, ctx.n_robots
+        self.every = max(1, round(ctx.dts / ctx.dt))  # ticks between solves: one per sample
+        self.domain = Domain(grid, free)
+        L, self.cells = laplacian(self.domain)
+        self.lu = splu((identity(L.shape[0]) + cfg.length**2 * L).tocsc())
+        self.sigma = cfg.sigma
+        self.coverage = np.zeros((grid.G, grid.G))  # sum_i int K(x - x_i) dtau
+        self.t, self.ticks = 0.0, 0
+        self.table = None
+        self.u = np.zeros((grid.G, grid.G))
+
+    def density(self, phi_hat: np.ndarray) -> np.ndarray:
+        if self.mu is not None:
+            return np.broadcast_to(self.mu, phi_hat.shape)
+        return target_density(phi_hat, self.grid, self.floor, self.free)
+
+    def _kernel(self, x: np.ndarray) -> np.ndarray:
+        """sum_i K(c - x_i) on the grid (G, G), K a unit-mass Gaussian (separable)."""
+        g = self.grid
+        kx = np.exp(-0.5 * ((g.xs[None] - x[:, :1]) / self.sigma) ** 2)
+        ky = np.exp(-0.5 * ((g.ys[None] - x[:, 1:]) / self.sigma) ** 2)
+        return kx.T @ ky / (2 * np.pi * self.sigma**2)
+
+    def potential(self, source: np.ndarray) -> np.ndarray:
+        """u solving -ell^2 Lap u + u = source on the free cells (0 on walls), (G, G)."""
+        u = np.zeros_like(source)
+        c = self.cells
+        u[c[:, 0], c[:, 1]] = self.lu.solve(source[c[:, 0], c[:, 1]])
+        return u
+
+    def source(self, mu: np.ndarray) -> np.ndarray:
+        """s = max(mu - c, 0)^2 on the grid: the coverage still owed, squared."""
+        c = self.coverage / (self.N * self.t) if self.t > 0 else 0.0
+        return np.maximum(mu - c, 0.0) ** 2 * self.domain.free
+
+    def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
+                owner: np.ndarray) -> np.ndarray:
+        if self.ticks % self.every == 0:
+            self.u = self.potential(self.source(mu.mean(axis=0)))
+            self.table = self.domain.interpolant.table(self.u[None])
+        g = self.domain.interpolant.gradients(self.table, x)[:, 0]  # (N, 2)
+        # this tick's coverage, as SMC's C_k: the positions the tick starts from
+        self.coverage += self.dt * self._kernel(x)
+        self.t += self.dt
+        self.ticks += 1
+        norm = np.sqrt((g * g).sum(axis=1, keepdims=True))
+        return self.u_max * g / np.where(norm > 0, norm, np.inf)
