@@ -104,16 +104,12 @@ def _walls(spec: mujoco.MjSpec, s: Scenario) -> None:
     outside A, three robot radii tall; they touch robots only (contype 0, conaffinity 2)."""
     if not s.walls:
         return
-    from .core.domain import rectangles
     from .domains import team_region
 
-    region = team_region(s)[0]
     Lx, Ly = s.domain.size
-    hx, hy = region.h
     height = 3.0 * s.dynamics.radius
-    boxes = [((a * hx + (b + 1) * hx) / 2, (c * hy + (e + 1) * hy) / 2,
-              (b + 1 - a) * hx / 2, (e + 1 - c) * hy / 2)
-             for a, b, c, e in rectangles(~region.free)]
+    boxes = [((x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
+             for x0, x1, y0, y1 in team_region(s)[0].boxes]
     rim = 0.5
     boxes += [(Lx / 2, -rim / 2, Lx / 2 + rim, rim / 2),
               (Lx / 2, Ly + rim / 2, Lx / 2 + rim, rim / 2),

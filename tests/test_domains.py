@@ -284,3 +284,18 @@ def test_hedacs_heat_does_not_pass_through_walls():
     assert hedac(free.copy(), L=8.0).potential(s)[21:].max() == 0
     free[19:21, 30:34] = True  # a door
     assert hedac(free, L=8.0).potential(s)[21:].max() > 0
+
+
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+def test_the_safety_filter_keeps_the_discs_out_of_the_walls(backend):
+    s = scenario("static", **SERPENTINE, **{"dynamics.backend": backend, "duration": 40.0,
+                                            "safety.kind": "cbf"})
+    r = simulate(s, "adaptive")
+    p = Problem(s)
+    b = p.domain.boxes
+    x = r.positions.reshape(-1, 2)
+    q = np.stack([np.clip(x[:, None, 0], b[:, 0], b[:, 1]),
+                  np.clip(x[:, None, 1], b[:, 2], b[:, 3])], axis=-1)
+    gap = np.linalg.norm(x[:, None] - q, axis=-1).min()  # to the nearest box, exactly
+    assert gap >= s.dynamics.radius - (1e-6 if backend == "ideal" else 0.02), gap
+    assert r.tracking["qp_failures"] == 0

@@ -90,6 +90,15 @@ class Domain:
         return (m + m.T).tocsr()
 
     @cached_property
+    def boxes(self) -> np.ndarray:
+        """The walls as boxes [x0, x1, y0, y1] in m (occupied cells merged into rectangles),
+        (R, 4)."""
+        hx, hy = self.h
+        r = np.array(rectangles(~self.free), float).reshape(-1, 4)
+        return np.stack([r[:, 0] * hx, (r[:, 1] + 1) * hx, r[:, 2] * hy, (r[:, 3] + 1) * hy],
+                        axis=1)
+
+    @cached_property
     def interpolant(self) -> Interpolant:
         """Interpolation of grid functions on this free space that respects its walls."""
         return Interpolant(self)

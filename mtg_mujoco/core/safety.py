@@ -6,6 +6,8 @@ over the whole team) that keeps every barrier from falling faster than -gamma h:
     pairs  h_ij = |x_i - x_j|^2 - d^2:    2 (x_i - x_j)^T (u_i - u_j) >= -gamma h_ij
     walls  h = x_a, L_a - x_a (the centre stays in A):
            u_a >= -gamma x_a,  -u_a >= -gamma (L_a - x_a)
+    boxes  h = |x_i - q| - r, q the box's point nearest x_i (an obstacle of the domain, the
+           disc of radius r stays out): n^T u_i >= -gamma h, n = (x_i - q) / |x_i - q|
     speed  |u_i| <= u_max: for a robot the barriers alone leave faster, the circumscribed
            K-gon n_k^T u_i <= u_max, then one common scale per group s = min(1, u_max /
            max_i |u_i|) >= cos(pi / K): a uniform scale in [0, 1] keeps every barrier
@@ -69,7 +71,8 @@ class CBFConfig:
                                     "(null: 2 dynamics.radius + 0.1)")
     gamma: float = option(5.0, between(1e-3, 1e3, "a number"), "barrier rate: h_dot >= "
                           "-gamma h [1/s], at most 1 / rates.control_dt")
-    walls: bool = option(True, None, "the domain's walls are barriers too (centres stay in A)")
+    walls: bool = option(True, None, "the domain's walls are barriers too (centres stay in A, "
+                         "discs out of its obstacles)")
 
 
 class CBF:
@@ -78,10 +81,14 @@ class CBF:
     Config = CBFConfig
 
     def __init__(self, n_robots: int, u_max: float, distance: float, gamma: float,
-                 size: tuple[float, float], walls: bool = True):
+                 size: tuple[float, float], walls: bool = True,
+                 boxes: np.ndarray | None = None, radius: float = 0.0):
         self.N, self.u_max, self.d, self.gamma = n_robots, u_max, distance, gamma
         self.size = np.array(size, float)
         self.walls = walls
+        # obstacles (R, 4) [x0, x1, y0, y1] in m that the robots' discs (radius) keep out of
+        self.boxes = np.empty((0, 4)) if boxes is None else np.asarray(boxes, float)
+        self.radius = radius
         k = np.arange(SIDES) * 2 * np.pi / SIDES
         self.normals = np.stack([np.cos(k), np.sin(k)], axis=1)  # (K, 2)
         # A pair can be active only if 4 u_max |x_ij| > gamma (|x_ij|^2 - d^2).
@@ -91,24 +98,45 @@ class CBF:
         self.stats = FilterStats()
         self._pairs = np.triu_indices(n_robots, 1)  # every pair once, for every tick
         # Warm start: the keys of the constraints active at the last tick (pair i N + j, wall
-        # N^2 + 4 robot + 2 axis + (sign < 0), speed side N^2 + 4 N + SIDES robot + k).
+        # N^2 + 4 robot + 2 axis + (sign < 0), speed side N^2 + 4 N + SIDES robot + k, box
+        # N^2 + (4 + SIDES) N + R robot + box).
         self._active = np.empty(0, np.int64)
 
     def barriers(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """The barrier constraints at positions x (N, 2) that can bind, as
         pairs (i, j, a (P, 2), low): a^T (u_i - u_j) >= low, and
-        walls (robot, axis, sign, low): sign u_robot,axis >= low."""
+        walls and boxes (robot, n (W, 2), low, key): n^T u_robot >= low."""
         i, j = self._pairs
         dx = x[i] - x[j]
         near = np.einsum("pk,pk->p", dx, dx) < self.pair_reach**2
         i, j, dx = i[near], j[near], dx[near]
         low = -self.gamma * (np.einsum("pk,pk->p", dx, dx) - self.d**2) + MARGIN
-        walls = [np.empty(0, int), np.empty(0, int), np.empty(0), np.empty(0)]
+        r, n, wlow, key = np.empty(0, int), np.empty((0, 2)), np.empty(0), np.empty(0, int)
         if self.walls:
             gap = np.concatenate([x, self.size - x], axis=1)  # (N, 4): x, y, Lx - x, Ly - y
             r, c = np.nonzero(gap < self.wall_reach)
-            walls = [r, c % 2, np.where(c < 2, 1.0, -1.0), -self.gamma * gap[r, c] + MARGIN]
-        return i, j, 2.0 * dx, low, *walls
+            sign = np.where(c < 2, 1.0, -1.0)
+            n = np.zeros((len(r), 2))
+            n[np.arange(len(r)), c % 2] = sign
+            wlow = -self.gamma * gap[r, c] + MARGIN
+            key = self.N * self.N + 4 * r + 2 * (c % 2) + (sign < 0)
+        if len(self.boxes):
+            r, n, wlow, key = (np.concatenate(v) for v in zip(
+                (r, n, wlow, key), self._boxes(x), strict=True))
+        return i, j, 2.0 * dx, low, r, n, wlow, key
+
+    def _boxes(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The box barriers that can bind at x (N, 2), as (robot, n, low, key)."""
+        b = self.boxes
+        q = np.stack([np.clip(x[:, None, 0], b[:, 0], b[:, 1]),
+                      np.clip(x[:, None, 1], b[:, 2], b[:, 3])], axis=-1)  # (N, R, 2)
+        v = x[:, None] - q
+        d = np.sqrt(np.einsum("nrk,nrk->nr", v, v))
+        h = d - self.radius
+        r, k = np.nonzero((h < self.wall_reach) & (d > 0))  # d = 0: inside, no direction
+        n = v[r, k] / d[r, k, None]
+        key = self.N * self.N + (4 + SIDES) * self.N + len(b) * r + k
+        return r, n, -self.gamma * h[r, k] + MARGIN, key
 
     def filter(self, x: np.ndarray, u_nom: np.ndarray) -> np.ndarray:
         """The safe commands (N, 2) closest to u_nom at positions x (N, 2).
@@ -119,9 +147,9 @@ class CBF:
         start = time.perf_counter()
         speed = np.linalg.norm(u_nom, axis=1, keepdims=True)  # methods keep it; be sure
         u_nom = u_nom * np.minimum(1.0, self.u_max / np.maximum(speed, 1e-300))
-        i, j, a, low, wr, wc, ws, wlow = self.barriers(x)
+        i, j, a, low, wr, wn, wlow, wkey = self.barriers(x)
         bad_pair = np.einsum("pk,pk->p", a, u_nom[i] - u_nom[j]) < low
-        bad_wall = ws * u_nom[wr, wc] < wlow
+        bad_wall = np.einsum("wk,wk->w", wn, u_nom[wr]) < wlow
         u, active = u_nom, []
         if bad_pair.any() or bad_wall.any():
             _, label = connected_components(
@@ -131,13 +159,13 @@ class CBF:
                 robots = np.nonzero(label == g)[0]
                 keep_p, keep_w = label[i] == g, label[wr] == g
                 u[robots] = self._solve(robots, u_nom[robots], i[keep_p], j[keep_p], a[keep_p],
-                                        low[keep_p], wr[keep_w], wc[keep_w], ws[keep_w],
-                                        wlow[keep_w], active)
+                                        low[keep_p], wr[keep_w], wn[keep_w], wlow[keep_w],
+                                        wkey[keep_w], active)
         self._active = np.sort(np.concatenate(active)) if active else self._active[:0]
         self._count(time.perf_counter() - start, float(np.linalg.norm(u - u_nom, axis=1).sum()))
         return u
 
-    def _solve(self, robots, u_nom, i, j, a, low, wr, wc, ws, wlow, active) -> np.ndarray:
+    def _solve(self, robots, u_nom, i, j, a, low, wr, wn, wlow, wkey, active) -> np.ndarray:
         """One group's QP, min 1/2 |u - u_nom|^2 s.t. A u >= b, by DAQP: first with the
         barriers alone, then, only if that leaves a robot above u_max, with the speed polygon of
         those robots (a relaxation's optimum that is feasible is the optimum). Each solve starts
@@ -155,9 +183,10 @@ class CBF:
         for c in range(2):
             A[k, 2 * li + c] = a[:, c]
             A[k, 2 * lj + c] = -a[:, c]
-        A[P + np.arange(W), 2 * lr + wc] = ws
+        for c in range(2):
+            A[P + np.arange(W), 2 * lr + c] = wn[:, c]
         b = np.concatenate([low, wlow])
-        keys = np.concatenate([i * N + j, N * N + 4 * wr + 2 * wc + (ws < 0)])
+        keys = np.concatenate([i * N + j, wkey])
         warm = self._was_active(keys)
         H, f = np.eye(2 * n), -u_nom.ravel()
         fast = np.zeros(n, bool)
