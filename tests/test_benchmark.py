@@ -84,3 +84,25 @@ def test_a_safety_variant_is_reported_against_its_unfiltered_twin(tmp_path):
     with open(out / "ranking.csv") as f:
         methods = {r["method"] for r in csv.DictReader(f)}
     assert methods == {"adaptive", "adaptive+n6", "adaptive+n6cbf"}
+
+
+def test_the_walls_goal_is_read_from_the_runs(tmp_path):
+    """On a domain with walls the report counts covered seeds, holds each method against the
+    cosine basis (a method without a basis against the best cosine run) and counts centres in
+    walls; the verdict follows from those counts."""
+    out = tmp_path / "w"
+    assert experiments_main(["methods", "--scenarios", "office", "--fields", "0", "--seeds", "1",
+                             "--duration", "20", "--backends", "ideal", "--methods",
+                             "uniform,hedac", "--variant", "cosine:ergodic.basis=cosine",
+                             "--report", "W", "--out", str(out)]) == 0
+    text = (out / "W.md").read_text()
+    walls = text.split("## Walls")[1].split("## Figures")[0]
+    rows = [r.split(" | ") for r in walls.splitlines() if r.startswith("| office")]
+    assert {r[2] for r in rows} == {"uniform", "uniform+cosine", "hedac", "hedac+cosine"}
+    assert all(r[7] == "0" for r in rows)  # no centre in a wall on the ideal backend
+    hedac = next(r for r in rows if r[2] == "hedac")
+    assert "than the best cosine-basis method" in hedac[6]
+    covered = {r[2]: int(r[3].split(" of ")[0]) for r in rows}
+    assert covered["uniform"] == 0  # 20 s cannot cover a 20 m office
+    assert "- office, ideal, uniform target: uniform covers in 0 of 1" in walls
+    assert "not met" in walls

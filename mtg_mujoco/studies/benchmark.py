@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.metrics import HIGH, SUPPORT, WINDOW
+from ..core.metrics import BLOCKS, HIGH, REACH, STUCK, SUPPORT, WINDOW
 from ..core.safety import pair_distances
 from ..outputs import style
 from ..outputs.files import versions, write_csv
+from ..registry import METHODS
 from ..scenario import resolve
 from ..sim import Result
 from .experiments import PAPER, Plan, Run, fmt, value_at
@@ -35,7 +36,12 @@ METRICS = {
     "distance": ("distance per robot [m]", None),
     "contact": ("share of time in contact", False),
     "min_distance": ("closest centres [m]", None),
+    "coverage_1m": (f"share of free cells within {REACH:g} m of a path (at T)", True),
+    "block_tv": (f"TV of time share vs target mass, {BLOCKS}x{BLOCKS} blocks", False),
+    "stuck_time": (f"share of robot-time below {STUCK:g} u_max", False),
+    "wall_contact": ("share of time on a wall", False),
 }
+SPREAD = ("coverage_1m", "block_tv", "stuck_time", "wall_contact")  # NaN in older records
 
 
 def make_plan(scenarios: list[str], fields: int, backends: list[str], seeds: int,
@@ -68,6 +74,7 @@ def run_values(r: Result) -> dict[str, float]:
         "contact": r.tracking["contact"],
         "min_distance": r.tracking["min_distance"] if "min_distance" in r.tracking
         else float(pair_distances(r.positions).min()),  # one robot, or a record made before
+        **{k: r.tracking.get(k, math.nan) for k in SPREAD},
     }
 
 
@@ -301,6 +308,7 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
     if goal and not plan.variants:  # the goal is of the methods as they are
         lines += ["", "## The goal for `gaps`", ""] + [f"- {s}" for s in goal]
     lines += filtered_md(plan, values, done)
+    lines += walls_md(plan, values, done)
     lines += ["", "## Figures", ""] + [f"![{n}]({img_prefix}{n})" for n in fig_names]
     lines += ["", "## Ranking", "", table]
     return "\n".join(lines) + "\n"
@@ -363,4 +371,99 @@ def filtered_md(plan: Plan, values: dict, done) -> list[str]:
                    f"{r['erg_true_ratio']:.3f} | {'met' if met else 'not met'} |")
     out += ["", f"{len(ok)} of {len(rows)} rows keep the distance (ideal) or avoid all contact "
             "(MuJoCo)."]
+    return out
+
+
+COVERED = 0.95  # the walls goal: coverage_1m at T in every seed
+
+
+def wall_runs(done: dict[Run, Result]) -> dict[tuple, tuple[int, float]]:
+    """(group, backend, label) -> (robot centres ever in a wall over its runs, the deepest a disc
+    went into a wall [m]) for runs on domains with walls."""
+    from ..domains import team_region
+
+    out: dict[tuple, tuple[int, float]] = {}
+    for run, r in done.items():
+        s = r.scenario
+        if not s.walls:
+            continue
+        region = team_region(s)[0]
+        x = r.positions.reshape(-1, 2)
+        b = region.boxes
+        q = np.stack([np.clip(x[:, None, 0], b[:, 0], b[:, 1]),
+                      np.clip(x[:, None, 1], b[:, 2], b[:, 3])], axis=-1)
+        gap = float(np.linalg.norm(x[:, None] - q, axis=-1).min()) if len(b) else math.inf
+        key = (group(run.scenario), run.backend, run.label)
+        inside, deep = out.get(key, (0, 0.0))
+        out[key] = (inside + int(np.count_nonzero(~region.is_free(x))),
+                    max(deep, s.dynamics.radius - gap))
+    return out
+
+
+def _cosine_reference(values: dict, g: str, b: str, m: str, cosine: list[str]):
+    """What method m (not itself a variant) is held against: its own run on the cosine basis,
+    or, for a method that has no basis (its cosine runs are its own runs), the best of the
+    cosine-basis runs of the others seed by seed. (label, {(scenario, seed): block_tv}) or
+    None."""
+    if "+" in m or not cosine:
+        return None
+    tv = values[(g, b, m, "block_tv")]
+    own = values.get((g, b, f"{m}+{cosine[0]}", "block_tv"))
+    if own is not None and own != tv:
+        return f"{m}+{cosine[0]}", own
+    others = [v for (g2, b2, m2, k), v in values.items() if (g2, b2, k) == (g, b, "block_tv")
+              and m2.endswith(f"+{cosine[0]}") and m2 != f"{m}+{cosine[0]}"
+              and v != values.get((g, b, m2.split("+")[0], "block_tv"))]
+    if not others:
+        return None
+    keys = set.intersection(*(set(v) for v in others))
+    return "the best cosine-basis method", {k: min(v[k] for v in others) for k in keys}
+
+
+def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
+    """Domains with walls: per method, the seeds whose paths came within 1 m of at least
+    COVERED of the free cells, block_tv against the same method on the cosine basis (a variant
+    that sets ergodic.basis = cosine), centres in walls and the deepest penetration; the goal
+    per field: the best wall-aware method covers in every seed with block_tv below the cosine
+    basis's, no centre in a wall on the ideal backend."""
+    walled = wall_runs(done)
+    if not walled:
+        return []
+    cosine = [v for v, c in plan.variants.items() if c.get("ergodic.basis") == "cosine"]
+    out = ["", "## Walls", "",
+           f"Covered: seeds whose robots came within {REACH:g} m of at least {COVERED:g} of the "
+           "free cells by T; block_tv against the same method on the cosine basis (paired: "
+           "seeds where it is lower; a method without a basis, as hedac, against the best "
+           "cosine-basis method in each seed); centres found in a wall over all ticks of all "
+           "runs; the deepest a robot's disc went into a wall (on MuJoCo contacts are soft; "
+           "on the ideal backend only centres are kept out, so a disc may overlap a wall by "
+           "its radius).", "",
+           "| group | backend | method | covered | coverage_1m | block_tv | vs cosine | "
+           "centres in walls | deepest [m] |", "| --- " * 9 + "|"]
+    best: dict[tuple, list] = {}
+    for (g, b, m), (inside, deep) in sorted(walled.items()):
+        cov, tv = values[(g, b, m, "coverage_1m")], values[(g, b, m, "block_tv")]
+        n_cov = sum(v >= COVERED for v in cov.values())
+        ref, vs = _cosine_reference(values, g, b, m, cosine), "-"
+        if ref is not None:
+            pairs = [k for k in tv if k in ref[1]]
+            lower = sum(tv[k] < ref[1][k] for k in pairs)
+            vs = (f"lower in {lower} of {len(pairs)} than {ref[0]} "
+                  f"({fmt(np.mean([ref[1][k] for k in pairs]))})")
+            target = "the model's" if getattr(METHODS.get(m), "adaptive", True) else "uniform"
+            best.setdefault((g, b, target), []).append(  # most seeds covered, then coverage
+                (n_cov, np.mean(list(cov.values())), m, len(cov), lower, len(pairs), inside))
+        out.append(f"| {g} | {b} | {m} | {n_cov} of {len(cov)} | "
+                   f"{fmt(np.mean(list(cov.values())))} | {fmt(np.mean(list(tv.values())))} | "
+                   f"{vs} | {inside} | {max(deep, 0.0):.3f} |")
+    if best:
+        out += ["", "Goal (per field, backend and kind of target, uniform or the model's: the "
+                "best wall-aware method covers in every seed, with block_tv below the cosine "
+                "basis's in every seed, and no centre in a wall on the ideal backend):", ""]
+        for (g, b, target), cands in sorted(best.items()):
+            n_cov, _, m, n, lower, pairs, inside = max(cands)
+            met = n_cov == n and lower == pairs and (b != "ideal" or inside == 0)
+            out.append(f"- {g}, {b}, {target} target: {m} covers in {n_cov} of {n} seeds, "
+                       f"block_tv below the cosine basis's in {lower} of {pairs}, {inside} "
+                       f"centres in walls: {'met' if met else 'not met'}.")
     return out
