@@ -182,3 +182,17 @@ def test_bad_actions_are_refused_naming_the_step():
     penv.reset()
     with pytest.raises(CommandError, match=r"step: robot_1: expected commands of shape \(2,\)"):
         penv.step({"robot_1": np.zeros(3)})
+
+
+def test_both_environments_pass_their_checkers_on_a_domain_with_walls():
+    """The office (a map): the Laplacian basis' deficit has its own bound, and robots slide
+    along walls; Gymnasium's and PettingZoo's own checkers are the contract."""
+    env = gymnasium.make("mtg_mujoco/Coverage-v0", scenario="office", **SMALL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+    obs, _ = env.reset(seed=1)
+    for _ in range(20):
+        obs, *_ = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs)
+    parallel_api_test(parallel_env(scenario="office", **SMALL), num_cycles=20)

@@ -19,17 +19,22 @@ REWARDS = ("ergodic", "nrmse", "information")
 BIG = 1e6  # the bound of what has none of its own (a model's values, in units of phi's peak)
 
 
-def bounds(s: Scenario) -> dict[str, tuple[float, float]]:
+def bounds(s: Scenario, basis=None) -> dict[str, tuple[float, float]]:
     """Finite bounds of the observed quantities. A robot starts in A and moves at most u_max:
     it stays within u_max T of A; its velocity within 4 u_max (only a collision exceeds
-    u_max: velocities are clipped to it, as model values to BIG)."""
+    u_max: velocities are clipped to it, as model values to BIG). `basis`: the problem's
+    ergodic basis (needed for the deficit's bound on the Laplacian one)."""
     Lx, Ly = s.domain.size
     reach = s.team.u_max * s.duration
     far = max(Lx, Ly) + reach
-    # |mu_k|, |c_k| and |f_k| are at most 1 / h_k: the deficit's own bound
-    k = np.arange(s.ergodic.n_coeffs)
-    h2 = np.outer(np.where(k == 0, Lx, Lx / 2), np.where(k == 0, Ly, Ly / 2))
-    owed = float(Lx * Ly * (2.0 / h2).sum())
+    # |mu_k|, |c_k| and |f_k| are at most max |f_k| (1 / h_k for the cosine basis; the largest
+    # cell value for the Laplacian one, whose interpolant mixes cell values): the deficit's bound
+    if hasattr(basis, "f"):
+        peak2 = np.abs(basis.f).max(axis=(1, 2)) ** 2
+    else:
+        k = np.arange(s.ergodic.n_coeffs)
+        peak2 = 1.0 / np.outer(np.where(k == 0, Lx, Lx / 2), np.where(k == 0, Ly, Ly / 2))
+    owed = float(Lx * Ly * (2.0 * peak2).sum())
     return {"position": (-reach, far), "velocity": (-4 * s.team.u_max, 4 * s.team.u_max),
             "offset": (-far - reach, far + reach), "time": (-1.0, s.duration),
             "value": (-BIG, BIG), "deficit": (-owed, owed)}

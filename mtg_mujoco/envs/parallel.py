@@ -99,7 +99,7 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         self._rewards = [Reward(self.views, reward) for _ in range(N if share == "own" else 1)]
         c = s.team.comm
         self._radius = {None: np.inf, "all": np.inf, "none": -1.0}.get(c.kind, c.radius)
-        u, b = s.team.u_max, bounds(s)
+        u, b = s.team.u_max, bounds(s, self.p.basis)
         self._action = spaces.Box(-u, u, (2,), np.float32)
         wide = (min(b["offset"][0], b["time"][0]), b["offset"][1])  # positions, values, ages
         self._obs_space = spaces.Dict({
