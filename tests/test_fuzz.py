@@ -24,6 +24,12 @@ NUMBER = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-
 ODD = st.one_of(st.none(), st.text(max_size=5), st.booleans(), st.lists(st.integers(), max_size=3))
 
 
+# a star-shaped polygon about the centre of the 20 m square: simple whatever its radii
+STAR = st.lists(st.floats(2.0, 9.9), min_size=3, max_size=8).map(
+    lambda r: [[10 + q * math.cos(2 * math.pi * k / len(r)),
+                10 + q * math.sin(2 * math.pi * k / len(r))] for k, q in enumerate(r)])
+
+
 def mostly(valid, *bad):
     """Valid values three times in four, then anything of `bad`."""
     return st.one_of(valid, valid, valid, st.one_of(*bad))
@@ -88,6 +94,18 @@ KEYS = {
     "team.comm.coverage": mostly(st.sampled_from(["shared", "exchanged"]), ODD),
     "team.clearance": mostly(st.floats(0, 0.24), NUMBER),
     "dynamics.radius": mostly(st.floats(0.05, 2), NUMBER),
+    "domain.kind": mostly(st.sampled_from(["rectangle", "polygon"]), st.just("hexagon"), ODD),
+    "domain.outline": mostly(STAR, st.lists(st.lists(st.floats(-5, 25), min_size=2,
+                                                     max_size=2), max_size=6),
+                             st.lists(st.lists(NUMBER, min_size=2, max_size=2), max_size=4), ODD),
+    "domain.holes": mostly(st.lists(STAR.map(lambda o: [[10 + 0.3 * (x - 10), 10 + 0.3 * (y - 10)]
+                                                        for x, y in o]), max_size=1),
+                           st.lists(st.lists(st.lists(NUMBER, min_size=2, max_size=2),
+                                             max_size=4), max_size=2), ODD),
+    "ergodic.basis": mostly(st.sampled_from(["cosine", "laplacian", None]), st.just("fourier")),
+    "hedac.length": mostly(st.floats(0.1, 20), NUMBER),
+    "hedac.sigma": mostly(st.floats(0.1, 5), NUMBER),
+    "hedac.target": mostly(st.sampled_from(["model", "uniform"]), ODD),
 }
 
 
