@@ -71,7 +71,7 @@ class Problem:
         grid, rbf = on or (self.grid, self.rbf)
         ctx = Context(grid, rbf, s.team.n_robots, s.team.u_max, s.rates.control_dt,
                       1.0 / s.rates.sample_rate, s.target.floor, s.model.tau_forget, s.pooled,
-                      self.free_on(grid))
+                      self.free_on(grid), s.dynamics.radius)
         cls = METHODS.get(name)
         if getattr(cls, "Config", None) is None:
             return cls(ctx, None)

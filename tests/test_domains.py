@@ -180,7 +180,7 @@ def test_bad_domains_are_one_line_naming_the_key(sets, key, tmp_path, monkeypatc
 
 
 @pytest.mark.parametrize("backend", ["ideal", "mujoco"])
-@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps", "hedac"])
+@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps", "hedac", "voronoi"])
 def test_no_robot_centre_is_ever_in_a_wall(backend, method):
     s = scenario("static", **SERPENTINE, **{"dynamics.backend": backend, "duration": 40.0})
     r = simulate(s, method)
@@ -299,3 +299,20 @@ def test_the_safety_filter_keeps_the_discs_out_of_the_walls(backend):
     gap = np.linalg.norm(x[:, None] - q, axis=-1).min()  # to the nearest box, exactly
     assert gap >= s.dynamics.radius - (1e-6 if backend == "ideal" else 0.02), gap
     assert r.tracking["qp_failures"] == 0
+
+
+def test_voronoi_with_walls_heads_round_a_wall_not_into_it():
+    """One robot, all the mass behind a wall that is open only at the top: its goal is up its
+    own corridor, along the shortest free path, and the partition is by geodesic distance."""
+    from mtg_mujoco.core.methods import GeodesicCells
+
+    free = np.ones((20, 20), bool)  # 1 m cells
+    free[9:11, :16] = False  # a wall from the bottom up to y = 16 m
+    d = Domain(Grid(20.0, 20.0, 20), free)
+    cells = GeodesicCells(d, every=1, ahead=2.0, radius=0.25)
+    mu = np.zeros((1, 20, 20))
+    mu[0, 15, 2] = 1.0  # behind the wall, at the bottom
+    goal = cells.goals(np.array([[4.5, 2.5]]), mu, np.zeros(1, int))[0]
+    assert goal[1] > 2.5 + 1.0 and goal[0] < 9.0  # up its corridor, on its side of the wall
+    two = cells._goals(np.array([[4.5, 2.5], [15.5, 2.5]]), mu, np.zeros(2, int))
+    assert np.allclose(two[1], [15.5, 2.5], atol=1.0)  # the robot beside the mass stays

@@ -26,6 +26,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..config import TAU_FORGET, between, option, optional
 from .basis import Grid, RBFBasis
+from .domain import Domain
 from .ergodic import SMC
 from .model import fold
 from .target import target_density, uniform_density
@@ -45,6 +46,7 @@ class Context:
     tau_forget: float  # the model's forgetting time [s]
     pooled: bool  # one model for the team (else one per robot)
     free: np.ndarray | None = None  # (G, G) the free space the team covers (None: all of A)
+    radius: float = 0.0  # the robots' radius [m]
 
 
 def relative_uncertainty(K: np.ndarray, info: np.ndarray, delta: float) -> np.ndarray:
@@ -236,6 +238,77 @@ class Lawnmower(Base):
         return u
 
 
+class GeodesicCells:
+    """Voronoi on a free space with walls: each free cell belongs to the robot nearest along
+    free paths (Dijkstra from every robot); a robot's goal is its cell's mass centroid moved to
+    the nearest cell of its own region CLEAR of the walls, reached along the shortest path that
+    keeps a robot's radius from them: straight if that path is (within 1.5 cells) as long as the
+    straight line, else the point of it `ahead` metres on. Recomputed every `every` ticks (one
+    sample period)."""
+
+    def __init__(self, domain: Domain, every: int, ahead: float, radius: float):
+        self.domain, self.every, self.ahead = domain, max(1, every), ahead
+        room = domain.free & (domain.distance >= radius)  # where a disc's centre fits
+        self.route = Domain(domain.grid, room) if room.any() else domain
+        X, Y = np.meshgrid(domain.grid.xs, domain.grid.ys, indexing="ij")
+        self.centres = np.stack([X, Y], axis=-1)  # (G, G, 2)
+        self.ticks, self.goal = 0, None
+
+    def goals(self, x: np.ndarray, mu: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        if self.goal is None or self.ticks % self.every == 0:
+            self.goal = self._goals(x, mu, owner)
+        self.ticks += 1
+        return self.goal
+
+    @staticmethod
+    def _home(domain: Domain, cells: np.ndarray) -> np.ndarray:
+        """The free cell of `domain` nearest each of `cells` (N, 2)."""
+        return np.moveaxis(domain.nearest[:, cells[:, 0], cells[:, 1]], 0, -1)
+
+    def _goals(self, x: np.ndarray, mu: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        d, free = self.domain, self.domain.free
+        home = self._home(d, d.cells(x))
+        near = d.geodesic(home).argmin(axis=0)  # (G, G): whose region each cell is in
+        w = mu[0] if len(mu) == 1 else mu[owner[near], *np.indices(near.shape)]
+        w = np.where(free, w, 0.0)
+        goal = x.copy()
+        targets = np.zeros_like(home)
+        for i in range(len(x)):
+            mine = free & (near == i)
+            mass = w[mine].sum()
+            if mass <= 0:
+                targets[i] = home[i]
+                continue
+            c = (w[mine, None] * self.centres[mine]).sum(axis=0) / mass
+            clear = mine & (d.distance >= CLEAR)  # a goal a robot can sit at, off the walls
+            pick = clear if clear.any() else mine
+            cells = np.argwhere(pick)
+            targets[i] = cells[np.argmin(((self.centres[pick] - c) ** 2).sum(axis=1))]
+        targets = self._home(self.route, targets)
+        start = self._home(self.route, home)
+        paths = self.route.geodesic(targets)  # (N, G, G): distance to each robot's target
+        free = self.route.free
+        h = d.h.min()
+        for i in range(len(x)):
+            t = self.centres[tuple(targets[i])]
+            here = paths[i][tuple(start[i])]
+            if here - np.linalg.norm(t - x[i]) <= 1.5 * h or not np.isfinite(here):
+                goal[i] = t if np.isfinite(here) else x[i]
+                continue
+            cell = start[i]
+            for _ in range(max(1, int(self.ahead / h) + 1)):  # down the distance to the target
+                nb = cell + STEPS
+                ok = np.all((nb >= 0) & (nb < free.shape[0]), axis=1)
+                nb = nb[ok]
+                cell = nb[np.argmin(paths[i][nb[:, 0], nb[:, 1]])]
+            goal[i] = self.centres[tuple(cell)]
+        return goal
+
+
+STEPS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [1, -1], [-1, 1], [-1, -1]])
+CLEAR = 0.5  # m: goals at least this far from walls where the region has such cells
+
+
 class Voronoi(Base):
     """Adaptive Lloyd coverage (Cortes et al. 2004; Schwager, Rus and Slotine 2009): each robot
     moves toward the centroid of its Voronoi cell weighted by the model, u_i = k (c_i - x_i)
@@ -258,6 +331,9 @@ class Voronoi(Base):
         self.u_max, self.gain = ctx.u_max, cfg.gain
         X, Y = np.meshgrid(grid.xs, grid.ys, indexing="ij")
         self.cells = np.stack([X.ravel(), Y.ravel()], axis=1)  # (G * G, 2), [ix, iy] order
+        # with walls: cells by geodesic distance, goals along shortest free paths (geodesic.py)
+        self.walls = None if ctx.free is None else GeodesicCells(
+            Domain(grid, ctx.free), round(ctx.dts / ctx.dt), ctx.u_max * ctx.dts, ctx.radius)
 
     density = Adaptive.density  # the weight of the cells
 
@@ -274,6 +350,8 @@ class Voronoi(Base):
 
     def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
                 owner: np.ndarray) -> np.ndarray:
-        u = self.gain * (self.centroids(x, mu, owner) - x)
+        goal = self.centroids(x, mu, owner) if self.walls is None else \
+            self.walls.goals(x, mu, owner)
+        u = self.gain * (goal - x)
         speed = np.linalg.norm(u, axis=1, keepdims=True)
         return u * np.minimum(1.0, self.u_max / np.where(speed > 0, speed, 1.0))
