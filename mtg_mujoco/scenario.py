@@ -803,12 +803,6 @@ def _check_domain(s: Scenario, source: str) -> None:
     if s.basis_kind == "laplacian" and cells > MAX_EIGEN_CELLS:
         raise ScenarioError(source, "domain.grid", f"at most {MAX_EIGEN_CELLS} free cells for "
                             f"the laplacian basis (this is {cells})", s.domain.grid)
-    flat = [m for m in s.methods if m == "lawnmower"]
-    if flat:
-        raise ScenarioError(source, "methods", "methods that know of walls (adaptive, uniform, "
-                            "gaps, hedac, voronoi, or a method of your own) on a domain that is "
-                            f"not an empty rectangle; {', '.join(flat)} not yet",
-                            list(s.methods))
 
 
 def _check_field(s: Scenario, source: str) -> None:

@@ -164,9 +164,6 @@ def test_a_map_is_read_as_seen(tmp_path):
       "domain.holes=[[[4,4],[16,4],[16,16],[4,16]]]", "team.initial_positions=[[10,10]]",
       "team.n_robots=1"], "team.initial_positions[0]: expected a point in the free space"),
     (["domain.kind=rectangle", "domain.outline=[[0,0],[1,0],[1,1]]"], "domain.outline"),
-    (["domain.kind=polygon", "domain.outline=[[0,0],[20,0],[20,20],[0,20]]",
-      "domain.holes=[[[4,4],[6,4],[6,6]]]", "methods=[lawnmower]"],
-     "methods: expected methods that know of walls"),
 ])
 def test_bad_domains_are_one_line_naming_the_key(sets, key, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
@@ -180,7 +177,7 @@ def test_bad_domains_are_one_line_naming_the_key(sets, key, tmp_path, monkeypatc
 
 
 @pytest.mark.parametrize("backend", ["ideal", "mujoco"])
-@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps", "hedac", "voronoi"])
+@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps", "hedac", "voronoi", "lawnmower"])
 def test_no_robot_centre_is_ever_in_a_wall(backend, method):
     s = scenario("static", **SERPENTINE, **{"dynamics.backend": backend, "duration": 40.0})
     r = simulate(s, method)
@@ -316,3 +313,19 @@ def test_voronoi_with_walls_heads_round_a_wall_not_into_it():
     assert goal[1] > 2.5 + 1.0 and goal[0] < 9.0  # up its corridor, on its side of the wall
     two = cells._goals(np.array([[4.5, 2.5], [15.5, 2.5]]), mu, np.zeros(2, int))
     assert np.allclose(two[1], [15.5, 2.5], atol=1.0)  # the robot beside the mass stays
+
+
+def test_the_survey_tours_every_lane_through_free_space_only():
+    from mtg_mujoco.core.survey import lanes, split, tour
+
+    d = Problem(scenario("static", **SERPENTINE)).domain
+    ways = lanes(d, 2.0, 0.5)
+    assert len(ways) == 10 and all(d.is_free(w).all() for w in ways)  # one run per column
+    t = tour(d, ways)
+    # densely along the tour: never in a wall (straight pieces join free cells' centres)
+    fine = np.concatenate([np.linspace(a, b, 20) for a, b in zip(t[:-1], t[1:], strict=True)])
+    assert d.is_free(fine).all()
+    pieces = split(t, 4)
+    lengths = [np.linalg.norm(np.diff(q, axis=0), axis=1).sum() for q in pieces]
+    assert np.allclose(lengths, lengths[0], rtol=1e-9)
+    assert np.allclose(pieces[0][0], t[0]) and np.allclose(pieces[-1][-1], t[-1])

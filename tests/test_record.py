@@ -99,3 +99,15 @@ def test_side_by_side_layout_writes_one_video_with_every_method(tmp_path):
     assert frames.shape == (9, 128, 320, 3)
     left, right = frames[-1, :, :160], frames[-1, :, 160:]
     assert not np.array_equal(left, right)  # two methods, two different panels
+
+
+def test_the_store_keeps_a_run_when_a_study_adds_methods(tmp_path):
+    """A run of one method does not depend on the others a study lists: adding a method to
+    --methods reuses every stored run."""
+    from mtg_mujoco.scenario import replace
+
+    s = scenario("static", duration=2.0, **{"dynamics.backend": "ideal"})
+    store = Store(tmp_path)
+    store.put("a", simulate(s, "uniform"))
+    more = replace(s, methods=["uniform", "adaptive", "hedac"])
+    assert store.get("a", more, "uniform") is not None

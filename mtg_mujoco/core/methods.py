@@ -182,6 +182,8 @@ class Lawnmower(Base):
     Lanes are at most `lawnmower.spacing` apart (default: the RBF width sigma_b, so that every
     feature is sampled near its centre), evenly in each strip; each robot takes the strip whose
     first lane end is the cheapest in a minimum-total-distance assignment of robots to strips.
+    With walls the lanes are those of the free space's cells, toured along free paths and the
+    tour cut into N equal pieces (core/survey.py); a robot reaches its piece along a free path.
     """
 
     adaptive = False
@@ -193,10 +195,25 @@ class Lawnmower(Base):
 
     def __init__(self, ctx: Context, cfg: Config):
         grid = ctx.grid
-        self.mu = uniform_density(grid)
+        self.mu = uniform_density(grid, ctx.free)
         self.u_max, self.dt, N = ctx.u_max, ctx.dt, ctx.n_robots
         d = cfg.spacing or ctx.rbf.sx
         Lx, Ly = grid.Lx, grid.Ly
+        self.next = np.zeros(N, int)
+        self.step = np.ones(N, int)  # +1 forward, -1 back along the route
+        self.first = np.zeros(N, int)  # where a route's sweep begins (after its approach)
+        self.route: list[np.ndarray] | None = None  # per robot, once assigned
+        self.free = None
+        if ctx.free is not None:
+            from .survey import lanes, split, tour
+
+            free = Domain(grid, ctx.free)
+            room = free.free & (free.distance >= ctx.radius)
+            self.free = Domain(grid, room) if room.any() else free
+            ways = lanes(self.free, d, max(ctx.radius, min(0.5 * d, 0.25 * Ly)))
+            self.routes = split(tour(self.free, ways), N) if ways else [
+                np.array([[Lx / 2, Ly / 2]] * 2)] * N
+            return
         width = Lx / N
         n = lanes_per_strip(Lx, N, d)
         margin = min(0.5 * d, 0.25 * Ly)
@@ -206,9 +223,6 @@ class Lawnmower(Base):
             ends = [(x, y) for k, x in enumerate(xs)
                     for y in ((margin, Ly - margin) if k % 2 == 0 else (Ly - margin, margin))]
             self.routes.append(np.array(ends))
-        self.route: list[np.ndarray] | None = None  # per robot, once assigned
-        self.next = np.zeros(N, int)
-        self.step = np.ones(N, int)  # +1 forward, -1 back along the route
 
     density = Uniform.density  # what it covers, for the metrics and the video
 
@@ -217,6 +231,13 @@ class Lawnmower(Base):
         cost = np.linalg.norm(x[:, None] - starts[None], axis=-1)
         _, strip = linear_sum_assignment(cost)
         self.route = [self.routes[k] for k in strip]
+        if self.free is not None:  # reach the piece along a free path first
+            from .survey import path
+
+            for i, r in enumerate(self.route):
+                way = path(self.free, x[i], r[0])[1:-1]
+                self.route[i] = np.concatenate([way, r]) if len(way) else r
+                self.first[i] = len(way)
 
     def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
                 owner: np.ndarray) -> np.ndarray:
@@ -228,7 +249,7 @@ class Lawnmower(Base):
             gap = route[self.next[i]] - x[i]
             if np.linalg.norm(gap) <= reach and len(route) > 1:  # at the lane end: turn
                 k = self.next[i] + self.step[i]
-                if not 0 <= k < len(route):
+                if k >= len(route) or (self.step[i] < 0 and k < self.first[i]):
                     self.step[i] *= -1
                     k = self.next[i] + self.step[i]
                 self.next[i] = k

@@ -7,6 +7,7 @@ anything else is run again, with a warning.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -32,7 +33,10 @@ class Store:
         except RecordError as e:
             print(f"warning: {e}; running it again", file=sys.stderr)
             return None
-        if r.method != method or r.scenario != keep(s, p.parent):  # the field file it kept
+        # the same configuration: the files it kept, and any list of methods beside its own (a
+        # run of one method does not depend on which others a study runs)
+        same = dataclasses.replace(r.scenario, methods=s.methods) == keep(s, p.parent)
+        if r.method != method or not same:
             print(f"warning: {p}: stored for another configuration; running it again",
                   file=sys.stderr)
             return None
