@@ -284,8 +284,9 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
     v = versions()
     order = group_order(plan)
     n_runs = len(plan.runs())
-    took = f"in {wall / 60:.1f} min" + (f" ({reused} of {n_runs} runs kept from an earlier, "
-                                       "identical invocation with --resume)" if reused else "")
+    took = f"in {wall / 60:.1f} min" + (f" ({reused} of {n_runs} runs kept from earlier "
+                                       "invocations with --resume, each of the same "
+                                       "configuration)" if reused else "")
     fields = sum(group(n) == "random" for n in plan.base)
     lo, hi = WINDOW
     lines = [f"# {title}", "",

@@ -322,8 +322,9 @@ def results_md(cmd: str, plan: Plan, done: dict[Run, Result], table_md: str, ver
 
     v = versions()
     n = len(plan.runs())
-    took = f"in {wall / 60:.1f} min" + (f" ({reused} of {n} runs kept from an earlier, "
-                                       "identical invocation with --resume)" if reused else "")
+    took = f"in {wall / 60:.1f} min" + (f" ({reused} of {n} runs kept from earlier "
+                                       "invocations with --resume, each of the same "
+                                       "configuration)" if reused else "")
     descr = []
     for name, s in plan.base.items():
         s = replace(s, duration=plan.duration) if plan.duration else s
