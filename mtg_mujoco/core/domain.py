@@ -89,6 +89,12 @@ class Domain:
         m = coo_matrix((w, (r, c)), shape=(G * G, G * G))
         return (m + m.T).tocsr()
 
+    def eroded(self, radius: float) -> Domain:
+        """The cells where a disc of `radius` fits (its centre that far from every wall), or
+        the free space itself if it fits nowhere."""
+        room = self.free & (self.distance >= radius)
+        return Domain(self.grid, room) if room.any() else self
+
     @cached_property
     def boxes(self) -> np.ndarray:
         """The walls as boxes [x0, x1, y0, y1] in m (occupied cells merged into rectangles),

@@ -203,15 +203,13 @@ class Lawnmower(Base):
         self.step = np.ones(N, int)  # +1 forward, -1 back along the route
         self.first = np.zeros(N, int)  # where a route's sweep begins (after its approach)
         self.route: list[np.ndarray] | None = None  # per robot, once assigned
-        self.free = None
+        self.room: Domain | None = None  # where a disc fits, with walls
         if ctx.free is not None:
             from .survey import lanes, split, tour
 
-            free = Domain(grid, ctx.free)
-            room = free.free & (free.distance >= ctx.radius)
-            self.free = Domain(grid, room) if room.any() else free
-            ways = lanes(self.free, d, max(ctx.radius, min(0.5 * d, 0.25 * Ly)))
-            self.routes = split(tour(self.free, ways), N) if ways else [
+            self.room = Domain(grid, ctx.free).eroded(ctx.radius)
+            ways = lanes(self.room, d, max(ctx.radius, min(0.5 * d, 0.25 * Ly)))
+            self.routes = split(tour(self.room, ways), N) if ways else [
                 np.array([[Lx / 2, Ly / 2]] * 2)] * N
             return
         width = Lx / N
@@ -231,11 +229,11 @@ class Lawnmower(Base):
         cost = np.linalg.norm(x[:, None] - starts[None], axis=-1)
         _, strip = linear_sum_assignment(cost)
         self.route = [self.routes[k] for k in strip]
-        if self.free is not None:  # reach the piece along a free path first
+        if self.room is not None:  # reach the piece along a free path first
             from .survey import path
 
             for i, r in enumerate(self.route):
-                way = path(self.free, x[i], r[0])[1:-1]
+                way = path(self.room, x[i], r[0])[1:-1]
                 self.route[i] = np.concatenate([way, r]) if len(way) else r
                 self.first[i] = len(way)
 
@@ -269,8 +267,7 @@ class GeodesicCells:
 
     def __init__(self, domain: Domain, every: int, ahead: float, radius: float):
         self.domain, self.every, self.ahead = domain, max(1, every), ahead
-        room = domain.free & (domain.distance >= radius)  # where a disc's centre fits
-        self.route = Domain(domain.grid, room) if room.any() else domain
+        self.route = domain.eroded(radius)  # where a disc's centre fits
         X, Y = np.meshgrid(domain.grid.xs, domain.grid.ys, indexing="ij")
         self.centres = np.stack([X, Y], axis=-1)  # (G, G, 2)
         self.ticks, self.goal = 0, None
