@@ -102,17 +102,33 @@ def test_laplacian_eigenfunctions_solve_their_equation_and_respect_walls():
     for k in (1, 5, 30):  # -Lap f_k = lambda_k f_k on the free cells
         v = lap.f[k][cells[:, 0], cells[:, 1]]
         assert np.abs(L @ v - lap.lam[k] * v).max() < 1e-6 * np.abs(L @ v).max()
-    # Neumann at a wall's face: no gradient component through it (wall at x in [5, 5.4])
+    # Neumann at a wall's face (wall at x in [5, 5.4], cells of 0.2 m): no gradient through
+    # it, and in the half cell before it the normal slope grows linearly off the face
     y = np.linspace(2.0, 17.0, 31) + 0.07  # off the lines of cell centres (kinks)
-    west = np.stack([np.full_like(y, 4.95), y], axis=1)  # just before the wall
-    east = np.stack([np.full_like(y, 5.45), y], axis=1)  # just after it
-    for x in (west, east):
-        g = lap.gradients(x)[:, 0]  # (P, n, 2)
-        assert np.abs(g[..., 0]).max() < 1e-9 * np.abs(g).max()
-    # and by finite differences, along the wall the gradient is the interpolant's
+    for face, inward in ((5.0, -1.0), (5.4, 1.0)):
+        at = [lap.gradients(np.stack([np.full_like(y, face + inward * d), y], 1))[:, 0, :, 0]
+              for d in (1e-9, 0.025, 0.05)]
+        assert np.abs(at[0]).max() < 1e-7 * np.abs(at[2]).max()
+        assert np.allclose(at[2], 2 * at[1], atol=1e-12)
+    # and by finite differences, everywhere the gradient is the values' (near walls too)
+    rng = np.random.default_rng(1)
+    x = rng.uniform(0.0, 20.0, (3000, 2))
+    x = x[p.domain.is_free(x)]
     e = 1e-6
-    dx = (lap.values(west + [0, e]) - lap.values(west - [0, e]))[:, 0] / (2 * e)
-    assert np.allclose(dx, lap.gradients(west)[:, 0, :, 1], atol=1e-5)
+    for axis in (0, 1):
+        de = np.eye(2)[axis] * e
+        fd = (lap.values(x + de) - lap.values(x - de))[:, 0] / (2 * e)
+        assert np.allclose(fd, lap.gradients(x)[:, 0, :, axis], atol=1e-6)
+
+
+def test_a_robot_beside_a_face_is_drawn_back_off_it():
+    """Seed 12 of the empty square, uniform, ideal: when the half cell at A's edge was flat
+    across the edge the robots, once in it, slid along the edges for good (coverage 0.65,
+    window NRMSE 0.095 against the cosine basis's 0.027)."""
+    s = scenario("static", seed=12, **{"dynamics.backend": "ideal", "ergodic.basis": "laplacian",
+                                       "duration": 150.0})
+    r = simulate(s, "uniform")
+    assert r.tracking["coverage_1m"] > 0.95
 
 
 def test_the_basis_is_cached_by_the_domains_hash(tmp_path, monkeypatch):

@@ -177,11 +177,15 @@ class Interpolant:
 
     Between cell centres a function is interpolated bilinearly; a corner of the stencil that is
     a wall (or a diagonal behind a wall's corner) mirrors its free neighbour across the wall's
-    face (along x if that is free, else along y, else the robot's own cell), so no difference,
-    and no gradient, crosses a face: Neumann at the face. Where only the robot's own corner is
-    free (in a wall's corner) that interpolant is flat, and a robot steered by its gradient
-    would stop for good; there the gradient is the cell's centred difference instead. The
-    stencil of the last positions is kept: callers read values and gradients at the same ones.
+    face (along x if that is free, else along y, else the robot's own cell), so no difference
+    crosses a face. Mirroring alone would leave the half cell between a face and the next
+    centre flat across the face, and a robot that entered it would slide along the wall for
+    good, never drawn back off it (on the empty square a run in four did). There the
+    function is the quadratic across the face with zero slope at the face and the interior's
+    one-sided slope s at the centre: slope r s and value f - s h (1 - r^2) / 4 at r, the
+    distance from the face in half cells (Neumann at the face; r < 0 beyond it is the even
+    extension). The stencil of the last positions is kept: callers read values and gradients
+    at the same ones.
     """
 
     def __init__(self, domain: Domain):
@@ -212,10 +216,12 @@ class Interpolant:
         g = np.stack(out, axis=-1)  # (n, G, G, 2)
         return np.pad(np.moveaxis(g, 0, 2), ((1, 1), (1, 1), (0, 0), (0, 0)))
 
-    def stencil(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def stencil(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """For positions x (N, 2): the padded cell each stencil corner reads (N, 4, 2), corners
-        ordered (i, j), (i+1, j), (i, j+1), (i+1, j+1); the fractions within it (N, 2); whether
-        only the robot's own corner is free (N,); the robot's padded cell (N, 2). Read-only."""
+        ordered (i, j), (i+1, j), (i, j+1), (i+1, j+1); the fractions within it (N, 2); the
+        robot's padded cell (N, 2); per axis, r in half cells from the face of a wall beside
+        that cell on the robot's side, NaN where there is none (N, 2); which side (-1 low, +1
+        high; N, 2). Read-only."""
         x = np.asarray(x, float)
         key = (x.shape, x.tobytes())
         if self._last is None or self._last[0] != key:
@@ -241,25 +247,39 @@ class Interpolant:
         src = np.where((wall & ~wx)[..., None], corners[:, XN],
                        np.where((wall & wx & ~wy)[..., None], corners[:, YN],
                                 np.where((wall & wx & wy)[..., None], home[:, None], corners)))
-        return src, u - i0, wall.sum(axis=1) >= 3, home
+        off = x / self.domain.h + 0.5 - home  # from home's centre, in cells
+        side = np.where(off < 0, -1, 1)
+        beside = home[:, None] + side[..., None] * np.eye(2, dtype=int)  # (N, axis, 2)
+        walled = ~self._free[beside[..., 0], beside[..., 1]]
+        r = np.where(walled, np.clip(1.0 - 2.0 * np.abs(off), -1.0, 1.0), np.nan)
+        return src, u - i0, home, r, side
 
     def values(self, table: tuple[np.ndarray, np.ndarray], x: np.ndarray) -> np.ndarray:
         """The functions of `table` at positions x (N, 2) -> (N, n)."""
-        src, fr, _, _ = self.stencil(x)
+        src, fr, home, r, side = self.stencil(x)
         v = table[0][src[..., 0], src[..., 1]]  # (N, 4, n)
         fx, fy = fr.T
         w = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], axis=1)
-        return np.einsum("nc,nck->nk", w, v)
+        out = np.einsum("nc,nck->nk", w, v)
+        rows, axes = np.nonzero(np.isfinite(r))
+        if len(rows):  # the quadratic across a face
+            s = 2.0 * table[1][home[rows, 0], home[rows, 1], :, axes]  # (P, n) one-sided
+            h = self.domain.h[axes]
+            drop = (side[rows, axes] * h * (1.0 - r[rows, axes] ** 2) / 4.0)[:, None] * s
+            np.add.at(out, rows, drop)
+        return out
 
     def gradients(self, table: tuple[np.ndarray, np.ndarray], x: np.ndarray) -> np.ndarray:
         """Their gradients at positions x (N, 2) -> (N, n, 2)."""
-        src, fr, alone, home = self.stencil(x)
+        src, fr, home, r, _ = self.stencil(x)
         v = table[0][src[..., 0], src[..., 1]]
         fx, fy = fr[:, :1], fr[:, 1:]
         h = self.domain.h
         gx = ((1 - fy) * (v[:, 1] - v[:, 0]) + fy * (v[:, 3] - v[:, 2])) / h[0]
         gy = ((1 - fx) * (v[:, 2] - v[:, 0]) + fx * (v[:, 3] - v[:, 1])) / h[1]
         g = np.stack([gx, gy], axis=-1)
-        if alone.any():  # in a wall's corner the stencil is flat: the cell's own slope
-            g[alone] = table[1][home[alone, 0], home[alone, 1]]
+        rows, axes = np.nonzero(np.isfinite(r))
+        if len(rows):  # next to a face: the quadratic's slope, r times the interior's
+            s = 2.0 * table[1][home[rows, 0], home[rows, 1], :, axes]
+            g[rows, :, axes] += r[rows, axes][:, None] * s  # the mirrored part is flat
         return g
