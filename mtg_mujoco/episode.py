@@ -170,7 +170,7 @@ class Episode:
         self.safety = FILTERS.get(s.safety.kind)(
             self.N, self.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
             s.safety.walls, boxes=p.domain.boxes if walled else None,
-            radius=s.dynamics.radius) if s.filtered else None
+            radius=s.dynamics.radius + s.dynamics.lead) if s.filtered else None
         self.clipped = 0  # ticks at which a command above u_max (the method's or given) was clipped
         # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
         self.phi_hat = self.model.phi_hat()

@@ -27,7 +27,7 @@ from .version import __version__
 
 FORMAT = 1  # bump when the layout below changes
 ARRAYS = ("t", "positions", "velocities", "commands", "t_s", "samples", "values", "a_hat")
-OPTIONAL = ("step_velocities", "headings")  # kept when a run has them
+OPTIONAL = ("step_velocities", "headings", "poses")  # kept when a run has them
 
 
 class RecordError(ValueError):

@@ -203,7 +203,7 @@ METHODS = Registry("method", {
 # How the robots realise the commands (robots.py).
 BACKENDS = Registry("robot backend", {
     "mujoco": "mtg_mujoco.robots:MujocoTeam",
-    "ideal": "mtg_mujoco.robots:IdealTeam",
+    "ideal": "mtg_mujoco.robots:ideal",
 }, configs={"mujoco": "mtg_mujoco.dynamics:MujocoConfig", "ideal": None})
 
 # What stands between a method's commands and the robots (core/safety.py); `none` is no filter.

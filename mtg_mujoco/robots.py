@@ -13,6 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from . import scene
+from .core import bodies
 from .core.domain import slide
 from .core.metrics import Totals
 from .domains import team_region
@@ -33,6 +34,7 @@ class Team(Protocol):
     positions: np.ndarray  # (N, 2)
     velocities: np.ndarray  # (N, 2)
     headings: np.ndarray | None  # (N,) [rad], or None for a body without one
+    poses: np.ndarray  # (N, P): the body's whole pose (scene.BODIES[...].pose_size columns)
     totals: Totals  # tracking error, saturation and contact totals since reset
     steps: list[np.ndarray] | None  # per-physics-step velocities (substeps, N, 2) per tick
 
@@ -42,7 +44,8 @@ class Team(Protocol):
 
 
 class IdealTeam:
-    """x_dot = u integrated exactly over the hold: the paper's integrator assumption."""
+    """x_dot = u integrated exactly over the hold: the paper's integrator assumption (and a
+    quadrotor's ideal: its horizontal position)."""
 
     headings = None
 
@@ -51,6 +54,10 @@ class IdealTeam:
         self.record = record_steps
         # walls: a move into one keeps its part along it (the robots' centres never enter)
         self.domain = team_region(s)[0] if s.walls else None
+
+    @property
+    def poses(self) -> np.ndarray:
+        return self.positions
 
     def reset(self, x0: np.ndarray) -> None:
         self.positions = np.array(x0, dtype=float)
@@ -73,15 +80,78 @@ class IdealTeam:
         return []
 
 
+class IdealUnicycle:
+    """The kinematic unicycle (x, y, theta) without wheel limits or slip. Under the
+    projection map the point l ahead of the axle moves exactly with u (core.bodies'
+    closed form); the heading controller holds (v, omega) for 1 / rate and moves along exact
+    arcs. With walls a move of the centre into one keeps its part along it. `positions` is
+    the point the method reads (dynamics.unicycle.reads)."""
+
+    def __init__(self, s: Scenario, record_steps: bool = False):
+        self.n, self.dt, self.substeps = s.team.n_robots, s.rates.control_dt, s.substeps
+        self.c, self.lead = s.dynamics.unicycle, s.dynamics.lead
+        self.parts = max(1, round(self.c.rate * self.dt))  # heading: updates per hold
+        self.record = record_steps
+        self.domain = team_region(s)[0] if s.walls else None
+
+    def reset(self, x0: np.ndarray) -> None:
+        x0 = np.asarray(x0, float)
+        self.pose = np.c_[x0[:, :2], np.zeros(len(x0))]  # the axle centres, facing +x
+        self.velocities = np.zeros((self.n, 2))
+        self.totals = Totals()
+        self.steps = [] if self.record else None
+
+    @property
+    def positions(self) -> np.ndarray:
+        th = self.pose[:, 2]
+        return self.pose[:, :2] + self.lead * np.c_[np.cos(th), np.sin(th)]
+
+    @property
+    def headings(self) -> np.ndarray:
+        return bodies.wrap(self.pose[:, 2])
+
+    @property
+    def poses(self) -> np.ndarray:
+        return np.c_[self.pose[:, :2], self.headings]
+
+    def step(self, u: np.ndarray) -> None:
+        c, before = self.c, self.positions
+        u = np.asarray(u, float)
+        if c.control == "projection":
+            new = bodies.projected_step(self.pose, u, c.projection, self.dt)
+        else:
+            new, h = self.pose, self.dt / self.parts
+            for _ in range(self.parts):
+                v, omega = bodies.heading(new[:, 2], u, c.turn_gain)
+                new = bodies.arc(new, v, omega, h)
+        if self.domain is not None:
+            moved = slide(self.domain, self.pose[:, :2], new[:, :2] - self.pose[:, :2])
+            new = np.c_[moved, new[:, 2]]
+        self.pose = new
+        self.velocities = (self.positions - before) / self.dt
+        if self.steps is not None:
+            self.steps.append(np.repeat(self.velocities[None], self.substeps, axis=0))
+
+    def warnings(self) -> list[str]:
+        return []
+
+
+def ideal(s: Scenario, record_steps: bool = False):
+    """The ideal backend of the scenario's body: the kinematic unicycle, or x_dot = u."""
+    cls = IdealUnicycle if s.dynamics.robot == "unicycle" else IdealTeam
+    return cls(s, record_steps=record_steps)
+
+
 class MujocoTeam:
-    """The MJCF team: per robot two slide joints and two velocity servos.
+    """The MJCF team of the scenario's body (scene.BODIES).
 
-    The servo force kv (u - v) on mass m is a first-order lag with tau = m / kv; `implicitfast`
-    makes the discrete step v+ = (v + a u) / (1 + a), a = h kv / m, stable for any kv. The
-    servos are the low-level controller (MJCF actuators); the discs have no heading.
+    The point mass: per robot two slide joints and two velocity servos; the servo force
+    kv (u - v) on mass m is a first-order lag with tau = m / kv, and `implicitfast` makes the
+    discrete step v+ = (v + a u) / (1 + a), a = h kv / m, stable for any kv. A unicycle or a
+    quadrotor runs its own controller (between u and its actuators) every `body.every`
+    physics steps within the hold. `positions` and `velocities` are those of the point the
+    method reads; the tracking error is that point's velocity against u, at every step.
     """
-
-    headings = None
 
     def __init__(self, s: Scenario, model: mujoco.MjModel | None = None,
                  record_steps: bool = False):
@@ -89,23 +159,37 @@ class MujocoTeam:
         self.model = model if model is not None else scene.build_model(s)
         self.data = mujoco.MjData(self.model)
         self.substeps, self.h = s.substeps, s.rates.physics_dt
-        self.body = scene.PointMass(self.model, self.n)
+        self.body = scene.body(s, self.model)
         self.qadr, self.vadr, self.act = self.body.qadr, self.body.vadr, self.body.act
-        assert np.array_equal(self.vadr.ravel(), np.arange(2 * self.n)), "unexpected dof order"
+        self.point = s.dynamics.robot == "point"
+        if self.point:
+            assert np.array_equal(self.body.vadr.ravel(), np.arange(2 * self.n)), \
+                "unexpected dof order"
         self._vel = np.empty((self.substeps, self.model.nv))
+        self._pos = None if self.point else np.empty((self.substeps, self.model.nq))
         self._ncon = np.empty(self.substeps, int)
-        limit = s.dynamics.force_limit
+        limit = s.dynamics.force_limit if self.point else 1.0
         self._frc = None if limit is None else np.empty((self.substeps, self.model.nu))
-        self._limit = None if limit is None else limit * (1 - 1e-9)
+        if self.point:
+            self._limit = None if limit is None else limit * (1 - 1e-9)
+        else:  # every actuator's own bound: wheel torques; thrust and moments
+            self._limit = np.where(self.model.actuator_forcelimited.astype(bool),
+                                   self.model.actuator_forcerange[:, 1],
+                                   np.abs(self.model.actuator_ctrlrange).max(axis=1)) \
+                * (1 - 1e-9)
         self.record = record_steps
         walls = [i for i in range(self.model.ngeom)
-                 if mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, i)
+                 if (mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, i) or "")
                  .startswith(scene.WALL)] if s.walls else []
         self._wall = None
         if walls:
             self._wall = np.zeros(self.model.ngeom, bool)
             self._wall[walls] = True
             self._wcon = np.zeros(self.substeps, int)
+        # a body on the floor touches it always: those contacts are not counted
+        self._floor = None if self.point else \
+            np.arange(self.model.ngeom) == mujoco.mj_name2id(self.model,
+                                                            mujoco.mjtObj.mjOBJ_GEOM, "floor")
 
     def reset(self, x0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
@@ -117,23 +201,39 @@ class MujocoTeam:
 
     @property
     def positions(self) -> np.ndarray:
-        return self.data.qpos[self.qadr]
+        return self.body.positions(self.data)
 
     @property
     def velocities(self) -> np.ndarray:
-        return self.data.qvel[self.vadr]
+        return self.body.velocities(self.data)
+
+    @property
+    def headings(self) -> np.ndarray | None:
+        return self.body.headings(self.data)
+
+    @property
+    def poses(self) -> np.ndarray:
+        return self.body.poses(self.data)
 
     def step(self, u: np.ndarray) -> None:
-        m, d, h, tot = self.model, self.data, self.h, self.totals
-        d.ctrl[self.act] = u
-        ctrl = d.ctrl[self.act.ravel()]  # what the servos really get (after ctrlrange)
-        qvel, frc, vel, ncon = d.qvel, d.actuator_force, self._vel, self._ncon
-        # Every physics step is recorded (a cheap copy each) for the tracking statistics;
-        # the robots' dofs are the first 2N, in [x, y] order (scene.robot_indices).
+        m, d, h, tot, body = self.model, self.data, self.h, self.totals, self.body
+        every = body.every
+        if not every:
+            body.command(d, u)
+        ctrl = d.ctrl[body.act.ravel()] if self.point else u.ravel()  # what is tracked
+        qvel, frc, vel, ncon, pos = d.qvel, d.actuator_force, self._vel, self._ncon, self._pos
+        # Every physics step is recorded (a cheap copy each) for the tracking statistics.
         for j in range(self.substeps):
+            if every and j % every == 0:
+                body.command(d, u)
             mujoco.mj_step(m, d)
             vel[j] = qvel
+            if pos is not None:
+                pos[j] = d.qpos
             ncon[j] = d.ncon
+            if self._floor is not None and d.ncon:
+                g = d.contact.geom
+                ncon[j] -= np.count_nonzero(self._floor[g[:, 0]] | self._floor[g[:, 1]])
             if self._wall is not None and d.ncon:  # contacts with walls are counted apart
                 g = d.contact.geom
                 walls = np.count_nonzero(self._wall[g[:, 0]] | self._wall[g[:, 1]])
@@ -141,7 +241,11 @@ class MujocoTeam:
                 self._wcon[j] = walls
             if self._frc is not None:
                 self._frc[j] = frc
-        v = vel[:, : 2 * self.n]
+        if self.point:  # the robots' dofs are the first 2N, in [x, y] order
+            v = vel[:, : 2 * self.n]
+        else:
+            v = body.read_velocities(pos[:, body.qadr], vel[:, body.vadr]).reshape(
+                self.substeps, -1)
         e = v - ctrl
         tot.err_sq += float(np.einsum("ij,ij->", e, e)) * h
         if self._wall is not None:

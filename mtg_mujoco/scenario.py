@@ -26,6 +26,7 @@ import yaml
 from . import registry
 from .config import NONNEG, POSITIVE, SEED, TAU_FORGET, UNIT_CLOSED_OPEN, between, option, optional
 from .domains import build_domain, stamp, team_region
+from .dynamics import QuadrotorConfig, UnicycleConfig
 from .registry import BACKENDS, DOMAINS, FIELDS, FILTERS, METHODS, Registry
 
 # The scenario files shipped inside the package, found by name from anywhere.
@@ -245,7 +246,18 @@ class Dynamics(Tagged):
     TAG = ("backend", BACKENDS)
     backend: str = _f("mujoco", _one_of(BACKENDS), "robot dynamics: a registered backend")
     radius: float = _f(0.25, between(1e-3, 10, "a number"), "robot radius in m")
+    robot: Literal["point", "unicycle", "quadrotor"] = _f(
+        "point", None, "the body: point (a disc on two slide joints) | unicycle (differential "
+        "drive) | quadrotor (flown at a fixed altitude)")
+    unicycle: UnicycleConfig = _f(UnicycleConfig())
+    quadrotor: QuadrotorConfig = _f(QuadrotorConfig())
     own: Any = OWN
+
+    @property
+    def lead(self) -> float:
+        """How far ahead of the body's centre the point the method reads is [m]."""
+        u = self.unicycle
+        return u.projection if self.robot == "unicycle" and u.reads == "projected" else 0.0
 
 
 @dataclass(frozen=True)
@@ -301,7 +313,10 @@ class Scenario:
     def safe_distance(self) -> float:
         """d of the safety filter (and of the minimum-distance statistics of every run)."""
         d = getattr(self.safety, "distance", None)
-        return 2 * self.dynamics.radius + 0.1 if d is None else d
+        if d is not None:
+            return d
+        # between the points the methods read: a unicycle's disc is l behind its own
+        return 2 * (self.dynamics.radius + self.dynamics.lead) + 0.1
 
     @property
     def pooled(self) -> bool:
@@ -986,9 +1001,11 @@ def _set_key(data: dict, dotted: str, value: Any) -> None:
                     del node[k]
             node[part] = value
             return
-        if tagged:
+        sub = None if tagged and part not in {f.name for f in dataclasses.fields(cls)} else \
+            extra[part] if i == 0 and part in extra else typing.get_type_hints(cls)[part]
+        if tagged and not dataclasses.is_dataclass(sub):  # a kind's key, or a plain value
             raise ScenarioError("--set", ".".join(parts[: i + 2]), "no sub-key")
-        cls = extra[part] if i == 0 and part in extra else typing.get_type_hints(cls)[part]
+        cls = sub
         child = node.get(part)
         if not isinstance(child, dict):
             child = {}

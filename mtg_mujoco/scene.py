@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .colors import robot_color
+from .core import bodies
 from .dynamics import MujocoConfig
 from .gl import mujoco as _mujoco
 from .scenario import Scenario
@@ -35,17 +36,27 @@ def settings(s: Scenario) -> MujocoConfig:
 
 
 def _robot_spec(s: Scenario) -> mujoco.MjSpec:
+    spec = mujoco.MjSpec.from_file(str(MODELS / BODIES[s.dynamics.robot].file))
     d = settings(s)
-    Lx, Ly = s.domain.size
-    spec = mujoco.MjSpec.from_file(str(MODELS / "robot.xml"))
     hull = spec.geom("hull")
-    radius = s.dynamics.radius
-    hull.size[0] = radius
-    spec.body("robot").pos = [0.0, 0.0, radius]  # resting on the floor plane
-    hull.mass = d.mass
+    hull.size[0] = s.dynamics.radius
     hull.contype = hull.conaffinity = 1 if d.contact else 0
     if s.walls:  # walls (conaffinity 2) always touch the robots
         hull.contype |= 2
+    BODIES[s.dynamics.robot].configure(spec, s)
+    for act in spec.actuators:
+        if d.delay > 0:  # MuJoCo's own actuator delay: a ctrl history of delay / h steps
+            act.delay = d.delay
+            act.nsample = math.ceil(d.delay / s.rates.physics_dt) + 2
+    return spec
+
+
+def _point(spec: mujoco.MjSpec, s: Scenario) -> None:
+    d = settings(s)
+    Lx, Ly = s.domain.size
+    radius = s.dynamics.radius
+    spec.body("robot").pos = [0.0, 0.0, radius]  # resting on the floor plane
+    spec.geom("hull").mass = d.mass
     for name, L in (("x", Lx), ("y", Ly)):
         spec.joint(name).range = [-d.wall_margin, L + d.wall_margin]
     for name in ("vx", "vy"):
@@ -53,15 +64,65 @@ def _robot_spec(s: Scenario) -> mujoco.MjSpec:
         act.set_to_velocity(kv=servo_gain(d.mass, d.tau))
         act.ctrlrange = [-s.team.u_max, s.team.u_max]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        if d.delay > 0:  # MuJoCo's own actuator delay: a ctrl history of delay / h steps
-            act.delay = d.delay
-            act.nsample = math.ceil(d.delay / s.rates.physics_dt) + 2
         if d.force_limit is not None:
             act.forcerange = [-d.force_limit, d.force_limit]
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         else:
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    return spec
+
+
+def _unicycle(spec: mujoco.MjSpec, s: Scenario) -> None:
+    c, r = s.dynamics.unicycle, s.dynamics.radius
+    rw = c.wheel_radius
+    wheel = 0.05 * c.mass
+    hull = spec.geom("hull")
+    hull.pos = [0.0, 0.0, r]
+    hull.mass = c.mass - 2 * wheel - 0.02
+    chassis = spec.geom("chassis")
+    chassis.size = [0.84 * r, 0.06, 0]
+    chassis.pos = [0.0, 0.0, rw + 0.06]
+    spec.geom("nose").pos = [0.56 * r, 0.0, rw + 0.13]
+    lead = spec.geom("lead")
+    lead.pos = [c.projection, 0.0, rw + 0.14]
+    if s.dynamics.lead == 0:
+        lead.rgba = [0, 0, 0, 0]
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        spec.body(side).pos = [0.0, sign * c.track / 2, rw]
+        tyre = spec.geom(side)
+        tyre.size[0] = rw
+        tyre.mass = wheel
+        tyre.friction[0] = c.friction
+        for g in spec.body(side).geoms:
+            if g.type == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                g.size[0] = rw
+        act = spec.actuator(side)
+        # the wheel's share of the robot's inertia, m r_w^2 / 2, lags by tau = J / kv
+        act.set_to_velocity(kv=c.mass * rw**2 / (2 * settings(s).tau))
+        act.ctrlrange = [-c.wheel_speed, c.wheel_speed]
+        act.forcerange = [-c.torque, c.torque]
+    for name, x in (("front", 0.68 * r), ("rear", -0.68 * r)):
+        spec.geom(name).pos = [x, 0.0, 0.03]
+
+
+QUAD_MASS = 0.027  # kg, the Crazyflie 2 of quadrotor.xml (its inertia scales with the mass)
+
+
+def _quadrotor(spec: mujoco.MjSpec, s: Scenario) -> None:
+    c, r = s.dynamics.quadrotor, s.dynamics.radius
+    body = spec.body("robot")
+    body.pos = [0.0, 0.0, c.altitude]
+    body.mass = c.mass
+    body.inertia = [v * c.mass / QUAD_MASS for v in body.inertia]
+    scale = r / 0.25  # the drawing, at the size of the safety disc
+    for g in body.geoms:
+        if g.name != "hull":
+            g.size = [v * scale for v in g.size]
+            g.pos = [v * scale for v in g.pos]
+    ratio = c.mass / QUAD_MASS
+    T = c.thrust_to_weight * c.mass * 9.81
+    spec.actuator("thrust").ctrlrange = [0.0, T]
+    for name, m in (("mx", 0.01), ("my", 0.01), ("mz", 0.002)):
+        spec.actuator(name).ctrlrange = [-m * ratio, m * ratio]
 
 
 def build_spec(s: Scenario) -> mujoco.MjSpec:
@@ -86,12 +147,17 @@ def build_spec(s: Scenario) -> mujoco.MjSpec:
     cam.pos = [Lx / 2, Ly / 2, half / math.tan(math.radians(fovy / 2))]
     spec.light("sun").pos = [Lx / 2, Ly / 2, 2 * max(Lx, Ly)]
 
+    body = BODIES[s.dynamics.robot]
+    if body.gravity:  # a body that stands on the floor, or flies: gravity on, floor contact
+        spec.option.gravity = [0.0, 0.0, -9.81]
+        floor.conaffinity = 4
     _walls(spec, s)
     robot = _robot_spec(s)
     for i in range(s.team.n_robots):
         frame = spec.worldbody.add_frame()
         spec.attach(robot, prefix=f"r{i}_", frame=frame)
-        spec.geom(f"r{i}_hull").rgba = [*robot_color(i), 1.0]
+        for name in body.painted:
+            spec.geom(f"r{i}_{name}").rgba = [*robot_color(i), 1.0]
     return spec
 
 
@@ -101,13 +167,16 @@ WALL_RGBA = [0.32, 0.32, 0.36, 1.0]
 
 def _walls(spec: mujoco.MjSpec, s: Scenario) -> None:
     """Static boxes where the domain is occupied (cells merged into rectangles) and a rim just
-    outside A, three robot radii tall; they touch robots only (contype 0, conaffinity 2)."""
+    outside A, three robot radii taller than the robots fly; they touch robots only (contype
+    0, conaffinity 2)."""
     if not s.walls:
         return
     from .domains import team_region
 
     Lx, Ly = s.domain.size
-    height = 3.0 * s.dynamics.radius
+    height = 3.0 * s.dynamics.radius  # above the discs, and above a quadrotor's altitude
+    if s.dynamics.robot == "quadrotor":
+        height += s.dynamics.quadrotor.altitude
     boxes = [((x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
              for x0, x1, y0, y1 in team_region(s)[0].boxes]
     rim = 0.5
@@ -138,23 +207,175 @@ def to_xml(s: Scenario) -> str:
 class PointMass:
     """The body of models/robot.xml in a built scene: a disc on two slide joints, driven by two
     velocity servos; its pose is its centre (x, y), with no heading. The backends and the
-    renderer reach the robots through a body, never by joint names (a body with a heading, or
-    an attitude, places its own joints)."""
+    renderer reach the robots through a body, never by joint names."""
 
-    heading = False  # does a pose have a heading (x, y, theta)?
+    file, painted, gravity = "robot.xml", ("hull",), False
+    configure = staticmethod(_point)
+    pose_size = 2  # (x, y)
+    every = 0  # physics steps between its own controller's updates (0: none, u goes to ctrl)
 
-    def __init__(self, model: mujoco.MjModel, n: int):
-        self.qadr, self.vadr, self.act = robot_indices(model, n)
+    def __init__(self, model: mujoco.MjModel, s: Scenario):
+        self.qadr, self.vadr, self.act = robot_indices(model, s.team.n_robots)
 
     def place(self, data: mujoco.MjData, poses: np.ndarray) -> None:
-        """Put the robots at poses (N, 2) (or (N, 3) with a heading, ignored by a disc)."""
+        """Put the robots at poses (N, 2) (or wider: the first two columns)."""
         data.qpos[self.qadr] = poses[:, :2]
+
+    def poses(self, data: mujoco.MjData) -> np.ndarray:
+        return data.qpos[self.qadr]
 
     def positions(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.qadr]
 
     def velocities(self, data: mujoco.MjData) -> np.ndarray:
         return data.qvel[self.vadr]
+
+    def headings(self, data: mujoco.MjData) -> None:
+        return None
+
+    def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
+        data.ctrl[self.act] = u
+
+
+class FreeBody:
+    """A robot on a free joint (prefix r{i}_, joint `root`): its pose (x, y, z, quaternion)."""
+
+    def __init__(self, model: mujoco.MjModel, s: Scenario, actuators: tuple[str, ...]):
+        n = s.team.n_robots
+
+        def jid(i):
+            return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"r{i}_root")
+
+        self.qadr = np.array([model.jnt_qposadr[jid(i)] for i in range(n)])[:, None] + \
+            np.arange(7)  # (N, 7): x, y, z, qw, qx, qy, qz
+        self.vadr = np.array([model.jnt_dofadr[jid(i)] for i in range(n)])[:, None] + \
+            np.arange(6)  # (N, 6): world linear velocity, body angular velocity
+        self.act = np.array([[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
+                                                f"r{i}_{a}") for a in actuators]
+                             for i in range(n)])
+
+    def quats(self, data: mujoco.MjData) -> np.ndarray:
+        return data.qpos[self.qadr[:, 3:]]
+
+
+class Unicycle(FreeBody):
+    """The body of models/unicycle.xml: a differential-drive robot. Its pose is (x, y, theta)
+    of the axle's centre; the point the method reads is `dynamics.unicycle.reads`: the
+    projected point l ahead of the axle, or the centre. Its own controller maps u to wheel
+    speeds at `dynamics.unicycle.rate` (core.bodies)."""
+
+    file, painted, gravity = "unicycle.xml", ("chassis",), True
+    configure = staticmethod(_unicycle)
+    pose_size = 3  # (x, y, theta)
+
+    def __init__(self, model: mujoco.MjModel, s: Scenario):
+        super().__init__(model, s, ("left", "right"))
+        self.c, self.lead = s.dynamics.unicycle, s.dynamics.lead
+        self.every = max(1, round(1.0 / (self.c.rate * s.rates.physics_dt)))
+        self.limited = 0  # updates at which the wheel-speed limit scaled (v, omega) down
+
+    def place(self, data: mujoco.MjData, poses: np.ndarray) -> None:
+        """Axle centres at poses (N, 2) facing +x, or (N, 3) with headings; on the floor."""
+        th = poses[:, 2] if poses.shape[1] > 2 else np.zeros(len(poses))
+        q = np.zeros((len(poses), 7))
+        q[:, :2] = poses[:, :2]
+        q[:, 3], q[:, 6] = np.cos(th / 2), np.sin(th / 2)
+        data.qpos[self.qadr] = q
+
+    def poses(self, data: mujoco.MjData) -> np.ndarray:
+        q = data.qpos[self.qadr]
+        return np.c_[q[:, :2], bodies.yaw(q[:, 3:])]
+
+    def headings(self, data: mujoco.MjData) -> np.ndarray:
+        return bodies.yaw(self.quats(data))
+
+    def positions(self, data: mujoco.MjData) -> np.ndarray:
+        q = data.qpos[self.qadr]
+        th = bodies.yaw(q[:, 3:])
+        return q[:, :2] + self.lead * np.c_[np.cos(th), np.sin(th)]
+
+    def velocities(self, data: mujoco.MjData) -> np.ndarray:
+        return self.read_velocities(data.qpos[self.qadr], data.qvel[self.vadr])
+
+    def read_velocities(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The read point's velocity (..., N, 2) from poses q (..., N, 7), velocities (..., N, 6)
+        (body angular velocity: about an upright body's z, the yaw rate)."""
+        th = bodies.yaw(q[..., 3:].reshape(-1, 4)).reshape(q.shape[:-1])
+        w = v[..., 5] * self.lead
+        return np.stack([v[..., 0] - w * np.sin(th), v[..., 1] + w * np.cos(th)], axis=-1)
+
+    def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
+        c = self.c
+        th = self.headings(data)
+        if c.control == "projection":
+            v, omega = bodies.projection(th, u, c.projection)
+        else:
+            v, omega = bodies.heading(th, u, c.turn_gain)
+        left, right = bodies.wheels(v, omega, c.wheel_radius, c.track, c.wheel_speed)
+        if np.any(np.maximum(np.abs(left), np.abs(right)) >= c.wheel_speed * (1 - 1e-9)):
+            self.limited += 1
+        data.ctrl[self.act[:, 0]] = left
+        data.ctrl[self.act[:, 1]] = right
+
+
+class Quadrotor(FreeBody):
+    """The body of models/quadrotor.xml, flown at `dynamics.quadrotor.altitude` by the cascade
+    of core.bodies at `dynamics.quadrotor.rate`. Its pose is (x, y, z, qw, qx, qy, qz); the
+    method reads its horizontal position."""
+
+    file, painted, gravity = "quadrotor.xml", ("frame", "rotor1", "rotor2", "rotor3",
+                                               "rotor4"), True
+    configure = staticmethod(_quadrotor)
+    pose_size = 7
+
+    def __init__(self, model: mujoco.MjModel, s: Scenario):
+        super().__init__(model, s, ("thrust", "mx", "my", "mz"))
+        c = s.dynamics.quadrotor
+        self.z_ref = c.altitude
+        self.every = max(1, round(1.0 / (c.rate * s.rates.physics_dt)))
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "r0_robot")
+        T = c.thrust_to_weight * c.mass * 9.81
+        self.cascade = bodies.Cascade(c.mass, model.body_inertia[body].copy(), c.altitude,
+                                      c.velocity_tau, c.attitude_bandwidth,
+                                      c.altitude_bandwidth, math.radians(c.tilt), T)
+
+    def place(self, data: mujoco.MjData, poses: np.ndarray) -> None:
+        """At poses (N, 2) level at the flight altitude, or (N, 7) as recorded."""
+        if poses.shape[1] >= 7:
+            data.qpos[self.qadr] = poses[:, :7]
+            return
+        q = np.zeros((len(poses), 7))
+        q[:, :2], q[:, 2], q[:, 3] = poses[:, :2], self.z_ref, 1.0
+        data.qpos[self.qadr] = q
+
+    def poses(self, data: mujoco.MjData) -> np.ndarray:
+        return data.qpos[self.qadr]
+
+    def headings(self, data: mujoco.MjData) -> np.ndarray:
+        return bodies.yaw(self.quats(data))
+
+    def positions(self, data: mujoco.MjData) -> np.ndarray:
+        return data.qpos[self.qadr[:, :2]]
+
+    def velocities(self, data: mujoco.MjData) -> np.ndarray:
+        return data.qvel[self.vadr[:, :2]]
+
+    def read_velocities(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return v[..., :2]
+
+    def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
+        q, v = data.qpos[self.qadr], data.qvel[self.vadr]
+        thrust, M = self.cascade(q[:, :3], v[:, :3], q[:, 3:], v[:, 3:], u)
+        data.ctrl[self.act[:, 0]] = thrust
+        data.ctrl[self.act[:, 1:]] = M
+
+
+BODIES = {"point": PointMass, "unicycle": Unicycle, "quadrotor": Quadrotor}
+
+
+def body(s: Scenario, model: mujoco.MjModel):
+    """The scenario's body in a scene built from it."""
+    return BODIES[s.dynamics.robot](model, s)
 
 
 def robot_indices(model: mujoco.MjModel, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

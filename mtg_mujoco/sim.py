@@ -39,6 +39,7 @@ class Result:
     wall_time: float = 0.0
     step_velocities: np.ndarray | None = None  # (n * substeps, N, 2) if asked for
     headings: np.ndarray | None = None  # (n + 1, N) [rad] at the ticks, for bodies with one
+    poses: np.ndarray | None = None  # (n + 1, N, P) the bodies' whole poses, for P > 2
 
     def summary(self) -> dict:
         """Final values, means over the metrics.WINDOW of T and the tracking statistics."""
@@ -74,6 +75,7 @@ class Recorder:
         self._blocks = metrics.blocks(p.grid).ravel()
         self._mass, self._n = np.zeros(metrics.BLOCKS**2), 0  # the target's, summed per sample
         self.headings: np.ndarray | None = None
+        self.poses: np.ndarray | None = None
         self._hits = 0
         self._err_sq = 0.0
         self._static_oracle = None if p.truth.moving else p.oracle(p.phi0)
@@ -81,10 +83,16 @@ class Recorder:
     def on_tick(self, ep: Episode, u: np.ndarray | None) -> None:
         j = ep.j
         self.positions[j], self.velocities[j] = ep.x, ep.body.velocities
-        if ep.body.headings is not None:
+        body = ep.body
+        if body.headings is not None:
             if self.headings is None:
                 self.headings = np.zeros(self.positions.shape[:2])
-            self.headings[j] = ep.body.headings
+            self.headings[j] = body.headings
+        pose = getattr(body, "poses", None)  # a backend of one's own may not have them
+        if pose is not None and pose.shape[1] > 2:
+            if self.poses is None:
+                self.poses = np.zeros((*self.positions.shape[:2], pose.shape[1]))
+            self.poses[j] = pose
         if u is not None:
             self.commands[j] = u
 
@@ -153,7 +161,7 @@ class Recorder:
                                    comm_lost=float(ep.model.lost))
         if team.steps is not None:
             result.step_velocities = np.concatenate(team.steps)
-        result.headings = self.headings
+        result.headings, result.poses = self.headings, self.poses
         return result
 
 

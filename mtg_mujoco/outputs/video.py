@@ -83,7 +83,7 @@ class Renderer:
         self.mj, self.s = mujoco, s
         self.model = scene.build_model(s)
         self.data = mujoco.MjData(self.model)
-        self.body = scene.PointMass(self.model, s.team.n_robots)
+        self.body = scene.body(s, self.model)
         w, h = s.video.width, s.video.height
         self.ctx = mujoco.GLContext(w, h)
         self.ctx.make_current()
@@ -170,8 +170,8 @@ class Renderer:
         return self.pixels
 
     def frame(self, x: np.ndarray, text: str = "") -> np.ndarray:
-        """Render robots at x (N, 2) with a text overlay; returns (H, W, 3) uint8, top row
-        first."""
+        """Render robots at poses x (N, 2), or (N, P) with headings and attitudes (the body's
+        poses), with a text overlay; returns (H, W, 3) uint8, top row first."""
         mj = self.mj
         self._render(x)
         if text:
@@ -387,10 +387,10 @@ def frame_at(r: Renderer, floors: list[Floor], t: float, each: bool) -> np.ndarr
         tex = fl.texture(k, t, force=each)  # one texture serves all panels: upload each time
         if tex is not None:
             r.floor(tex)
-        x = fl.r.positions[j]
-        img = r.frame(x, f"{fl.r.method}   t = {t:5.1f} s   NRMSE = "
-                         f"{fl.r.metrics['nrmse'][k]:.3f}")
-        robots = r.project(x)
+        pose = fl.r.positions[j] if fl.r.poses is None else fl.r.poses[j]  # with headings
+        img = r.frame(pose, f"{fl.r.method}   t = {t:5.1f} s   NRMSE = "
+                            f"{fl.r.metrics['nrmse'][k]:.3f}")
+        robots = r.project(pose[:, :2])  # the bodies' centres
         kept = r.discs.keep(img, robots)
         for px, colors, size in fl.marks(j, k, r.project):
             paint(img, px, colors, size)

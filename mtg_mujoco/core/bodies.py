@@ -1,0 +1,160 @@
+"""Low-level control of the robot bodies that are not single integrators: the map from a
+method's velocity command u to what a differential-drive robot or a quadrotor can do.
+
+Pure numpy, vectorised over the team; MuJoCo and the ideal backends both call it.
+
+Unicycle (x, y, theta), x_dot = v cos(theta), y_dot = v sin(theta), theta_dot = omega:
+- `projection`: the point p = x + l e(theta) a distance l ahead of the axle obeys p_dot = u
+  exactly when v = e(theta) . u and omega = e(theta)^perp . u / l (a near-identity
+  diffeomorphism: the Robotarium's single-integrator-to-unicycle map);
+- `heading`: turn toward u at omega = k wrap(atan2(u) - theta), drive at |u| cos(error) while
+  the error is below 90 degrees (turn, then drive).
+Quadrotor: a cascade, velocity -> acceleration -> attitude -> body moments (`Cascade`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+G = 9.81  # m/s^2
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    """Angles to [-pi, pi)."""
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def projection(theta: np.ndarray, u: np.ndarray, lead: float) -> tuple[np.ndarray, np.ndarray]:
+    """(v, omega) (N,) that move the point l = `lead` ahead of the axle with velocity u."""
+    c, s = np.cos(theta), np.sin(theta)
+    return c * u[:, 0] + s * u[:, 1], (-s * u[:, 0] + c * u[:, 1]) / lead
+
+
+def heading(theta: np.ndarray, u: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray]:
+    """(v, omega) (N,) of turn-then-drive toward u (N, 2); no motion where u = 0."""
+    speed = np.hypot(u[:, 0], u[:, 1])
+    err = np.where(speed > 0, wrap(np.arctan2(u[:, 1], u[:, 0]) - theta), 0.0)
+    return speed * np.maximum(np.cos(err), 0.0), k * err
+
+
+def wheels(v: np.ndarray, omega: np.ndarray, radius: float, track: float,
+           limit: float) -> tuple[np.ndarray, np.ndarray]:
+    """Wheel speeds (left, right) [rad/s] of (v, omega), both scaled down by one factor where
+    either would exceed `limit` (the turn's curvature is kept, as the Robotarium does)."""
+    left = (v - 0.5 * track * omega) / radius
+    right = (v + 0.5 * track * omega) / radius
+    top = np.maximum(np.abs(left), np.abs(right))
+    scale = np.where(top > limit, limit / np.where(top > 0, top, 1.0), 1.0)
+    return left * scale, right * scale
+
+
+def arc(pose: np.ndarray, v: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
+    """The kinematic unicycle's exact pose (N, 3) after dt at constant (v, omega)."""
+    x, y, th = pose.T
+    dth = omega * dt
+    small = np.abs(dth) < 1e-9
+    # sin(th + dth) - sin(th) = 2 cos(th + dth/2) sin(dth/2), so the chord is v dt sinc(dth/2)
+    half = 0.5 * dth
+    chord = v * dt * np.where(small, 1.0 - half**2 / 6, np.sin(half) / np.where(small, 1, half))
+    mid = th + half
+    return np.stack([x + chord * np.cos(mid), y + chord * np.sin(mid), th + dth], axis=1)
+
+
+def projected_step(pose: np.ndarray, u: np.ndarray, lead: float, dt: float) -> np.ndarray:
+    """The exact pose (N, 3) after dt of the unicycle under the projection map with u (N, 2)
+    held (l = `lead`): the projected point moves by u dt, and with psi = atan2(u) - theta,
+    psi_dot = -(|u| / l) sin(psi), so tan(psi / 2) decays as exp(-|u| t / l)."""
+    x, y, th = pose.T
+    speed = np.hypot(u[:, 0], u[:, 1])
+    phi = np.arctan2(u[:, 1], u[:, 0])
+    psi = wrap(phi - th)
+    # psi = +-pi is an unstable equilibrium (driving straight backward): it stays there
+    psi1 = 2 * np.arctan(np.tan(0.5 * psi) * np.exp(-speed * dt / lead))
+    psi1 = np.where(np.abs(psi) >= np.pi - 1e-12, psi, psi1)
+    th1 = np.where(speed > 0, phi - psi1, th)
+    p = np.stack([x + lead * np.cos(th), y + lead * np.sin(th)], axis=1) + u * dt
+    return np.stack([p[:, 0] - lead * np.cos(th1), p[:, 1] - lead * np.sin(th1), th1], axis=1)
+
+
+def yaw(quat: np.ndarray) -> np.ndarray:
+    """Heading of MuJoCo quaternions (N, 4) [w, x, y, z] about the world z axis."""
+    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def rotations(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3), body to world, of quaternions (N, 4) [w, x, y, z]."""
+    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    R = np.empty((len(quat), 3, 3))
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - w * z)
+    R[:, 0, 2] = 2 * (x * z + w * y)
+    R[:, 1, 0] = 2 * (x * y + w * z)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - w * x)
+    R[:, 2, 0] = 2 * (x * z - w * y)
+    R[:, 2, 1] = 2 * (y * z + w * x)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def tilt(quat: np.ndarray) -> np.ndarray:
+    """Angle [rad] between each body's z axis and the world's, quaternions (N, 4)."""
+    w, x, y, z = quat.T
+    return np.arccos(np.clip(1 - 2 * (x * x + y * y), -1.0, 1.0))
+
+
+class Cascade:
+    """A quadrotor's flight controller at a fixed altitude z_ref:
+
+        a_xy = (u - v_xy) / tau_v, |a_xy| <= g tan(tilt_max)        velocity loop
+        a_z  = w_z^2 (z_ref - z) - 2 w_z v_z                       altitude loop
+        f    = m (a + g e_z);  thrust T = f . b_3 in [0, T_max]     (b_3: the body's z axis)
+        R_d  = the attitude with b_3 along f and zero yaw
+        M    = -J w_a^2 e_R - 2 J w_a e_w + w x J w,  e_R = vee(R_d^T R - R^T R_d) / 2
+
+    (the geometric attitude control of Lee, Leok and McClamroch 2010, with gains from the
+    attitude loop's natural frequency w_a, critically damped). With a fast attitude loop the
+    horizontal velocity is a first-order lag of u with time constant tau_v.
+    """
+
+    def __init__(self, mass: float, inertia: np.ndarray, z_ref: float, tau_v: float,
+                 w_att: float, w_z: float, tilt_max: float, thrust_max: float):
+        self.m, self.J, self.z_ref = mass, np.asarray(inertia, float), z_ref
+        self.kv, self.w_att, self.w_z = 1.0 / tau_v, w_att, w_z
+        self.a_max = G * np.tan(tilt_max)
+        self.T_max = thrust_max
+
+    def __call__(self, pos: np.ndarray, vel: np.ndarray, quat: np.ndarray, omega: np.ndarray,
+                 u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Thrust (N,) [N] and body moments (N, 3) [N m] for positions and velocities (N, 3) in
+        the world, quaternions (N, 4), body rates (N, 3) and commands u (N, 2). (Written out
+        in components: it runs at the attitude loop's rate.)"""
+        a = self.kv * (u - vel[:, :2])
+        norm = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2)
+        over = norm > self.a_max
+        if over.any():
+            a[over] *= (self.a_max / norm[over])[:, None]
+        fz = self.w_z**2 * (self.z_ref - pos[:, 2]) - 2 * self.w_z * vel[:, 2] + G
+        R = rotations(quat)
+        # the thrust along the body's z axis; the desired b3 along f (the mass cancels)
+        thrust = self.m * (a[:, 0] * R[:, 0, 2] + a[:, 1] * R[:, 1, 2] + fz * R[:, 2, 2])
+        thrust = np.minimum(np.maximum(thrust, 0.0), self.T_max)
+        f = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2 + fz**2)
+        Rd = np.empty_like(R)
+        x, y, z = a[:, 0] / f, a[:, 1] / f, fz / f  # b3
+        s = np.sqrt(y * y + z * z)  # b2 = b3 x e_x / |.| = (0, z, -y) / s: zero yaw
+        Rd[:, 0, 2], Rd[:, 1, 2], Rd[:, 2, 2] = x, y, z
+        Rd[:, 0, 1], Rd[:, 1, 1], Rd[:, 2, 1] = 0.0, z / s, -y / s
+        Rd[:, 0, 0], Rd[:, 1, 0], Rd[:, 2, 0] = s, -x * y / s, -x * z / s  # b1 = b2 x b3
+        P = np.matmul(Rd.transpose(0, 2, 1), R)
+        e_R = np.empty_like(omega)
+        e_R[:, 0] = P[:, 2, 1] - P[:, 1, 2]
+        e_R[:, 1] = P[:, 0, 2] - P[:, 2, 0]
+        e_R[:, 2] = P[:, 1, 0] - P[:, 0, 1]
+        Jw = omega * self.J
+        M = -self.J * (0.5 * self.w_att**2 * e_R + 2 * self.w_att * omega)
+        M[:, 0] += omega[:, 1] * Jw[:, 2] - omega[:, 2] * Jw[:, 1]  # + omega x J omega
+        M[:, 1] += omega[:, 2] * Jw[:, 0] - omega[:, 0] * Jw[:, 2]
+        M[:, 2] += omega[:, 0] * Jw[:, 1] - omega[:, 1] * Jw[:, 0]
+        return thrust, M

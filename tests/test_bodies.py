@@ -1,0 +1,219 @@
+"""Robot bodies: the unicycle's maps against closed forms, the MuJoCo unicycle and quadrotor
+against what they are commanded, every body under every method, records and bad keys."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from mtg_mujoco import simulate
+from mtg_mujoco.cli import run_main
+from mtg_mujoco.core import bodies
+from mtg_mujoco.record import load, save
+from mtg_mujoco.robots import IdealUnicycle, MujocoTeam
+
+from .conftest import scenario
+from .test_domains import SERPENTINE
+
+BODY = {"unicycle": {"dynamics.robot": "unicycle"},
+        "quadrotor": {"dynamics.robot": "quadrotor"}}
+
+
+def rk4(f, y, dt, n):
+    h = dt / n
+    for _ in range(n):
+        k1 = f(y)
+        k2 = f(y + 0.5 * h * k1)
+        k3 = f(y + 0.5 * h * k2)
+        k4 = f(y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+def test_the_projected_point_moves_exactly_with_u():
+    rng = np.random.default_rng(0)
+    pose = np.c_[rng.uniform(0, 10, (50, 2)), rng.uniform(-np.pi, np.pi, 50)]
+    u = rng.normal(0, 1, (50, 2))
+    ell, dt = 0.1, 0.3
+    new = bodies.projected_step(pose, u, ell, dt)
+
+    def ahead(p):
+        return p[:, :2] + ell * np.c_[np.cos(p[:, 2]), np.sin(p[:, 2])]
+
+    np.testing.assert_allclose(ahead(new), ahead(pose) + u * dt, atol=1e-12)
+
+    def closed_loop(p):  # the unicycle under the map, integrated numerically
+        v, w = bodies.projection(p[:, 2], u, ell)
+        return np.c_[v * np.cos(p[:, 2]), v * np.sin(p[:, 2]), w]
+
+    ref = rk4(closed_loop, pose, dt, 3000)
+    np.testing.assert_allclose(new[:, :2], ref[:, :2], atol=1e-9)
+    np.testing.assert_allclose(bodies.wrap(new[:, 2] - ref[:, 2]), 0, atol=1e-9)
+
+
+def test_arcs_and_wheel_speeds_are_exact():
+    rng = np.random.default_rng(1)
+    pose = np.c_[rng.uniform(0, 10, (20, 2)), rng.uniform(-np.pi, np.pi, 20)]
+    v, w = rng.normal(0, 1, 20), np.r_[rng.normal(0, 3, 19), 0.0]
+
+    def f(p):
+        return np.c_[v * np.cos(p[:, 2]), v * np.sin(p[:, 2]), w]
+
+    np.testing.assert_allclose(bodies.arc(pose, v, w, 0.4), rk4(f, pose, 0.4, 2000), atol=1e-10)
+    # wheel speeds: v = r (left + right) / 2, omega = r (right - left) / b; scaled together
+    left, right = bodies.wheels(v, w, 0.1, 0.3, 1e9)
+    np.testing.assert_allclose(0.1 * (left + right) / 2, v)
+    np.testing.assert_allclose(0.1 * (right - left) / 0.3, w)
+    sl, sr = bodies.wheels(v, w, 0.1, 0.3, 5.0)
+    assert np.maximum(np.abs(sl), np.abs(sr)).max() <= 5.0 + 1e-12
+    np.testing.assert_allclose(sl * right, sr * left, atol=1e-12)  # the same curvature
+    # the heading controller turns toward u, and drives only when facing it within 90 deg
+    vh, wh = bodies.heading(np.zeros(3), np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.1]]), 4.0)
+    np.testing.assert_allclose(vh, [1.0, 0.0, 0.0], atol=1e-12)
+    assert wh[0] == 0 and wh[1] == pytest.approx(2 * np.pi) and wh[2] > 0
+
+
+def test_the_ideal_unicycle_reads_the_point_it_steers():
+    s = scenario("static", **{"dynamics.backend": "ideal", "dynamics.robot": "unicycle"})
+    team = IdealUnicycle(s)
+    x0 = np.array([[4.0, 4.0], [15.0, 5.0], [5.0, 15.0], [14.0, 16.0]])
+    team.reset(x0)
+    np.testing.assert_allclose(team.positions, x0 + [0.1, 0.0])  # l ahead, facing +x
+    u = np.array([[0.0, 1.0], [-0.8, 0.6], [0.6, 0.8], [-1.0, 0.0]])
+    for _ in range(20):
+        before = team.positions
+        team.step(u)
+        np.testing.assert_allclose(team.positions, before + 0.1 * u, atol=1e-12)
+    # it turned toward u: after 2 s at 1 m/s with l = 0.1 m the heading is u's ...
+    np.testing.assert_allclose(team.headings[:3], np.arctan2(u[:3, 1], u[:3, 0]), atol=1e-6)
+    # ... but straight behind it is an equilibrium of the map: it backs up, facing +x
+    assert team.headings[3] == 0.0
+
+
+def drive(s, left, right, seconds):
+    """A MuJoCo unicycle team with its wheels held at (left, right) rad/s for `seconds`."""
+    team = MujocoTeam(s)
+    team.reset(np.array([[10.0, 10.0]]))
+    m, d = team.model, team.data
+    poses, wheel = [], []
+    for _ in range(round(seconds / s.rates.physics_dt)):
+        d.ctrl[team.act[0]] = [left, right]
+        mujoco.mj_step(m, d)
+        poses.append(team.poses[0].copy())
+        wheel.append(d.qvel[[m.jnt_dofadr[m.joint(f"r0_{w}").id] for w in ("left", "right")]])
+    return team, np.array(poses), np.array(wheel)
+
+
+@pytest.mark.parametrize("left,right", [(8.0, 8.0), (4.0, 8.0)])
+def test_the_mujoco_unicycle_drives_straight_and_in_circles(left, right):
+    s = scenario("static", **{"team.n_robots": 1, **BODY["unicycle"]})
+    c = s.dynamics.unicycle
+    team, poses, wheel = drive(s, left, right, 4.0)
+    h = s.rates.physics_dt
+    late = slice(len(poses) // 2, None)  # after the wheels' lag
+    speed = np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1) / h
+    yaw_rate = bodies.wrap(np.diff(poses[:, 2])) / h
+    v = c.wheel_radius * (left + right) / 2
+    w = c.wheel_radius * (right - left) / c.track
+    # within 2% of the rolling kinematics: what is left is the tyres' slip
+    assert np.mean(speed[late]) == pytest.approx(v, rel=0.02)
+    assert np.mean(yaw_rate[late]) == pytest.approx(w, rel=0.02, abs=1e-3)
+    rolled = c.wheel_radius * wheel[late].mean(axis=0)  # the tyres' surface speed
+    slip = 1 - np.mean(speed[late]) / rolled.mean()
+    assert abs(slip) < 0.02
+    assert np.abs(poses[late, :2] - poses[late][0, :2]).max() > 0.5  # it went somewhere
+    assert not team.warnings()
+
+
+def test_the_quadrotor_holds_its_altitude_and_lags_as_its_velocity_loop():
+    s = scenario("static", **{"team.n_robots": 1, **BODY["quadrotor"]})
+    c = s.dynamics.quadrotor
+    team = MujocoTeam(s)
+    team.reset(np.array([[5.0, 10.0]]))
+    v, z = [], []
+    for _ in range(30):  # 3 s: a 0.8 m/s step along x
+        team.step(np.array([[0.8, 0.0]]))
+        v.append(team.velocities[0].copy())
+        z.append(team.poses[0, 2])
+    v = np.array(v)
+    t63 = 0.1 * (1 + np.argmax(v[:, 0] >= 0.632 * 0.8))
+    # a first-order lag of tau_v, slowed by the attitude loop (about 2 / bandwidth)
+    assert c.velocity_tau - 0.1 <= t63 <= c.velocity_tau + 3 / c.attitude_bandwidth + 0.1
+    assert v[-5:, 0] == pytest.approx(0.8, abs=0.02) and np.abs(v[:, 1]).max() < 0.01
+    assert np.abs(np.array(z) - c.altitude).max() < 0.03  # 3 cm while it accelerates
+    assert not team.warnings()
+
+
+@pytest.mark.parametrize("robot", ["point", "unicycle", "quadrotor"])
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+@pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps", "hedac", "voronoi",
+                                    "lawnmower"])
+def test_every_method_runs_on_every_body_with_the_filter(robot, backend, method):
+    s = scenario("static", **{"dynamics.robot": robot, "dynamics.backend": backend,
+                              "duration": 6.0, "safety.kind": "cbf", "domain.grid": 40})
+    r = simulate(s, method)
+    assert not r.warnings, r.warnings
+    assert np.isfinite(r.positions).all() and r.tracking["path_length"] > 0.5
+    if robot == "unicycle" or (robot == "quadrotor" and backend == "mujoco"):
+        assert r.headings is not None and r.headings.shape == r.positions.shape[:2]
+    else:  # a quadrotor's ideal is the point mass
+        assert r.headings is None and r.poses is None
+
+
+@pytest.mark.parametrize("robot", ["unicycle", "quadrotor"])
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+def test_bodies_stay_out_of_walls(robot, backend):
+    s = scenario("static", **SERPENTINE, **{"dynamics.robot": robot,
+                                            "dynamics.backend": backend, "duration": 30.0})
+    r = simulate(s, "uniform")
+    from mtg_mujoco.problem import Problem
+
+    p = Problem(s)
+    centres = r.positions if r.poses is None else r.poses[..., :2]
+    assert p.domain.is_free(centres.reshape(-1, 2)).all()
+    assert not r.warnings, r.warnings
+
+
+def test_sixteen_unicycles_with_the_filter_never_touch():
+    s = scenario("static", **{"dynamics.robot": "unicycle", "team.n_robots": 16,
+                              "safety.kind": "cbf", "duration": 60.0, "domain.size": [12, 12],
+                              "domain.grid": 48})
+    r = simulate(s, "uniform")
+    assert r.tracking["contact"] == 0.0 and not r.warnings
+    c = r.poses[..., :2]  # the discs' centres
+    d = np.linalg.norm(c[:, :, None] - c[:, None], axis=-1)
+    d[:, np.arange(16), np.arange(16)] = np.inf
+    assert d.min() >= 2 * s.dynamics.radius
+
+
+@pytest.mark.parametrize("robot", ["unicycle", "quadrotor"])
+def test_records_keep_the_poses(robot, tmp_path):
+    s = scenario("static", **{"dynamics.robot": robot, "duration": 4.0})
+    r = simulate(s, "uniform")
+    save(tmp_path / "run.npz", r)
+    back = load(tmp_path / "run.npz")
+    np.testing.assert_array_equal(back.poses, r.poses)
+    np.testing.assert_array_equal(back.headings, r.headings)
+    assert r.poses.shape[-1] == {"unicycle": 3, "quadrotor": 7}[robot]
+    if robot == "quadrotor":  # level flight at its altitude, tilts recorded
+        assert np.abs(r.poses[..., 2] - s.dynamics.quadrotor.altitude).max() < 0.05
+        assert bodies.tilt(r.poses[-1, :, 3:]).max() < np.radians(s.dynamics.quadrotor.tilt)
+
+
+@pytest.mark.parametrize("sets,key", [
+    (["dynamics.robot=tank"], "dynamics.robot"),
+    (["dynamics.robot=unicycle", "dynamics.unicycle.projection=0"],
+     "dynamics.unicycle.projection"),
+    (["dynamics.unicycle.control=spin"], "dynamics.unicycle.control"),
+    (["dynamics.unicycle.reads=nose"], "dynamics.unicycle.reads"),
+    (["dynamics.unicycle.wheels=3"], "dynamics.unicycle.wheels"),
+    (["dynamics.quadrotor.tilt=90"], "dynamics.quadrotor.tilt"),
+    (["dynamics.quadrotor.attitude_bandwidth=-1"], "dynamics.quadrotor.attitude_bandwidth"),
+    (["dynamics.quadrotor.thrust_to_weight=1"], "dynamics.quadrotor.thrust_to_weight"),
+])
+def test_bad_body_keys_are_one_line_naming_the_key(sets, key, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    args = [x for s in sets for x in ("--set", s)]
+    assert run_main(["static", "--no-video", *args, "--out", "o"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and key in err, err
+    assert not (tmp_path / "o").exists()
