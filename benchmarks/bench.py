@@ -3,7 +3,8 @@
     python benchmarks/bench.py [SCENARIO] [--repeat 3] [--frames 300]
 
 Prints wall time per method without video, simulated seconds per wall second, the cost per tick
-against the team's size, the environments' steps per second (and against simulate's ticks, and
+against the team's size, a run of each robot body against the point mass's, the environments'
+steps per second (and against simulate's ticks, and
 two environments in an AsyncVectorEnv against one), microseconds per
 control tick (controller alone, model update alone), and the video pipeline's frames per second
 beside the bare renderer's (scene update + render + read-back of the same scene, same size),
@@ -101,6 +102,17 @@ def teams(s) -> None:
     print(f"N=64 cbf / N=4: {wall[64, 'cbf'] / wall[4, 'none']:.1f}")
 
 
+def bodies(s, repeat: int) -> None:
+    """A whole run of each robot body on MuJoCo, as a ratio to the point mass's (goal:
+    unicycle <= 2, quadrotor <= 3)."""
+    wall = {}
+    for robot in ("point", "unicycle", "quadrotor"):
+        sb = Problem(replace(s, **{"dynamics.robot": robot, "dynamics.backend": "mujoco"}))
+        wall[robot] = best(lambda sb=sb: simulate(sb, s.methods[0]), repeat)
+        print(f"  {robot:9s} {wall[robot]:6.2f} s wall   "
+              f"{wall[robot] / wall['point']:4.2f} x the point mass")
+
+
 def envs(s, repeat: int, T: float = 60.0) -> None:
     """Environment steps per second (the method's own commands through MethodPolicy) against
     simulate() per tick, and a 2-environment AsyncVectorEnv against one environment."""
@@ -168,6 +180,7 @@ def main() -> None:
             w = best(lambda sb=sb, method=method: simulate(sb, method), args.repeat)
             print(f"  {backend:6s} {method:8s} {w:6.2f} s wall   {s.duration / w:7.1f} sim s / s")
     teams(s)
+    bodies(s, args.repeat)
     envs(s, args.repeat)
     c, m = kernels(Problem(s), args.repeat)
     print(f"  controller (C_k + feedback law)    {c:7.1f} us / control tick")

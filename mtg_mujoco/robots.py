@@ -168,15 +168,11 @@ class MujocoTeam:
         self._vel = np.empty((self.substeps, self.model.nv))
         self._pos = None if self.point else np.empty((self.substeps, self.model.nq))
         self._ncon = np.empty(self.substeps, int)
-        limit = s.dynamics.force_limit if self.point else 1.0
+        limit = s.dynamics.force_limit if self.point else None
         self._frc = None if limit is None else np.empty((self.substeps, self.model.nu))
-        if self.point:
-            self._limit = None if limit is None else limit * (1 - 1e-9)
-        else:  # every actuator's own bound: wheel torques; thrust and moments
-            self._limit = np.where(self.model.actuator_forcelimited.astype(bool),
-                                   self.model.actuator_forcerange[:, 1],
-                                   np.abs(self.model.actuator_ctrlrange).max(axis=1)) \
-                * (1 - 1e-9)
+        self._limit = None if limit is None else limit * (1 - 1e-9)
+        self._sat = None if self.point else np.zeros((self.substeps, self.n, self.body.channels),
+                                                     bool)
         self.record = record_steps
         walls = [i for i in range(self.model.ngeom)
                  if (mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, i) or "")
@@ -195,7 +191,8 @@ class MujocoTeam:
         mujoco.mj_resetData(self.model, self.data)
         self.body.place(self.data, np.asarray(x0, float))
         mujoco.mj_forward(self.model, self.data)
-        self.totals = Totals()
+        self.totals = Totals(channels=self.body.channels)
+        self.body.reset()
         self._ncon_last = self.data.ncon
         self.steps = [] if self.record else None
 
@@ -241,6 +238,8 @@ class MujocoTeam:
                 self._wcon[j] = walls
             if self._frc is not None:
                 self._frc[j] = frc
+            if self._sat is not None:
+                self._sat[j] = body.limited(d)
         if self.point:  # the robots' dofs are the first 2N, in [x, y] order
             v = vel[:, : 2 * self.n]
         else:
@@ -260,6 +259,8 @@ class MujocoTeam:
             self.steps.append(v.reshape(-1, self.n, 2).copy())
         if self._frc is not None:
             tot.saturated_time += np.count_nonzero(np.abs(self._frc) >= self._limit) * h
+        if self._sat is not None:
+            tot.saturated_time += np.count_nonzero(self._sat) * h
 
     def warnings(self) -> list[str]:
         return [f"{mujoco.mjtWarning(i).name}: {w.number}x"

@@ -213,9 +213,13 @@ class PointMass:
     configure = staticmethod(_point)
     pose_size = 2  # (x, y)
     every = 0  # physics steps between its own controller's updates (0: none, u goes to ctrl)
+    channels = 2  # what can be at a limit, per robot (Totals.channels): its two servos
 
     def __init__(self, model: mujoco.MjModel, s: Scenario):
         self.qadr, self.vadr, self.act = robot_indices(model, s.team.n_robots)
+
+    def reset(self) -> None:
+        pass
 
     def place(self, data: mujoco.MjData, poses: np.ndarray) -> None:
         """Put the robots at poses (N, 2) (or wider: the first two columns)."""
@@ -268,11 +272,21 @@ class Unicycle(FreeBody):
     configure = staticmethod(_unicycle)
     pose_size = 3  # (x, y, theta)
 
+    channels = 2  # its wheels
+
     def __init__(self, model: mujoco.MjModel, s: Scenario):
         super().__init__(model, s, ("left", "right"))
         self.c, self.lead = s.dynamics.unicycle, s.dynamics.lead
         self.every = max(1, round(1.0 / (self.c.rate * s.rates.physics_dt)))
-        self.limited = 0  # updates at which the wheel-speed limit scaled (v, omega) down
+        self.reset()
+
+    def reset(self) -> None:
+        self.at_speed = np.zeros((len(self.act), 2), bool)  # wheel commands at the limit
+
+    def limited(self, data: mujoco.MjData) -> np.ndarray:
+        """Which wheels (N, 2) are at their torque or speed limit now."""
+        torque = np.abs(data.actuator_force[self.act]) >= self.c.torque * (1 - 1e-9)
+        return torque | self.at_speed
 
     def place(self, data: mujoco.MjData, poses: np.ndarray) -> None:
         """Axle centres at poses (N, 2) facing +x, or (N, 3) with headings; on the floor."""
@@ -312,8 +326,8 @@ class Unicycle(FreeBody):
         else:
             v, omega = bodies.heading(th, u, c.turn_gain)
         left, right = bodies.wheels(v, omega, c.wheel_radius, c.track, c.wheel_speed)
-        if np.any(np.maximum(np.abs(left), np.abs(right)) >= c.wheel_speed * (1 - 1e-9)):
-            self.limited += 1
+        top = c.wheel_speed * (1 - 1e-9)
+        self.at_speed[:, 0], self.at_speed[:, 1] = np.abs(left) >= top, np.abs(right) >= top
         data.ctrl[self.act[:, 0]] = left
         data.ctrl[self.act[:, 1]] = right
 
@@ -328,9 +342,13 @@ class Quadrotor(FreeBody):
     configure = staticmethod(_quadrotor)
     pose_size = 7
 
+    channels = 1  # the robot: its thrust, a moment or its tilt at a limit
+
     def __init__(self, model: mujoco.MjModel, s: Scenario):
         super().__init__(model, s, ("thrust", "mx", "my", "mz"))
         c = s.dynamics.quadrotor
+        rng = model.actuator_ctrlrange[self.act]  # (N, 4, 2)
+        self._top = np.where(rng[..., 1] > 0, rng[..., 1], -rng[..., 0]) * (1 - 1e-9)
         self.z_ref = c.altitude
         self.every = max(1, round(1.0 / (c.rate * s.rates.physics_dt)))
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "r0_robot")
@@ -363,9 +381,19 @@ class Quadrotor(FreeBody):
     def read_velocities(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return v[..., :2]
 
+    def reset(self) -> None:
+        self.tilted = np.zeros(len(self.act), bool)
+
+    def limited(self, data: mujoco.MjData) -> np.ndarray:
+        """Which robots (N, 1) have their thrust or a moment at its bound, or the commanded
+        acceleration cut to the tilt limit, now."""
+        at = (np.abs(data.ctrl[self.act]) >= self._top).any(axis=1)
+        return (at | self.tilted)[:, None]
+
     def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
         q, v = data.qpos[self.qadr], data.qvel[self.vadr]
         thrust, M = self.cascade(q[:, :3], v[:, :3], q[:, 3:], v[:, 3:], u)
+        self.tilted = self.cascade.tilted
         data.ctrl[self.act[:, 0]] = thrust
         data.ctrl[self.act[:, 1:]] = M
 

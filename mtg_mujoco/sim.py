@@ -146,6 +146,10 @@ class Recorder:
                         self.a_hat, self.metrics, warnings=warnings)
         result.tracking = metrics.tracking(self.positions, self.velocities, self.commands, dt,
                                            s.team.u_max, team.totals)
+        if self.poses is not None and self.poses.shape[-1] == 3:
+            result.tracking.update(metrics.turning(self.poses, dt, s.team.u_max))
+        if self.poses is not None and self.poses.shape[-1] == 7:
+            result.tracking.update(metrics.flight(self.poses, s.dynamics.quadrotor.altitude))
         free = self.p.domain.free
         result.tracking.update(metrics.spread(self.positions, self.velocities, s.team.u_max,
                                               self.p.grid, free, self._mass / max(self._n, 1)))

@@ -1,17 +1,18 @@
 """Robot bodies: the unicycle's maps against closed forms, the MuJoCo unicycle and quadrotor
 against what they are commanded, every body under every method, records and bad keys."""
 
+import imageio.v3 as iio
 import mujoco
 import numpy as np
 import pytest
 
-from mtg_mujoco import simulate
-from mtg_mujoco.cli import run_main
+from mtg_mujoco import load_run, simulate
+from mtg_mujoco.cli import replay_main, run_main
 from mtg_mujoco.core import bodies
 from mtg_mujoco.record import load, save
 from mtg_mujoco.robots import IdealUnicycle, MujocoTeam
 
-from .conftest import scenario
+from .conftest import needs_egl, scenario
 from .test_domains import SERPENTINE
 
 BODY = {"unicycle": {"dynamics.robot": "unicycle"},
@@ -217,3 +218,22 @@ def test_bad_body_keys_are_one_line_naming_the_key(sets, key, tmp_path, monkeypa
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and key in err, err
     assert not (tmp_path / "o").exists()
+
+
+@needs_egl
+@pytest.mark.parametrize("robot", ["unicycle", "quadrotor"])
+def test_a_run_of_each_body_replays_and_reruns(robot, tmp_path):
+    out = tmp_path / "run"
+    small = ["--set", "duration=4", "--set", "video.speed=4", "--set", "video.fps=4",
+             "--set", "video.width=160", "--set", "video.height=128", "--set",
+             f"dynamics.robot={robot}", "--set", "methods=[uniform]"]
+    assert run_main(["static", "--out", str(out), *small]) == 0
+    first = load_run(out)["uniform"]
+    assert first.poses is not None and (out / "video_uniform.mp4").stat().st_size > 0
+    again = tmp_path / "again"
+    assert replay_main([str(out), "--out", str(again), "--jobs", "1"]) == 0
+    frames = iio.imread(again / "video_uniform.mp4")
+    assert frames.shape[1:] == (128, 160, 3) and len(frames) >= 4
+    rerun = tmp_path / "rerun"  # its scenario.yaml gives the same run
+    assert run_main([str(out / "scenario.yaml"), "--out", str(rerun), "--no-video"]) == 0
+    np.testing.assert_array_equal(load_run(rerun)["uniform"].poses, first.poses)

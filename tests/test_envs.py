@@ -196,3 +196,14 @@ def test_both_environments_pass_their_checkers_on_a_domain_with_walls():
         obs, *_ = env.step(env.action_space.sample())
         assert env.observation_space.contains(obs)
     parallel_api_test(parallel_env(scenario="office", **SMALL), num_cycles=20)
+
+
+@pytest.mark.parametrize("robot", ["unicycle", "quadrotor"])
+def test_both_environments_pass_their_checkers_with_every_body(robot):
+    kw = {"duration": 3.0, "dynamics.backend": "mujoco", "dynamics.robot": robot}
+    env = gymnasium.make("mtg_mujoco/Coverage-v0", scenario="moving", **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+        parallel_api_test(parallel_env(scenario="moving", **kw), num_cycles=10)
+        parallel_seed_test(lambda: parallel_env(scenario="moving", **kw), num_cycles=10)

@@ -132,7 +132,7 @@ class Cascade:
         in components: it runs at the attitude loop's rate.)"""
         a = self.kv * (u - vel[:, :2])
         norm = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2)
-        over = norm > self.a_max
+        over = self.tilted = norm > self.a_max
         if over.any():
             a[over] *= (self.a_max / norm[over])[:, None]
         fz = self.w_z**2 * (self.z_ref - pos[:, 2]) - 2 * self.w_z * vel[:, 2] + G

@@ -30,7 +30,8 @@ class Totals:
     """Running totals a robot team keeps over a run (all zero on ideal integrators)."""
 
     err_sq: float = 0.0  # int sum_i |u_i - v_i|^2 dt at the physics rate
-    saturated_time: float = 0.0  # robot-axis-seconds at the force limit
+    saturated_time: float = 0.0  # robot-axis-seconds at the force limit (channel-seconds)
+    channels: int = 2  # limited channels per robot: axes, wheels, or 1 (a quadrotor)
     contact_time: float = 0.0  # seconds with at least one robot-robot contact
     contact_onsets: int = 0  # contacts begun
     wall_time: float = 0.0  # seconds with at least one robot-wall contact
@@ -96,7 +97,9 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
     - lag_time: the effective lag theta of `lag_time`, s; position_lag = u_max theta, m;
     - ideal_dev_rms / _max: distance from the path an ideal integrator would fly with the same
       commands over the whole run, x0 + int u dt, m;
-    - saturation: fraction of robot-axis time at the force limit; contact: fraction of time with
+    - saturation: fraction of robot-axis time at the force limit (a unicycle's: wheel-time at
+      its torque or speed limit; a quadrotor's: robot-time with thrust, a moment or the tilt
+      at its limit); contact: fraction of time with
       a robot-robot contact; contacts_per_min: contact onsets per minute; wall_contact:
       fraction of time with a robot-wall contact;
       path_length and effort (int |u|^2 dt) per robot.
@@ -114,13 +117,37 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
         "position_lag": u_max * lag,
         "ideal_dev_rms": float(np.sqrt(np.mean(dev**2))),
         "ideal_dev_max": float(dev.max()),
-        "saturation": float(totals.saturated_time / (2 * N * T)),
+        "saturation": float(totals.saturated_time / (totals.channels * N * T)),
         "contact": float(totals.contact_time / T),
         "contacts_per_min": float(totals.contact_onsets / (T / 60.0)),
         "wall_contact": float(totals.wall_time / T),
         "path_length": float(np.linalg.norm(np.diff(x, axis=0), axis=-1).sum() / N),
         "effort": float((commands**2).sum() * dt / N),
     }
+
+
+def turning(poses: np.ndarray, dt: float, u_max: float) -> dict[str, float]:
+    """A unicycle team's headings over the run, poses (n + 1, N, 3) [x, y, theta] of the axle
+    centres at the ticks: turn_rms, the RMS turn rate [rad/s]; reverse_time, the share of
+    robot-time driving backward (the centre moving against its heading at above STUCK
+    u_max)."""
+    th = poses[..., 2]
+    rate = ((np.diff(th, axis=0) + np.pi) % (2 * np.pi) - np.pi) / dt
+    step = np.diff(poses[..., :2], axis=0) / dt
+    along = step[..., 0] * np.cos(th[:-1]) + step[..., 1] * np.sin(th[:-1])
+    return {"turn_rms": float(np.sqrt(np.mean(rate**2))),
+            "reverse_time": float(np.mean(along < -STUCK * u_max))}
+
+
+def flight(poses: np.ndarray, altitude: float) -> dict[str, float]:
+    """A quadrotor team's attitude and height, poses (n + 1, N, 7) [x, y, z, quaternion]:
+    tilt_rms and tilt_max [deg] (the body's z axis from the vertical), altitude_rms and
+    altitude_max [m] (|z - altitude|)."""
+    q = poses[..., 3:]
+    tilt = np.degrees(np.arccos(np.clip(1 - 2 * (q[..., 1] ** 2 + q[..., 2] ** 2), -1, 1)))
+    dz = np.abs(poses[..., 2] - altitude)
+    return {"tilt_rms": float(np.sqrt(np.mean(tilt**2))), "tilt_max": float(tilt.max()),
+            "altitude_rms": float(np.sqrt(np.mean(dz**2))), "altitude_max": float(dz.max())}
 
 
 REACH = 1.0  # m: a cell is covered once a robot's path came this close to its centre

@@ -24,5 +24,23 @@ axes:
   - {name: control_dt, key: rates.control_dt, values: [0.5, 0.25, 0.1, 0.05, 0.02]}
   # robot-robot contact
   - {name: contact, key: dynamics.contact, values: [false, true]}
+  # the robot's body (models/README.md): the point mass; a differential-drive robot under
+  # the projection map (l ahead of the axle: the method reads and steers that point) or
+  # reading its axle's centre, or turning toward u then driving; a quadrotor at two attitude
+  # bandwidths. Each against the ideal integrator x_dot = u.
+  - name: body
+    values:
+      - {label: point, dynamics.robot: point}
+      - {label: unicycle_l0.05, dynamics.robot: unicycle, dynamics.unicycle.projection: 0.05}
+      - {label: unicycle_l0.1, dynamics.robot: unicycle, dynamics.unicycle.projection: 0.1}
+      - {label: unicycle_l0.25, dynamics.robot: unicycle, dynamics.unicycle.projection: 0.25}
+      - {label: unicycle_l0.1_centre, dynamics.robot: unicycle,
+         dynamics.unicycle.projection: 0.1, dynamics.unicycle.reads: centre}
+      - {label: unicycle_heading, dynamics.robot: unicycle, dynamics.unicycle.control: heading,
+         dynamics.unicycle.reads: centre}
+      - {label: quadrotor_w30, dynamics.robot: quadrotor,
+         dynamics.quadrotor.attitude_bandwidth: 30.0}
+      - {label: quadrotor_w10, dynamics.robot: quadrotor,
+         dynamics.quadrotor.attitude_bandwidth: 10.0}
 # Velocity trace (commanded vs actual) of one robot at a fast and a slow servo.
 trace: {robot: 0, window: [100.0, 110.0], settings: [tau=0.01, tau=1]}

@@ -60,9 +60,47 @@ def coverage_axis_figure(out: Path, sw, rows: list[dict], axis, fmt: str) -> str
     return style.save(fig, out, f"sweep_{axis.name}", fmt)
 
 
+def preset_axis_figure(out: Path, sw, rows: list[dict], axis, fmt: str) -> str | None:
+    """An axis of presets (e.g. robot bodies): bars of tracking, lag, distance from the
+    integrator's path, time at a limit and the coverage metrics' ratio to the ideal
+    integrator, one group per preset, error bars over seeds."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    pts = [r for r in ok if r["setting"].startswith(f"{axis.name}=")]
+    if len(pts) < 2:
+        return None
+    labels = [r[axis.name] for r in pts]
+    x = np.arange(len(pts))
+    panels = [*TRACKING[:2], ("ideal_dev_rms", "distance from x0 + int u dt, RMS [m]"),
+              ("saturation", "share of time at a limit [-]")]
+    fig, axes = style.figure(len(panels) + 1, width=3.4, height=3.4)
+    for ax, (key, label) in zip(axes[0], panels):
+        y = np.array([r[key] for r in pts], float)
+        err = np.array([r.get(f"{key}_std", 0.0) for r in pts], float)
+        ax.bar(x, y, yerr=err if np.any(err > 0) else None, capsize=3, color="0.55")
+        ax.set(ylabel=label)
+        ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=7)
+    ax = axes[0, -1]
+    if sw.compare_ideal:
+        w = 0.27
+        for i, (key, label) in enumerate((("nrmse_mean_ratio", "NRMSE (window mean)"),
+                                          ("erg_T_ratio", "ergodic metric at T"),
+                                          ("efficiency_T_ratio", "sampling efficiency"))):
+            ax.bar(x + (i - 1) * w, [r[key] for r in pts], w, label=label)
+        ax.axhline(1.0, color="k", lw=0.8, ls=":")
+        ax.set(ylabel="ratio to the ideal integrator [-]")
+        ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=7)
+        style.legend(ax)
+    n = len(sw.seeds)
+    fig.suptitle(f"{sw.name}: {axis.name} ({n} seed{'s' * (n > 1)}"
+                 f"{', error bars = ±1 std' if n > 1 else ''})")
+    return style.save(fig, out, f"sweep_{axis.name}", fmt)
+
+
 def sweep_axis_figure(out: Path, sw, rows: list[dict], axis, fmt: str) -> str | None:
     """A study of the robots (an axis of `dynamics`): tracking, lag, saturation, and the
     coverage metrics' ratio to the ideal twin; any other axis: `coverage_axis_figure`."""
+    if axis.key is None:
+        return preset_axis_figure(out, sw, rows, axis, fmt)
     if not axis.key.startswith("dynamics."):
         return coverage_axis_figure(out, sw, rows, axis, fmt)
     pts = _points(sw, rows, axis.name)

@@ -22,6 +22,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -41,8 +42,8 @@ SOME = (lambda v: len(v) > 0, "a non-empty list")
 DISTINCT = (lambda v: len(v) > 0 and len({repr(x) for x in v}) == len(v),
             "a non-empty list of distinct values")
 AXES = (lambda v: len(v) > 0 and len({a.name for a in v}) == len(v)
-        and len({a.key for a in v}) == len(v), "a non-empty list of axes with distinct names "
-        "and keys")
+        and len({a.key for a in v if a.key}) == len([a for a in v if a.key]),
+        "a non-empty list of axes with distinct names and keys")
 SEEDS = (lambda v: len(v) > 0 and len(set(v)) == len(v) and all(x >= 0 for x in v),
          "a non-empty list of distinct integers >= 0")
 WINDOW_T = (lambda v: 0 <= v[0] < v[1], "[t0, t1] with 0 <= t0 < t1")
@@ -51,8 +52,29 @@ WINDOW_T = (lambda v: 0 <= v[0] < v[1], "[t0, t1] with 0 <= t0 < t1")
 @dataclass(frozen=True)
 class Axis:
     name: str = option(REQUIRED, TEXT, "the axis' name, used in setting names")
-    key: str = option(REQUIRED, TEXT, "the dotted scenario key it varies")
     values: tuple[Any, ...] = option(REQUIRED, DISTINCT, "the values it takes")
+    key: str | None = option(None, (lambda v: v is None or TEXT[0](v), "a dotted key or "
+                             "null"), "the dotted scenario key it varies; null: each value is "
+                             "a mapping of dotted keys with its `label` (a body and its keys)")
+
+    def pairs(self, value: Any) -> tuple[str, tuple[tuple[str, Any], ...]]:
+        """A value's label and the (dotted key, value) pairs it sets."""
+        if self.key is not None:
+            return _label(value), ((self.key, value),)
+        return str(value["label"]), tuple((k, v) for k, v in value.items() if k != "label")
+
+
+LABEL = re.compile(r"[A-Za-z0-9_.+-]+")
+
+
+def _check_presets(ax: Axis, src: str) -> None:
+    """An axis without a key: every value a mapping with a plain `label` and a dotted key."""
+    for i, v in enumerate(ax.values):
+        if not (isinstance(v, dict) and isinstance(v.get("label"), str)
+                and LABEL.fullmatch(v["label"]) and len(v) > 1):
+            raise ScenarioError(src, f"axes.{ax.name}.values[{i}]", "a mapping with a `label` "
+                                "(letters, digits, _.+-) and at least one dotted key (the "
+                                "axis has no `key`)", v)
 
 
 @dataclass(frozen=True)
@@ -147,9 +169,12 @@ def load_sweep(path: str | Path, overrides: list[tuple[str, Any]] | None = None,
     else:
         combos = list(itertools.product(*[[(ax, v) for v in ax.values] for ax in f.axes]))
     settings = [Setting("base", (), base)]
+    for ax in f.axes:
+        if ax.key is None:
+            _check_presets(ax, src)
     for combo in combos:
-        label = ",".join(f"{ax.name}={_label(v)}" for ax, v in combo)
-        pairs = tuple((ax.key, v) for ax, v in combo)
+        label = ",".join(f"{ax.name}={ax.pairs(v)[0]}" for ax, v in combo)
+        pairs = tuple(kv for ax, v in combo for kv in ax.pairs(v)[1])
         where = "axes." + ",".join(ax.name for ax, _ in combo)
         settings.append(Setting(label, pairs, build(list(pairs), where)))
     return Sweep(f.study, src, f.base, tuple(common.items()), base, tuple(seeds), f.axes,
@@ -172,9 +197,10 @@ def _trace(t: Trace | None, settings: list[Setting], base: Scenario, src: str) -
 
 
 def ideal_twin(s: Scenario, base: Scenario) -> Scenario:
-    """The same high-level settings on the ideal backend (which has no low-level keys, so the
-    twins of settings that differ only in those are one run)."""
-    return sc.replace(s, **{"dynamics.backend": "ideal"})
+    """The same high-level settings on the ideal integrator x_dot = u (the ideal backend of the
+    point body: what the method assumes of any body; it has no low-level keys, so the twins of
+    settings that differ only in those are one run)."""
+    return sc.replace(s, **{"dynamics.backend": "ideal", "dynamics.robot": "point"})
 
 
 def run_key(s: Scenario, method: str, traced: bool = False) -> str:
@@ -196,6 +222,8 @@ def trace_of(r: Result, trace: Trace) -> dict[str, np.ndarray]:
 
 
 ROW_TASK = ("erg_T", "nrmse_T", "nrmse_mean", "efficiency_T")
+# a body's own statistics (NaN for the others), and contacts with walls
+BODY = ("turn_rms", "reverse_time", "tilt_rms", "tilt_max", "altitude_rms", "wall_contact")
 
 
 def _values(summary: dict) -> dict[str, float]:
@@ -203,6 +231,7 @@ def _values(summary: dict) -> dict[str, float]:
     return {"tracking_rms": tr["tracking_rms"], "tracking_ratio": tr["tracking_ratio"],
             "position_lag": tr["position_lag"], "ideal_dev_rms": tr["ideal_dev_rms"],
             "saturation": tr["saturation"], "contacts_per_min": tr["contacts_per_min"],
+            **{k: tr.get(k, math.nan) for k in BODY},
             "erg_T": fin["erg_true"], "nrmse_T": fin["nrmse"], "nrmse_mean": win["nrmse"],
             "efficiency_T": fin["efficiency"], "wall_s": summary["wall_time_s"]}
 
@@ -223,7 +252,11 @@ def _row(setting: Setting, method: str, axes: tuple[Axis, ...], res: list, twin:
     """Means over seeds; task ratios are ratios of the means (steadier than means of ratios)."""
     row: dict[str, Any] = {"setting": setting.name, "method": method, "seeds": len(res)}
     d = setting.scenario.to_dict()
+    named = dict(part.split("=", 1) for part in setting.name.split(",") if "=" in part)
     for ax in axes:
+        if ax.key is None:  # a preset: its label (the first one's in the base)
+            row[ax.name] = named.get(ax.name, ax.pairs(ax.values[0])[0])
+            continue
         node = d
         for part in ax.key.split("."):
             node = node[part]
@@ -303,7 +336,7 @@ def run_sweep(sw: Sweep, jobs: int | None = None, progress=None, scheduler=None,
 # --- outputs -----------------------------------------------------------------------------
 
 COLUMNS = ("tracking_rms", "tracking_ratio", "position_lag", "ideal_dev_rms", "saturation",
-           "contacts_per_min", *ROW_TASK, *(f"{k}_ratio" for k in ROW_TASK), "wall_s")
+           "contacts_per_min", *BODY, *ROW_TASK, *(f"{k}_ratio" for k in ROW_TASK), "wall_s")
 
 
 def write_csv(path: Path, sw: Sweep, rows: list[dict]) -> None:
