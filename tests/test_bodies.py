@@ -145,6 +145,22 @@ def test_the_quadrotor_holds_its_altitude_and_lags_as_its_velocity_loop():
 
 
 @pytest.mark.parametrize("robot", ["point", "unicycle", "quadrotor"])
+def test_every_body_compiles_and_steps_random_commands_without_a_warning(robot):
+    s = scenario("static", **{"dynamics.robot": robot, "team.n_robots": 8})
+    team = MujocoTeam(s)
+    team.reset(np.array([[2.5 + 5 * (i % 4), 5 + 10 * (i // 4)] for i in range(8)]))
+    rng = np.random.default_rng(4)
+    for _ in range(50):  # 5 s of commands that jump every tick
+        u = rng.normal(0, 1, (8, 2))
+        u *= np.minimum(1, 1 / np.linalg.norm(u, axis=1, keepdims=True))
+        team.step(u)
+    assert np.isfinite(team.poses).all() and not team.warnings()
+    if robot == "quadrotor":  # still at its altitude, upright
+        assert np.abs(team.poses[:, 2] - s.dynamics.quadrotor.altitude).max() < 0.05
+        assert bodies.tilt(team.poses[:, 3:]).max() < np.radians(s.dynamics.quadrotor.tilt)
+
+
+@pytest.mark.parametrize("robot", ["point", "unicycle", "quadrotor"])
 @pytest.mark.parametrize("backend", ["ideal", "mujoco"])
 @pytest.mark.parametrize("method", ["adaptive", "uniform", "gaps", "hedac", "voronoi",
                                     "lawnmower"])
