@@ -65,8 +65,11 @@ class QuadrotorConfig:
                                        "natural frequency of the altitude loop [rad/s]")
     tilt: float = option(35.0, between(1.0, 80.0, "a number of degrees"),
                          "largest commanded tilt [deg]")
-    rate: float = option(500.0, between(1.0, 10000, "a number of Hz"),
-                         "rate of the attitude and velocity loops [Hz]")
+    rate: float = option(250.0, between(1.0, 10000, "a number of Hz"),
+                         "rate of the attitude loop [Hz]")
+    velocity_rate: float = option(50.0, between(1.0, 10000, "a number of Hz"),
+                                  "rate of the velocity and altitude loops [Hz], at most the "
+                                  "attitude loop's")
     mass: float = option(0.027, between(1e-3, 100, "a number of kg"), "[kg]")
     thrust_to_weight: float = option(2.25, between(1.05, 20, "a number"),
                                      "largest total thrust over m g")

@@ -171,8 +171,10 @@ class MujocoTeam:
         limit = s.dynamics.force_limit if self.point else None
         self._frc = None if limit is None else np.empty((self.substeps, self.model.nu))
         self._limit = None if limit is None else limit * (1 - 1e-9)
-        self._sat = None if self.point else np.zeros((self.substeps, self.n, self.body.channels),
-                                                     bool)
+        if not self.point:  # per step: the body's limits at its last update, forces, contacts
+            self._flags = np.zeros((self.substeps, self.n, self.body.channels), bool)
+            self._force = np.empty((self.substeps, self.model.nu))
+            self._touch = np.empty((self.substeps, 2 * self.n))
         self.record = record_steps
         walls = [i for i in range(self.model.ngeom)
                  if (mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, i) or "")
@@ -182,10 +184,6 @@ class MujocoTeam:
             self._wall = np.zeros(self.model.ngeom, bool)
             self._wall[walls] = True
             self._wcon = np.zeros(self.substeps, int)
-        # a body on the floor touches it always: those contacts are not counted
-        self._floor = None if self.point else \
-            np.arange(self.model.ngeom) == mujoco.mj_name2id(self.model,
-                                                            mujoco.mjtObj.mjOBJ_GEOM, "floor")
 
     def reset(self, x0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
@@ -193,7 +191,7 @@ class MujocoTeam:
         mujoco.mj_forward(self.model, self.data)
         self.totals = Totals(channels=self.body.channels)
         self.body.reset()
-        self._ncon_last = self.data.ncon
+        self._ncon_last = self.data.ncon if self.point else 0
         self.steps = [] if self.record else None
 
     @property
@@ -213,24 +211,18 @@ class MujocoTeam:
         return self.body.poses(self.data)
 
     def step(self, u: np.ndarray) -> None:
+        if not self.point:
+            self._step_body(u)
+            return
         m, d, h, tot, body = self.model, self.data, self.h, self.totals, self.body
-        every = body.every
-        if not every:
-            body.command(d, u)
-        ctrl = d.ctrl[body.act.ravel()] if self.point else u.ravel()  # what is tracked
-        qvel, frc, vel, ncon, pos = d.qvel, d.actuator_force, self._vel, self._ncon, self._pos
+        body.command(d, u)
+        ctrl = d.ctrl[body.act.ravel()]  # what the servos really get (after ctrlrange)
+        qvel, frc, vel, ncon = d.qvel, d.actuator_force, self._vel, self._ncon
         # Every physics step is recorded (a cheap copy each) for the tracking statistics.
         for j in range(self.substeps):
-            if every and j % every == 0:
-                body.command(d, u)
             mujoco.mj_step(m, d)
             vel[j] = qvel
-            if pos is not None:
-                pos[j] = d.qpos
             ncon[j] = d.ncon
-            if self._floor is not None and d.ncon:
-                g = d.contact.geom
-                ncon[j] -= np.count_nonzero(self._floor[g[:, 0]] | self._floor[g[:, 1]])
             if self._wall is not None and d.ncon:  # contacts with walls are counted apart
                 g = d.contact.geom
                 walls = np.count_nonzero(self._wall[g[:, 0]] | self._wall[g[:, 1]])
@@ -238,18 +230,40 @@ class MujocoTeam:
                 self._wcon[j] = walls
             if self._frc is not None:
                 self._frc[j] = frc
-            if self._sat is not None:
-                self._sat[j] = body.limited(d)
-        if self.point:  # the robots' dofs are the first 2N, in [x, y] order
-            v = vel[:, : 2 * self.n]
-        else:
-            v = body.read_velocities(pos[:, body.qadr], vel[:, body.vadr]).reshape(
-                self.substeps, -1)
-        e = v - ctrl
-        tot.err_sq += float(np.einsum("ij,ij->", e, e)) * h
+        v = vel[:, : 2 * self.n]  # the robots' dofs are the first 2N, in [x, y] order
         if self._wall is not None:
             tot.wall_time += np.count_nonzero(self._wcon) * h
             self._wcon[:] = 0
+        self._totals(v, ctrl, ncon)
+        if self._frc is not None:
+            tot.saturated_time += np.count_nonzero(np.abs(self._frc) >= self._limit) * h
+
+    def _step_body(self, u: np.ndarray) -> None:
+        """A body with its own controller (run every `body.every` steps of the hold); its
+        hull's contacts come from contact sensors (a body on the floor always touches it)."""
+        m, d, body, every = self.model, self.data, self.body, self.body.every
+        qvel, qpos, frc, sens = d.qvel, d.qpos, d.actuator_force, d.sensordata
+        vel, pos, force, touch, flags = self._vel, self._pos, self._force, self._touch, \
+            self._flags
+        for j in range(self.substeps):
+            if j % every == 0:
+                body.command(d, u)
+            mujoco.mj_step(m, d)
+            vel[j], pos[j], force[j], touch[j], flags[j] = qvel, qpos, frc, sens, body.flags
+        walls = touch[:, 1::2].sum(axis=1)
+        pairs = (touch[:, 0::2].sum(axis=1) - walls) / 2  # each robot-robot contact twice
+        if self._wall is not None:
+            self.totals.wall_time += np.count_nonzero(walls) * self.h
+        v = body.read_velocities(pos[:, body.qadr], vel[:, body.vadr]).reshape(
+            self.substeps, -1)
+        self._totals(v, np.asarray(u, float).ravel(), pairs.astype(int))
+        self.totals.saturated_time += np.count_nonzero(body.limits(force, flags)) * self.h
+
+    def _totals(self, v: np.ndarray, ctrl: np.ndarray, ncon: np.ndarray) -> None:
+        """Tracking error of v (steps, 2N) against ctrl (2N,), and robot-robot contacts."""
+        tot, h = self.totals, self.h
+        e = v - ctrl
+        tot.err_sq += float(np.einsum("ij,ij->", e, e)) * h
         if self._ncon_last or ncon.any():  # most ticks touch nothing
             tot.contact_time += np.count_nonzero(ncon) * h
             rises = np.diff(ncon, prepend=self._ncon_last)
@@ -257,10 +271,6 @@ class MujocoTeam:
             self._ncon_last = ncon[-1]
         if self.steps is not None:
             self.steps.append(v.reshape(-1, self.n, 2).copy())
-        if self._frc is not None:
-            tot.saturated_time += np.count_nonzero(np.abs(self._frc) >= self._limit) * h
-        if self._sat is not None:
-            tot.saturated_time += np.count_nonzero(self._sat) * h
 
     def warnings(self) -> list[str]:
         return [f"{mujoco.mjtWarning(i).name}: {w.number}x"

@@ -158,6 +158,14 @@ def build_spec(s: Scenario) -> mujoco.MjSpec:
         spec.attach(robot, prefix=f"r{i}_", frame=frame)
         for name in body.painted:
             spec.geom(f"r{i}_{name}").rgba = [*robot_color(i), 1.0]
+    if body.gravity:  # its hull's contacts, counted in C: with anything, and with walls
+        for i in range(s.team.n_robots):
+            for name, ref in (("touch", None), ("walls", "world")):
+                sensor = spec.add_sensor(name=f"r{i}_{name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                                         objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=f"r{i}_hull")
+                if ref is not None:
+                    sensor.reftype, sensor.refname = mujoco.mjtObj.mjOBJ_BODY, ref
+                sensor.intprm[:3] = [1, 0, 1]  # data "found": the number of contacts
     return spec
 
 
@@ -281,12 +289,12 @@ class Unicycle(FreeBody):
         self.reset()
 
     def reset(self) -> None:
-        self.at_speed = np.zeros((len(self.act), 2), bool)  # wheel commands at the limit
+        self.flags = np.zeros((len(self.act), 2), bool)  # wheel commands at the speed limit
 
-    def limited(self, data: mujoco.MjData) -> np.ndarray:
-        """Which wheels (N, 2) are at their torque or speed limit now."""
-        torque = np.abs(data.actuator_force[self.act]) >= self.c.torque * (1 - 1e-9)
-        return torque | self.at_speed
+    def limits(self, force: np.ndarray, flags: np.ndarray) -> np.ndarray:
+        """Which wheels were at their torque or speed limit, from the actuator forces
+        (steps, nu) and the flags (steps, N, 2) of each step."""
+        return (np.abs(force[:, self.act]) >= self.c.torque * (1 - 1e-9)) | flags
 
     def place(self, data: mujoco.MjData, poses: np.ndarray) -> None:
         """Axle centres at poses (N, 2) facing +x, or (N, 3) with headings; on the floor."""
@@ -320,16 +328,19 @@ class Unicycle(FreeBody):
 
     def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
         c = self.c
-        th = self.headings(data)
-        if c.control == "projection":
-            v, omega = bodies.projection(th, u, c.projection)
+        if c.control == "projection":  # e(theta) from the quaternion, no trigonometry
+            q = data.qpos[self.qadr[:, 3:]]
+            w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+            ex, ey = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)
+            n = np.sqrt(ex * ex + ey * ey)
+            ex, ey = ex / n, ey / n
+            v = ex * u[:, 0] + ey * u[:, 1]
+            omega = (ex * u[:, 1] - ey * u[:, 0]) / c.projection
         else:
-            v, omega = bodies.heading(th, u, c.turn_gain)
-        left, right = bodies.wheels(v, omega, c.wheel_radius, c.track, c.wheel_speed)
-        top = c.wheel_speed * (1 - 1e-9)
-        self.at_speed[:, 0], self.at_speed[:, 1] = np.abs(left) >= top, np.abs(right) >= top
-        data.ctrl[self.act[:, 0]] = left
-        data.ctrl[self.act[:, 1]] = right
+            v, omega = bodies.heading(self.headings(data), u, c.turn_gain)
+        wheel = np.stack(bodies.wheels(v, omega, c.wheel_radius, c.track, c.wheel_speed), 1)
+        self.flags = np.abs(wheel) >= c.wheel_speed * (1 - 1e-9)
+        data.ctrl[self.act] = wheel
 
 
 class Quadrotor(FreeBody):
@@ -351,6 +362,7 @@ class Quadrotor(FreeBody):
         self._top = np.where(rng[..., 1] > 0, rng[..., 1], -rng[..., 0]) * (1 - 1e-9)
         self.z_ref = c.altitude
         self.every = max(1, round(1.0 / (c.rate * s.rates.physics_dt)))
+        self.outer = max(1, round(c.rate / c.velocity_rate))  # attitude updates per outer one
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "r0_robot")
         T = c.thrust_to_weight * c.mass * 9.81
         self.cascade = bodies.Cascade(c.mass, model.body_inertia[body].copy(), c.altitude,
@@ -382,20 +394,24 @@ class Quadrotor(FreeBody):
         return v[..., :2]
 
     def reset(self) -> None:
-        self.tilted = np.zeros(len(self.act), bool)
+        self.flags = np.zeros((len(self.act), 1), bool)
+        self.updates = 0
 
-    def limited(self, data: mujoco.MjData) -> np.ndarray:
-        """Which robots (N, 1) have their thrust or a moment at its bound, or the commanded
-        acceleration cut to the tilt limit, now."""
-        at = (np.abs(data.ctrl[self.act]) >= self._top).any(axis=1)
-        return (at | self.tilted)[:, None]
+    def limits(self, force: np.ndarray, flags: np.ndarray) -> np.ndarray:
+        """Which robots had their thrust or a moment at its bound (the motors' forces
+        (steps, nu) are their clamped commands), or the commanded acceleration cut to the
+        tilt limit (flags (steps, N, 1)), at each step."""
+        return (np.abs(force[:, self.act]) >= self._top).any(axis=2, keepdims=True) | flags
 
     def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
         q, v = data.qpos[self.qadr], data.qvel[self.vadr]
-        thrust, M = self.cascade(q[:, :3], v[:, :3], q[:, 3:], v[:, 3:], u)
-        self.tilted = self.cascade.tilted
-        data.ctrl[self.act[:, 0]] = thrust
-        data.ctrl[self.act[:, 1:]] = M
+        c = self.cascade
+        if self.updates % self.outer == 0:  # the velocity and altitude loops
+            c.outer(q[:, :3], v[:, :3], q[:, 3:], u)
+            self.flags = c.tilted[:, None]
+            data.ctrl[self.act[:, 0]] = c.thrust
+        self.updates += 1
+        data.ctrl[self.act[:, 1:]] = c.inner(q[:, 3:], v[:, 3:])
 
 
 BODIES = {"point": PointMass, "unicycle": Unicycle, "quadrotor": Quadrotor}

@@ -253,3 +253,28 @@ def test_a_run_of_each_body_replays_and_reruns(robot, tmp_path):
     rerun = tmp_path / "rerun"  # its scenario.yaml gives the same run
     assert run_main([str(out / "scenario.yaml"), "--out", str(rerun), "--no-video"]) == 0
     np.testing.assert_array_equal(load_run(rerun)["uniform"].poses, first.poses)
+
+
+def test_the_cascade_aims_the_thrust_and_its_attitude_error_is_lees():
+    c = bodies.Cascade(0.027, np.array([2.4e-5, 2.4e-5, 3.2e-5]), 1.0, 0.25, 30, 4, 0.6, 0.6)
+    rng = np.random.default_rng(0)
+    pos, vel, w = rng.random((6, 3)), rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
+    q = rng.normal(size=(6, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    u = rng.normal(size=(6, 2))
+    c.outer(pos, vel, q, u)
+    qd = c._L[:, :, 0] * [1, -1, -1, -1]  # q_d^-1 is the first column of its matrix
+    Rd = bodies.rotations(qd)
+    a = (u - vel[:, :2]) / 0.25
+    n = np.linalg.norm(a, axis=1, keepdims=True)
+    a = np.where(n > c.a_max, a * c.a_max / n, a)
+    f = np.c_[a, 16 * (1.0 - pos[:, 2]) - 8 * vel[:, 2] + bodies.G]
+    np.testing.assert_allclose(Rd[:, :, 2], f / np.linalg.norm(f, axis=1, keepdims=True),
+                               atol=1e-12)  # b_3 along the force
+    assert np.abs(Rd[:, 1, 0]).max() < 1e-12  # zero yaw: b_1 in the x-z plane
+    # e_R = vee(R_d^T R - R^T R_d) / 2 (Lee, Leok and McClamroch), from the quaternions
+    P = Rd.transpose(0, 2, 1) @ bodies.rotations(q)
+    e_R = 0.5 * np.c_[P[:, 2, 1] - P[:, 1, 2], P[:, 0, 2] - P[:, 2, 0], P[:, 1, 0] - P[:, 0, 1]]
+    M = c.inner(q, w)
+    J = np.array([2.4e-5, 2.4e-5, 3.2e-5])
+    np.testing.assert_allclose(M, -J * (900 * e_R + 60 * w) + np.cross(w, J * w), atol=1e-15)

@@ -104,18 +104,25 @@ def tilt(quat: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(1 - 2 * (x * x + y * y), -1.0, 1.0))
 
 
+_NEXT, _LAST = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a x b)_i = a_j b_k - a_k b_j
+
+
 class Cascade:
-    """A quadrotor's flight controller at a fixed altitude z_ref:
+    """A quadrotor's flight controller at a fixed altitude z_ref, in two loops:
 
-        a_xy = (u - v_xy) / tau_v, |a_xy| <= g tan(tilt_max)        velocity loop
-        a_z  = w_z^2 (z_ref - z) - 2 w_z v_z                       altitude loop
+        outer (velocity and altitude, at its own rate):
+        a_xy = (u - v_xy) / tau_v, |a_xy| <= g tan(tilt_max)
+        a_z  = w_z^2 (z_ref - z) - 2 w_z v_z
         f    = m (a + g e_z);  thrust T = f . b_3 in [0, T_max]     (b_3: the body's z axis)
-        R_d  = the attitude with b_3 along f and zero yaw
-        M    = -J w_a^2 e_R - 2 J w_a e_w + w x J w,  e_R = vee(R_d^T R - R^T R_d) / 2
+        R_d  = the attitude with b_3 along f and zero yaw (held as the quaternion q_d)
+        inner (attitude, faster):
+        M    = -J w_a^2 e_R - 2 J w_a w + w x J w
 
-    (the geometric attitude control of Lee, Leok and McClamroch 2010, with gains from the
-    attitude loop's natural frequency w_a, critically damped). With a fast attitude loop the
-    horizontal velocity is a first-order lag of u with time constant tau_v.
+    with e_R = vee(R_d^T R - R^T R_d) / 2 the geometric attitude error of Lee, Leok and
+    McClamroch (2010), computed as 2 w_e v_e of the error quaternion q_e = q_d^-1 q (the same
+    vector: sin(angle) times the axis); gains from the attitude loop's natural frequency w_a,
+    critically damped. With a fast attitude loop the horizontal velocity is a first-order lag
+    of u with time constant tau_v.
     """
 
     def __init__(self, mass: float, inertia: np.ndarray, z_ref: float, tau_v: float,
@@ -124,37 +131,49 @@ class Cascade:
         self.kv, self.w_att, self.w_z = 1.0 / tau_v, w_att, w_z
         self.a_max = G * np.tan(tilt_max)
         self.T_max = thrust_max
+        self._k1, self._k2 = -2 * self.J * w_att**2, -2 * self.J * w_att
 
     def __call__(self, pos: np.ndarray, vel: np.ndarray, quat: np.ndarray, omega: np.ndarray,
                  u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Thrust (N,) [N] and body moments (N, 3) [N m] for positions and velocities (N, 3) in
-        the world, quaternions (N, 4), body rates (N, 3) and commands u (N, 2). (Written out
-        in components: it runs at the attitude loop's rate.)"""
+        """Both loops at once: thrust (N,) [N] and body moments (N, 3) [N m] for positions and
+        velocities (N, 3) in the world, quaternions (N, 4), body rates (N, 3), commands u."""
+        self.outer(pos, vel, quat, u)
+        return self.thrust, self.inner(quat, omega)
+
+    def outer(self, pos: np.ndarray, vel: np.ndarray, quat: np.ndarray, u: np.ndarray) -> None:
+        """The velocity and altitude loops: sets `thrust` (N,), the desired attitude and
+        `tilted` (N,), where the acceleration was cut to the tilt limit."""
+        if getattr(self, "_L", None) is None or len(self._L) != len(u):
+            self._L = np.zeros((len(u), 4, 4))
         a = self.kv * (u - vel[:, :2])
         norm = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2)
         over = self.tilted = norm > self.a_max
         if over.any():
             a[over] *= (self.a_max / norm[over])[:, None]
         fz = self.w_z**2 * (self.z_ref - pos[:, 2]) - 2 * self.w_z * vel[:, 2] + G
-        R = rotations(quat)
-        # the thrust along the body's z axis; the desired b3 along f (the mass cancels)
-        thrust = self.m * (a[:, 0] * R[:, 0, 2] + a[:, 1] * R[:, 1, 2] + fz * R[:, 2, 2])
-        thrust = np.minimum(np.maximum(thrust, 0.0), self.T_max)
+        w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+        b3 = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+        thrust = self.m * (a[:, 0] * b3[0] + a[:, 1] * b3[1] + fz * b3[2])
+        self.thrust = np.minimum(np.maximum(thrust, 0.0), self.T_max)
+        # q_d: zero yaw, b_3 along f. With pitch p about y then roll r about x (R = Ry Rx),
+        # b_3 = (cos r sin p, -sin r, cos r cos p); half angles from f directly
         f = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2 + fz**2)
-        Rd = np.empty_like(R)
-        x, y, z = a[:, 0] / f, a[:, 1] / f, fz / f  # b3
-        s = np.sqrt(y * y + z * z)  # b2 = b3 x e_x / |.| = (0, z, -y) / s: zero yaw
-        Rd[:, 0, 2], Rd[:, 1, 2], Rd[:, 2, 2] = x, y, z
-        Rd[:, 0, 1], Rd[:, 1, 1], Rd[:, 2, 1] = 0.0, z / s, -y / s
-        Rd[:, 0, 0], Rd[:, 1, 0], Rd[:, 2, 0] = s, -x * y / s, -x * z / s  # b1 = b2 x b3
-        P = np.matmul(Rd.transpose(0, 2, 1), R)
-        e_R = np.empty_like(omega)
-        e_R[:, 0] = P[:, 2, 1] - P[:, 1, 2]
-        e_R[:, 1] = P[:, 0, 2] - P[:, 2, 0]
-        e_R[:, 2] = P[:, 1, 0] - P[:, 0, 1]
-        Jw = omega * self.J
-        M = -self.J * (0.5 * self.w_att**2 * e_R + 2 * self.w_att * omega)
-        M[:, 0] += omega[:, 1] * Jw[:, 2] - omega[:, 2] * Jw[:, 1]  # + omega x J omega
-        M[:, 1] += omega[:, 2] * Jw[:, 0] - omega[:, 0] * Jw[:, 2]
-        M[:, 2] += omega[:, 0] * Jw[:, 1] - omega[:, 1] * Jw[:, 0]
-        return thrust, M
+        h = np.maximum(np.sqrt(a[:, 0] ** 2 + fz**2), 1e-12)  # f cos r
+        cr, sr = np.sqrt(0.5 * (1 + h / f)), -np.sign(a[:, 1]) * np.sqrt(0.5 * (1 - h / f))
+        cp, sp = np.sqrt(0.5 * (1 + fz / h)), np.sign(a[:, 0]) * np.sqrt(0.5 * (1 - fz / h))
+        # q_d = q_y(p) q_x(r) = (cp cr, cp sr, sp cr, -sp sr); the matrix of q -> q_d^-1 q,
+        # so that the attitude loop is one product
+        w, x, y, z = cp * cr, -cp * sr, -sp * cr, sp * sr  # the conjugate's components
+        L = self._L
+        L[:, 0, 0] = L[:, 1, 1] = L[:, 2, 2] = L[:, 3, 3] = w
+        L[:, 1, 0], L[:, 0, 1], L[:, 2, 3], L[:, 3, 2] = x, -x, -x, x
+        L[:, 2, 0], L[:, 0, 2], L[:, 3, 1], L[:, 1, 3] = y, -y, -y, y
+        L[:, 3, 0], L[:, 0, 3], L[:, 1, 2], L[:, 2, 1] = z, -z, -z, z
+
+    def inner(self, quat: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        """The attitude loop: body moments (N, 3) toward the desired attitude."""
+        qe = np.matmul(self._L, quat[:, :, None])[:, :, 0]
+        Jw = self.J * omega
+        # -J (w_a^2 e_R + 2 w_a omega) + omega x J omega, e_R = 2 w_e v_e
+        return (self._k1 * qe[:, :1]) * qe[:, 1:] + self._k2 * omega \
+            + omega[:, _NEXT] * Jw[:, _LAST] - omega[:, _LAST] * Jw[:, _NEXT]
