@@ -242,6 +242,8 @@ def _stats(results: list[Result]) -> dict[str, float]:
     out = {}
     for k in vals[0]:
         x = np.array([v[k] if v[k] is not None else math.nan for v in vals], float)
+        if k in BODY and np.isnan(x).all():  # another body's statistic: left out
+            continue
         out[k] = float(np.mean(x))
         out[f"{k}_std"] = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
     return out
