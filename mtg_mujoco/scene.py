@@ -265,6 +265,23 @@ class FreeBody:
         self.act = np.array([[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
                                                 f"r{i}_{a}") for a in actuators]
                              for i in range(n)])
+        # the robots' coordinates lie in order (as attached), so (N, per robot) views of them
+        # serve the controllers, which read and write them at hundreds of Hz
+        nq, nv, nu = model.nq // n, model.nv // n, model.nu // n
+        assert model.nq == n * nq and model.nv == n * nv and model.nu == n * nu \
+            and np.array_equal(self.qadr[:, 0], nq * np.arange(n)) \
+            and np.array_equal(self.vadr[:, 0], nv * np.arange(n)) \
+            and np.array_equal(self.act, nu * np.arange(n)[:, None] + np.arange(nu)), \
+            "unexpected coordinate order"
+        self.shapes = (n, nq), (n, nv), (n, nu)
+
+    def state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Views of each robot's free-joint pose (N, 7) and velocity (N, 6)."""
+        return data.qpos.reshape(self.shapes[0])[:, :7], data.qvel.reshape(self.shapes[1])[:, :6]
+
+    def ctrl(self, data: mujoco.MjData) -> np.ndarray:
+        """A view of each robot's actuator commands (N, actuators), to write into."""
+        return data.ctrl.reshape(self.shapes[2])
 
     def quats(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.qadr[:, 3:]]
@@ -329,7 +346,7 @@ class Unicycle(FreeBody):
     def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
         c = self.c
         if c.control == "projection":  # e(theta) from the quaternion, no trigonometry
-            q = data.qpos[self.qadr[:, 3:]]
+            q = self.state(data)[0][:, 3:]
             w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
             ex, ey = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)
             n = np.sqrt(ex * ex + ey * ey)
@@ -340,7 +357,7 @@ class Unicycle(FreeBody):
             v, omega = bodies.heading(self.headings(data), u, c.turn_gain)
         wheel = np.stack(bodies.wheels(v, omega, c.wheel_radius, c.track, c.wheel_speed), 1)
         self.flags = np.abs(wheel) >= c.wheel_speed * (1 - 1e-9)
-        data.ctrl[self.act] = wheel
+        self.ctrl(data)[:] = wheel
 
 
 class Quadrotor(FreeBody):
@@ -404,14 +421,14 @@ class Quadrotor(FreeBody):
         return (np.abs(force[:, self.act]) >= self._top).any(axis=2, keepdims=True) | flags
 
     def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
-        q, v = data.qpos[self.qadr], data.qvel[self.vadr]
-        c = self.cascade
+        q, v = self.state(data)
+        ctrl, c = self.ctrl(data), self.cascade
         if self.updates % self.outer == 0:  # the velocity and altitude loops
             c.outer(q[:, :3], v[:, :3], q[:, 3:], u)
             self.flags = c.tilted[:, None]
-            data.ctrl[self.act[:, 0]] = c.thrust
+            ctrl[:, 0] = c.thrust
         self.updates += 1
-        data.ctrl[self.act[:, 1:]] = c.inner(q[:, 3:], v[:, 3:])
+        ctrl[:, 1:] = c.inner(q[:, 3:], v[:, 3:])
 
 
 BODIES = {"point": PointMass, "unicycle": Unicycle, "quadrotor": Quadrotor}
