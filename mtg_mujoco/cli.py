@@ -367,8 +367,11 @@ def experiments_parser() -> argparse.ArgumentParser:
     q = sub.add_parser("methods", help="every method on the paper's and random fields: ranking, "
                        "Pareto plots, NRMSE(t)")
     _common(q, "results/methods", ",".join(SCENARIOS))
-    q.add_argument("--fields", type=int, default=10, help="random fields drawn from --random "
-                   "(field seeds 0..N-1; default 10, 0 for none)")
+    q.add_argument("--fields", type=int, default=None, help="random fields drawn from "
+                   "--random (field seeds 0..N-1; default 10, 0 for none)")
+    q.add_argument("--family", default=None, help="train | test: a family's fields instead "
+                   "of random ones, its members 0..N-1 (N = --fields, default all 60) on "
+                   "--random's settings (docs/families/)")
     q.add_argument("--random", default="random", help="the scenario of the random fields "
                    "(default: the packaged one)")
     q.add_argument("--methods", default=None, help="comma list of methods (default: every "
@@ -454,22 +457,30 @@ def _plan(args):
         names = _names(args.scenarios, "--scenarios", "scenario files or names")
         sources = {resolve(n).stem: resolve(n) for n in names}
         return Plan(sources, backends, args.seeds, args.duration)
+    from .core.families import FAMILY_SIZE, STREAMS
     from .studies.benchmark import make_plan
 
+    if args.family is not None and args.family not in STREAMS:
+        raise ScenarioError("--family", "", "train or test", args.family)
+    fields = args.fields if args.fields is not None else \
+        FAMILY_SIZE if args.family is not None else 10
     names = _names(args.scenarios, "--scenarios", "scenario files or names") \
-        if args.scenarios.strip() or not args.fields else []
+        if args.scenarios.strip() or not fields else []
     methods = _names(args.methods, "--methods", "methods") if args.methods is not None \
         else list(METHODS.names())
     bad = [m for m in methods if m not in METHODS]
     if bad or len(set(methods)) != len(methods):
         raise ScenarioError("--methods", "", "distinct " + METHODS.choices(), bad or methods)
-    if not 0 <= args.fields <= 1000:
-        raise ScenarioError("--fields", "", "an integer in [0, 1000]", args.fields)
-    if args.fields and load_scenario(args.random).field.kind != "random":
+    if args.family is not None and not 1 <= fields <= FAMILY_SIZE:
+        raise ScenarioError("--fields", "", f"an integer in [1, {FAMILY_SIZE}] with --family "
+                            "(its members)", fields)
+    if not 0 <= fields <= 1000:
+        raise ScenarioError("--fields", "", "an integer in [0, 1000]", fields)
+    if fields and args.family is None and load_scenario(args.random).field.kind != "random":
         raise ScenarioError("--random", "", "a scenario whose field.kind is random (the fields "
                             "are drawn by field.seed)", args.random)
-    return make_plan(names, args.fields, backends, args.seeds, args.duration, tuple(methods),
-                     args.random, _variants(args.variant))
+    return make_plan(names, fields, backends, args.seeds, args.duration, tuple(methods),
+                     args.random, _variants(args.variant), args.family)
 
 
 @command

@@ -14,6 +14,7 @@ import numpy as np
 
 from .config import SEED, UNIT_OPEN_CLOSED, between, option
 from .core.basis import Grid
+from .core.families import FAMILY_SIZE, member
 from .core.field import Bumps, FieldError, Gridded, random_bumps
 from .registry import ENTRY, load
 
@@ -58,6 +59,13 @@ class RandomConfig(Motion):
 
 
 @dataclass(frozen=True)
+class FamilyConfig:
+    family: Literal["train", "test"] = option("train", None, "which family: train (to choose "
+                                              "a method's settings on) | test (to judge it on)")
+    index: int = option(0, between(0, FAMILY_SIZE - 1), "which member of the family")
+
+
+@dataclass(frozen=True)
 class GridConfig:
     file: str | None = option(None, None, "a .npy, .csv, .png or .jpg file (relative to the "
                               "scenario file)")
@@ -87,7 +95,14 @@ def random_field(cfg: Field, duration: float, size: tuple[float, float] = (20.0,
                         cfg.profile, cfg.gamma)
 
 
+def family_field(cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)):
+    """`field.kind: family`: member `index` of the `train` or `test` family
+    (core/families.py says how each is drawn)."""
+    return member(cfg.family, cfg.index, duration, size)
+
+
 bumps.Config, random_field.Config = BumpsConfig, RandomConfig
+family_field.Config = FamilyConfig
 
 
 MAX_VALUES = 20_000_000  # elements of a grid field, all frames (160 MB as float64)

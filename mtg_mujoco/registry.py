@@ -180,6 +180,7 @@ FIELDS = Registry("field kind", {
     "bumps": "mtg_mujoco.fields:bumps",
     "grid": "mtg_mujoco.fields:GridFile",
     "random": "mtg_mujoco.fields:random_field",
+    "family": "mtg_mujoco.fields:family_field",
     "python": "mtg_mujoco.fields:PythonField",
 })
 

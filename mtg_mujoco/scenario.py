@@ -838,7 +838,8 @@ def _check_field(s: Scenario, source: str) -> None:
 
 
 PHI_RANGE = (1e-150, 1e150)  # max phi on the grid: its squares sum over the grid, finitely
-FIELD_KEY = {"bumps": "bumps", "grid": "file", "random": "sigmas", "python": "callable"}
+FIELD_KEY = {"bumps": "bumps", "grid": "file", "random": "sigmas", "python": "callable",
+             "family": "index"}
 
 
 def _check_over_the_run(s: Scenario, truth, source: str) -> None:

@@ -46,19 +46,31 @@ SPREAD = ("coverage_1m", "block_tv", "stuck_time", "wall_contact")  # NaN in old
 
 def make_plan(scenarios: list[str], fields: int, backends: list[str], seeds: int,
               duration: float | None, methods: tuple[str, ...],
-              random_file: str = RANDOM, variants: dict[str, dict] | None = None) -> Plan:
+              random_file: str = RANDOM, variants: dict[str, dict] | None = None,
+              family: str | None = None) -> Plan:
+    """The scenarios, then `fields` fields: random ones (field seeds 0..fields-1 of
+    `random_file`), or with `family` its members 0..fields-1 on `random_file`'s settings."""
     sources = {resolve(n).stem: resolve(n) for n in scenarios}
     changes = {}
     for k in range(fields):
-        sources[f"random{k:02d}"] = resolve(random_file)
-        changes[f"random{k:02d}"] = {"field.seed": k}
+        name = f"{family or 'random'}{k:02d}"
+        sources[name] = resolve(random_file)
+        changes[name] = {"field.seed": k} if family is None else \
+            {"field.kind": "family", "field.family": family, "field.index": k}
     return Plan(sources, backends, seeds, duration, methods, changes, variants or {})
 
 
+FIELD_GROUPS = ("random", "train", "test")  # fields that rank together, by the name's stem
+
+
 def group(scenario: str) -> str:
-    """The random fields rank together; every other scenario by itself."""
-    tail = scenario.removeprefix("random")
-    return "random" if scenario != tail and tail.isdigit() else scenario
+    """The random fields rank together, and so do a family's members; every other scenario by
+    itself."""
+    for stem in FIELD_GROUPS:
+        tail = scenario.removeprefix(stem)
+        if scenario != tail and tail.isdigit():
+            return stem
+    return scenario
 
 
 def run_values(r: Result) -> dict[str, float]:
@@ -288,6 +300,13 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
                                        "invocations with --resume, each of the same "
                                        "configuration)" if reused else "")
     fields = sum(group(n) == "random" for n in plan.base)
+    members = {g: sum(group(n) == g for n in plan.base) for g in ("train", "test")}
+    on = [", ".join(g for g in order if g not in FIELD_GROUPS)] * any(
+        g not in FIELD_GROUPS for g in order)
+    on += [f"{fields} random fields (`scenarios/random.yaml`, field seeds 0..{fields - 1}, "
+           "ranked together)"] * bool(fields)
+    on += [f"the `{g}` family's members 0..{k - 1} (`field.kind: family`, ranked together)"
+           for g, k in members.items() if k]
     lo, hi = WINDOW
     lines = [f"# {title}", "",
              f"Made by `{cmd}` on {time.strftime('%Y-%m-%d')} {took} (mtg_mujoco "
@@ -297,10 +316,7 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
              + "".join(f", each also as METHOD+{v} ("
                        + ", ".join(f"{k} = {x}" for k, x in c.items()) + ")"
                        for v, c in plan.variants.items())
-             + " on "
-             f"{', '.join(g for g in order if g != 'random')}"
-             + (f" and {fields} random fields (`scenarios/random.yaml`, field seeds 0.."
-                f"{fields - 1}, ranked together)" if fields else "")
+             + " on " + " and ".join(on)
              + f"; seeds 0..{plan.seeds - 1}; backends {', '.join(plan.backends)}. Window means "
              f"are over [{lo:g} T, {hi:g} T]; a paired win is a (field, seed) on which the method "
              "is strictly better than every other.", "", "## Verdicts", ""]
