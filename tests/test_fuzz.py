@@ -68,7 +68,8 @@ KEYS = {
     "dynamics.force_limit": mostly(st.one_of(st.none(), st.floats(0.1, 50)), NUMBER),
     "methods": mostly(st.sampled_from([[m] for m in METHODS.names()]),
                       st.just(["bogus"]), st.just([]), ODD),
-    "field.kind": mostly(st.sampled_from(["bumps", "random", "python"]), st.just("nope"), ODD),
+    "field.kind": mostly(st.sampled_from(["bumps", "random", "python", "family"]),
+                         st.just("nope"), ODD),
     "field.seed": mostly(st.integers(0, 2**63 - 1), st.integers(-5, 2**64), ODD),
     "field.count": mostly(st.integers(1, 12), st.integers(-2, 200), ODD),
     "field.sigmas": mostly(st.lists(st.floats(0.2, 5), min_size=2, max_size=2).map(sorted),
@@ -106,6 +107,17 @@ KEYS = {
     "hedac.length": mostly(st.floats(0.1, 20), NUMBER),
     "hedac.sigma": mostly(st.floats(0.1, 5), NUMBER),
     "hedac.target": mostly(st.sampled_from(["model", "uniform"]), ODD),
+    "dynamics.robot": mostly(st.sampled_from(["point", "unicycle", "quadrotor"]),
+                             st.just("tank"), ODD),
+    "dynamics.unicycle.projection": mostly(st.floats(0.01, 0.5), NUMBER),
+    "dynamics.unicycle.control": mostly(st.sampled_from(["projection", "heading"]), ODD),
+    "dynamics.unicycle.reads": mostly(st.sampled_from(["projected", "centre"]), ODD),
+    "dynamics.unicycle.torque": mostly(st.floats(0.05, 10), NUMBER),
+    "dynamics.quadrotor.attitude_bandwidth": mostly(st.floats(2, 80), NUMBER),
+    "dynamics.quadrotor.velocity_tau": mostly(st.floats(0.05, 2), NUMBER),
+    "dynamics.quadrotor.tilt": mostly(st.floats(5, 60), NUMBER),
+    "field.family": mostly(st.sampled_from(["train", "test"]), ODD),
+    "field.index": mostly(st.integers(0, 59), st.integers(-3, 100), ODD),
 }
 
 
