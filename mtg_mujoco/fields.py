@@ -15,7 +15,7 @@ import numpy as np
 from .config import SEED, UNIT_OPEN_CLOSED, between, option
 from .core.basis import Grid
 from .core.families import FAMILY_SIZE, member
-from .core.field import Bumps, FieldError, Gridded, random_bumps
+from .core.field import Bumps, FieldError, Gridded, on_grid_pointwise, random_bumps
 from .registry import ENTRY, load
 
 if TYPE_CHECKING:
@@ -243,10 +243,7 @@ class PythonField:
 
     def on_grid(self, grid: Grid, t: float, xs: np.ndarray | None = None,
                 ys: np.ndarray | None = None) -> np.ndarray:
-        xs = grid.xs if xs is None else xs
-        ys = grid.ys if ys is None else ys
-        X, Y = np.meshgrid(xs, ys, indexing="ij")
-        return self(np.stack([X.ravel(), Y.ravel()], axis=1), t).reshape(len(xs), len(ys))
+        return on_grid_pointwise(self, grid, t, xs, ys)
 
     def paths(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return []

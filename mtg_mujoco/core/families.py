@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .basis import Grid
-from .field import scurve
+from .field import on_grid_pointwise, scurve
 
 FAMILY_SIZE = 60
 STREAMS = {"train": 101, "test": 202}  # the families' seed streams: disjoint
@@ -67,10 +67,7 @@ class Shapes:
 
     def on_grid(self, grid: Grid, t: float, xs: np.ndarray | None = None,
                 ys: np.ndarray | None = None) -> np.ndarray:
-        xs = grid.xs if xs is None else xs
-        ys = grid.ys if ys is None else ys
-        X, Y = np.meshgrid(xs, ys, indexing="ij")
-        return self(np.stack([X.ravel(), Y.ravel()], 1), t).reshape(X.shape)
+        return on_grid_pointwise(self, grid, t, xs, ys)
 
 
 def shape(kind: str, u: np.ndarray, v: np.ndarray, a: float, b: float) -> np.ndarray:

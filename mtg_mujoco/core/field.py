@@ -34,6 +34,16 @@ class PhiField(Protocol):
     def paths(self) -> list[tuple[np.ndarray, np.ndarray]]: ...
 
 
+def on_grid_pointwise(phi, grid: Grid, t: float, xs: np.ndarray | None = None,
+                      ys: np.ndarray | None = None) -> np.ndarray:
+    """phi(x, t) of a field without a separable form, at the grid's cell centres (or on axes
+    xs, ys) -> (Gx, Gy)."""
+    xs = grid.xs if xs is None else xs
+    ys = grid.ys if ys is None else ys
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    return phi(np.stack([X.ravel(), Y.ravel()], axis=1), t).reshape(len(xs), len(ys))
+
+
 def scurve(s: np.ndarray | float, gamma: float) -> np.ndarray:
     """The paper's s-curve v_g = s^g / (s^g + (1 - s)^g), s in [0, 1]."""
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
