@@ -74,10 +74,10 @@ def _point(spec: mujoco.MjSpec, s: Scenario) -> None:
 def _unicycle(spec: mujoco.MjSpec, s: Scenario) -> None:
     c, r = s.dynamics.unicycle, s.dynamics.radius
     rw = c.wheel_radius
-    wheel = 0.05 * c.mass
+    wheel, caster = 0.05 * c.mass, 0.001 * c.mass  # each; the chassis has the rest
     hull = spec.geom("hull")
     hull.pos = [0.0, 0.0, r]
-    hull.mass = c.mass - 2 * wheel - 0.02
+    hull.mass = c.mass - 2 * (wheel + caster)
     chassis = spec.geom("chassis")
     chassis.size = [0.84 * r, 0.06, 0]
     chassis.pos = [0.0, 0.0, rw + 0.06]
@@ -102,6 +102,7 @@ def _unicycle(spec: mujoco.MjSpec, s: Scenario) -> None:
         act.forcerange = [-c.torque, c.torque]
     for name, x in (("front", 0.68 * r), ("rear", -0.68 * r)):
         spec.geom(name).pos = [x, 0.0, 0.03]
+        spec.geom(name).mass = caster
 
 
 QUAD_MASS = 0.027  # kg, the Crazyflie 2 of quadrotor.xml (its inertia scales with the mass)
