@@ -84,10 +84,11 @@ class Recorder:
         j = ep.j
         self.positions[j], self.velocities[j] = ep.x, ep.body.velocities
         body = ep.body
-        if body.headings is not None:
+        heading = body.headings
+        if heading is not None:
             if self.headings is None:
                 self.headings = np.zeros(self.positions.shape[:2])
-            self.headings[j] = body.headings
+            self.headings[j] = heading
         pose = getattr(body, "poses", None)  # a backend of one's own may not have them
         if pose is not None and pose.shape[1] > 2:
             if self.poses is None:
