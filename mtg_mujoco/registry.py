@@ -199,6 +199,7 @@ METHODS = Registry("method", {
     "lawnmower": "mtg_mujoco.core.methods:Lawnmower",
     "voronoi": "mtg_mujoco.core.methods:Voronoi",
     "hedac": "mtg_mujoco.core.hedac:Hedac",
+    "sweepgaps": "mtg_mujoco.core.methods:SweepGaps",
 })
 
 # How the robots realise the commands (robots.py).

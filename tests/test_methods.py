@@ -117,3 +117,21 @@ def test_the_videos_target_floor_of_gaps_replays_its_information_in_any_order():
 
     for k in (5, 12, 3):  # forward, then back in time
         np.testing.assert_allclose(floor.heat(k, r.t_s[k]), fresh(k), rtol=1e-12)
+
+
+def test_sweepgaps_sweeps_each_route_once_then_covers_the_gaps_target():
+    s = scenario("static", **{"dynamics.backend": "ideal", "duration": 150.0})
+    first, mower = (simulate(s, m) for m in ("sweepgaps", "lawnmower"))
+    same = np.all(np.isclose(first.commands, mower.commands, atol=1e-12), axis=2)  # (n, N)
+    switch = np.argmin(same, axis=0)  # each robot's first tick off its route
+    assert np.all(switch > 100) and np.all(same.any(axis=0))  # a whole pass first (> 10 s)
+    for i, k in enumerate(switch):  # on its route until then, never after
+        assert same[:k, i].all() and not same[k + 5:, i].any()
+    # afterwards it steers by SMC, at u_max (the lawnmower slows at lane ends)
+    speed = np.linalg.norm(first.commands[switch.max() + 1:], axis=-1)
+    np.testing.assert_allclose(speed, s.team.u_max, rtol=1e-9)
+    p = Problem(s)  # its target is gaps', with gaps' own settings
+    phi_hat = p.phi(0.0)[None]
+    np.testing.assert_array_equal(p.method("sweepgaps").density(phi_hat),
+                                  p.method("gaps").density(phi_hat))
+    assert first.metrics["efficiency"][-1] > mower.metrics["efficiency"][-1]

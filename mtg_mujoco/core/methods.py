@@ -257,6 +257,35 @@ class Lawnmower(Base):
         return u
 
 
+class SweepGaps(Base):
+    """A first survey, then the gaps: each robot sweeps its lawnmower route once (so that the
+    model has seen all of A before any target is trusted), then covers the `gaps` target with
+    the team's SMC, each robot from the moment it reaches the end of its own route. Its
+    settings are `gaps`' (its section)."""
+
+    section = "gaps"
+    Config = Gaps.Config
+
+    def __init__(self, ctx: Context, cfg: Gaps.Config):
+        self.sweep = Lawnmower(ctx, Lawnmower.Config())
+        self.gaps = Gaps(ctx, cfg)
+        self.swept = np.zeros(ctx.n_robots, bool)  # who has finished its pass
+
+    def measure(self, x: np.ndarray) -> None:
+        self.gaps.measure(x)
+
+    def density(self, phi_hat: np.ndarray) -> np.ndarray:
+        return self.gaps.density(phi_hat)
+
+    def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
+                owner: np.ndarray) -> np.ndarray:
+        u = self.sweep.command(x, mu, mu_k, smc, owner)
+        self.swept |= self.sweep.step < 0  # turned back at its route's end
+        if self.swept.any():
+            u = np.where(self.swept[:, None], smc.command(x, mu_k, owner), u)
+        return u
+
+
 class GeodesicCells:
     """Voronoi on a free space with walls: each free cell belongs to the robot nearest along
     free paths (Dijkstra from every robot); a robot's goal is its cell's mass centroid moved to
