@@ -12,6 +12,10 @@ trap 'rm -rf "$tmp"' EXIT
 mkdir "$tmp/work"
 cd "$tmp/work"
 "$tmp/venv/bin/mtg-run" static --no-video --set duration=2 --out run >/dev/null
+for robot in unicycle quadrotor; do  # the other robot files ship too
+  "$tmp/venv/bin/mtg-run" static --no-video --set duration=1 --set "dynamics.robot=$robot" \
+    --out "run_$robot" >/dev/null
+done
 "$tmp/venv/bin/python" -m mtg_mujoco.replay run --figures >/dev/null
 test -f run/summary.json && test -f run/run_adaptive.npz && test -f run/trajectories.png
 echo "wheel check: installed package ran 'static' from $tmp/work"
