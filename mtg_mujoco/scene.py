@@ -346,14 +346,9 @@ class Unicycle(FreeBody):
 
     def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
         c = self.c
-        if c.control == "projection":  # e(theta) from the quaternion, no trigonometry
-            q = self.state(data)[0][:, 3:]
-            w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-            ex, ey = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)
-            n = np.sqrt(ex * ex + ey * ey)
-            ex, ey = ex / n, ey / n
-            v = ex * u[:, 0] + ey * u[:, 1]
-            omega = (ex * u[:, 1] - ey * u[:, 0]) / c.projection
+        if c.control == "projection":
+            v, omega = bodies.projection(bodies.forward(self.state(data)[0][:, 3:]), u,
+                                         c.projection)
         else:
             v, omega = bodies.heading(self.headings(data), u, c.turn_gain)
         wheel = np.stack(bodies.wheels(v, omega, c.wheel_radius, c.track, c.wheel_speed), 1)

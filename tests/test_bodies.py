@@ -43,12 +43,23 @@ def test_the_projected_point_moves_exactly_with_u():
     np.testing.assert_allclose(ahead(new), ahead(pose) + u * dt, atol=1e-12)
 
     def closed_loop(p):  # the unicycle under the map, integrated numerically
-        v, w = bodies.projection(p[:, 2], u, ell)
+        v, w = bodies.projection(np.c_[np.cos(p[:, 2]), np.sin(p[:, 2])], u, ell)
         return np.c_[v * np.cos(p[:, 2]), v * np.sin(p[:, 2]), w]
 
     ref = rk4(closed_loop, pose, dt, 3000)
     np.testing.assert_allclose(new[:, :2], ref[:, :2], atol=1e-9)
     np.testing.assert_allclose(bodies.wrap(new[:, 2] - ref[:, 2]), 0, atol=1e-9)
+
+
+def test_a_quaternions_heading_is_its_yaw():
+    rng = np.random.default_rng(2)
+    th = rng.uniform(-np.pi, np.pi, 30)
+    tilt = rng.normal(0, 0.05, (30, 2))  # a little roll and pitch, as on a real floor
+    q = np.c_[np.cos(th / 2), tilt, np.sin(th / 2)]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    e = bodies.forward(q)
+    np.testing.assert_allclose(np.arctan2(e[:, 1], e[:, 0]), bodies.yaw(q), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(e, axis=1), 1.0)
 
 
 def test_arcs_and_wheel_speeds_are_exact():

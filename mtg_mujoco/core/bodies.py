@@ -24,10 +24,19 @@ def wrap(a: np.ndarray) -> np.ndarray:
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
-def projection(theta: np.ndarray, u: np.ndarray, lead: float) -> tuple[np.ndarray, np.ndarray]:
-    """(v, omega) (N,) that move the point l = `lead` ahead of the axle with velocity u."""
-    c, s = np.cos(theta), np.sin(theta)
+def projection(e: np.ndarray, u: np.ndarray, lead: float) -> tuple[np.ndarray, np.ndarray]:
+    """(v, omega) (N,) that move the point l = `lead` ahead of the axle with velocity u (N, 2),
+    for headings given as unit vectors e (N, 2) = (cos theta, sin theta)."""
+    c, s = e[:, 0], e[:, 1]
     return c * u[:, 0] + s * u[:, 1], (-s * u[:, 0] + c * u[:, 1]) / lead
+
+
+def forward(quat: np.ndarray) -> np.ndarray:
+    """The unit heading (cos theta, sin theta) (N, 2) of MuJoCo quaternions (N, 4) [w, x, y,
+    z]: the body's x axis in the horizontal plane, without trigonometry."""
+    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    e = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z)], axis=1)
+    return e / np.sqrt((e * e).sum(axis=1, keepdims=True))
 
 
 def heading(theta: np.ndarray, u: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray]:
