@@ -11,6 +11,7 @@ from mtg_mujoco.core.domain import Domain, rectangles, slide
 from mtg_mujoco.core.ergodic import SMC
 from mtg_mujoco.core.laplacian import LaplacianBasis, eigenpairs, laplacian
 from mtg_mujoco.problem import Problem
+from mtg_mujoco.scenario import replace
 
 from .conftest import scenario
 
@@ -345,3 +346,27 @@ def test_the_survey_tours_every_lane_through_free_space_only():
     lengths = [np.linalg.norm(np.diff(q, axis=0), axis=1).sum() for q in pieces]
     assert np.allclose(lengths, lengths[0], rtol=1e-9)
     assert np.allclose(pieces[0][0], t[0]) and np.allclose(pieces[-1][-1], t[-1])
+
+
+def test_hedac_robots_with_their_own_potentials_part_instead_of_herding():
+    """One potential for the team: the robots climb it together (two within 1 m of each other
+    at most ticks); one each, its source without the others' bumps: they spread and cover more."""
+    base = scenario("office", **{"dynamics.backend": "ideal", "duration": 150.0,
+                                 "methods": ["hedac"]})
+    runs = {a: simulate(replace(base, **{"hedac.apart": a}), "hedac") for a in (False, True)}
+
+    def spread(r):
+        x = r.positions
+        d = np.linalg.norm(x[:, :, None] - x[:, None], axis=-1)
+        return d[:, *np.triu_indices(x.shape[1], 1)].mean()
+
+    assert spread(runs[True]) > 2 * spread(runs[False])
+    assert runs[True].tracking["coverage_1m"] > runs[False].tracking["coverage_1m"] + 0.05
+    p = Problem(base)
+    h = p.method("hedac")
+    x = np.array([[3.1, 3.1], [3.1, 15.1], [15.1, 15.1], [15.1, 3.1]])  # at cell centres
+    mu = np.full((p.grid.G, p.grid.G), 1.0 / p.domain.area) * p.domain.free
+    s = h.sources(mu, x)  # each robot's is cut around the others, not around itself
+    cells = np.round(x / p.domain.h - 0.5).astype(int)
+    for i, j in ((0, 2), (2, 0), (1, 3)):
+        assert s[i][tuple(cells[j])] == 0.0 < s[j][tuple(cells[j])]

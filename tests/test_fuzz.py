@@ -107,6 +107,7 @@ KEYS = {
     "hedac.length": mostly(st.floats(0.1, 20), NUMBER),
     "hedac.sigma": mostly(st.floats(0.1, 5), NUMBER),
     "hedac.target": mostly(st.sampled_from(["model", "uniform"]), ODD),
+    "hedac.apart": mostly(st.booleans(), ODD),
     "dynamics.robot": mostly(st.sampled_from(["point", "unicycle", "quadrotor"]),
                              st.just("tank"), ODD),
     "dynamics.unicycle.projection": mostly(st.floats(0.01, 0.5), NUMBER),

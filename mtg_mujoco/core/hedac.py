@@ -9,6 +9,9 @@ ell = sqrt(alpha / beta) how far an uncovered region's heat reaches. Each robot 
 u_i = u_max grad u(x_i) / |grad u(x_i)|. On the grid -Lap is the free cells' graph Laplacian
 (no edge into a wall: no heat flows through one), factorised once; u is solved again at every
 sample instant, and read between cell centres by the domain's wall-respecting interpolant.
+Robots that climb one potential climb it together (on the packaged domains two of four were
+within 1 m of each other at 93-96% of the ticks), so by default (`hedac.apart`) each robot has
+its own: its source leaves out a bump of height max mu around each other robot.
 """
 
 from __future__ import annotations
@@ -42,6 +45,9 @@ class Hedac(Base):
                               "width of the coverage kernel K [m]")
         target: Literal["model", "uniform"] = option(
             "model", None, "what is owed: the model's target (as adaptive) | uniform")
+        apart: bool = option(True, None, "a potential per robot, whose source leaves out a "
+                             "bump of max mu around each other robot (false: one for the "
+                             "team, which the robots climb together)")
 
     def __init__(self, ctx: Context, cfg: Config):
         grid = ctx.grid
@@ -54,11 +60,11 @@ class Hedac(Base):
         self.domain = Domain(grid, free)
         L, self.cells = laplacian(self.domain)
         self.lu = splu((identity(L.shape[0]) + cfg.length**2 * L).tocsc())
-        self.sigma = cfg.sigma
+        self.sigma, self.apart = cfg.sigma, cfg.apart
         self.coverage = np.zeros((grid.G, grid.G))  # sum_i int K(x - x_i) dtau
         self.t, self.ticks = 0.0, 0
         self.table = None
-        self.u = np.zeros((grid.G, grid.G))
+        self.u = np.zeros((1, grid.G, grid.G))  # the potentials, one per robot if apart
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         if self.mu is not None:
@@ -73,10 +79,13 @@ class Hedac(Base):
         return kx.T @ ky / (2 * np.pi * self.sigma**2)
 
     def potential(self, source: np.ndarray) -> np.ndarray:
-        """u solving -ell^2 Lap u + u = source on the free cells (0 on walls), (G, G)."""
+        """u solving -ell^2 Lap u + u = source on the free cells (0 on walls), (G, G), or one
+        u per source of a stack (K, G, G), from the one factorisation."""
         u = np.zeros_like(source)
         c = self.cells
-        u[c[:, 0], c[:, 1]] = self.lu.solve(source[c[:, 0], c[:, 1]])
+        rhs = source[..., c[:, 0], c[:, 1]]  # (cells,) or (K, cells)
+        u[..., c[:, 0], c[:, 1]] = self.lu.solve(rhs.T).T if rhs.ndim > 1 else \
+            self.lu.solve(rhs)
         return u
 
     def source(self, mu: np.ndarray) -> np.ndarray:
@@ -84,12 +93,32 @@ class Hedac(Base):
         c = self.coverage / (self.N * self.t) if self.t > 0 else 0.0
         return np.maximum(mu - c, 0.0) ** 2 * self.domain.free
 
+    def sources(self, mu: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Each robot's source (N, G, G): what is owed, less a bump of height max mu (width
+        sigma) around each other robot, squared, so that robots part instead of climbing one
+        potential together."""
+        owed = mu - (self.coverage / (self.N * self.t) if self.t > 0 else 0.0)
+        bumps = self._bumps(x) * float(mu.max())  # (N, G, G), one per robot
+        others = bumps.sum(axis=0) - bumps
+        return np.maximum(owed - others, 0.0) ** 2 * self.domain.free
+
+    def _bumps(self, x: np.ndarray) -> np.ndarray:
+        """exp(-|c - x_i|^2 / (2 sigma^2)) on the grid, per robot (N, G, G)."""
+        g = self.grid
+        kx = np.exp(-0.5 * ((g.xs[None] - x[:, :1]) / self.sigma) ** 2)
+        ky = np.exp(-0.5 * ((g.ys[None] - x[:, 1:]) / self.sigma) ** 2)
+        return kx[:, :, None] * ky[:, None, :]
+
     def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
                 owner: np.ndarray) -> np.ndarray:
         if self.ticks % self.every == 0:
-            self.u = self.potential(self.source(mu.mean(axis=0)))
-            self.table = self.domain.interpolant.table(self.u[None])
-        g = self.domain.interpolant.gradients(self.table, x)[:, 0]  # (N, 2)
+            if self.apart:
+                self.u = self.potential(self.sources(mu.mean(axis=0), x))
+            else:
+                self.u = self.potential(self.source(mu.mean(axis=0)))[None]
+            self.table = self.domain.interpolant.table(self.u)
+        g = self.domain.interpolant.gradients(self.table, x)  # (N, functions, 2)
+        g = g[np.arange(len(x)), np.arange(len(x))] if self.apart else g[:, 0]  # each its own
         # this tick's coverage, as SMC's C_k: the positions the tick starts from
         self.coverage += self.dt * self._kernel(x)
         self.t += self.dt
