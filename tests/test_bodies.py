@@ -266,6 +266,16 @@ def test_a_run_of_each_body_replays_and_reruns(robot, tmp_path):
     np.testing.assert_array_equal(load_run(rerun)["uniform"].poses, first.poses)
 
 
+def rotations(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3), body to world, of quaternions (N, 4) [w, x, y, z]."""
+    w, x, y, z = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=1)
+
+
 def test_the_cascade_aims_the_thrust_and_its_attitude_error_is_lees():
     c = bodies.Cascade(0.027, np.array([2.4e-5, 2.4e-5, 3.2e-5]), 1.0, 0.25, 30, 4, 0.6, 0.6)
     rng = np.random.default_rng(0)
@@ -275,7 +285,7 @@ def test_the_cascade_aims_the_thrust_and_its_attitude_error_is_lees():
     u = rng.normal(size=(6, 2))
     c.outer(pos, vel, q, u)
     qd = c._L[:, :, 0] * [1, -1, -1, -1]  # q_d^-1 is the first column of its matrix
-    Rd = bodies.rotations(qd)
+    Rd = rotations(qd)
     a = (u - vel[:, :2]) / 0.25
     n = np.linalg.norm(a, axis=1, keepdims=True)
     a = np.where(n > c.a_max, a * c.a_max / n, a)
@@ -284,7 +294,7 @@ def test_the_cascade_aims_the_thrust_and_its_attitude_error_is_lees():
                                atol=1e-12)  # b_3 along the force
     assert np.abs(Rd[:, 1, 0]).max() < 1e-12  # zero yaw: b_1 in the x-z plane
     # e_R = vee(R_d^T R - R^T R_d) / 2 (Lee, Leok and McClamroch), from the quaternions
-    P = Rd.transpose(0, 2, 1) @ bodies.rotations(q)
+    P = Rd.transpose(0, 2, 1) @ rotations(q)
     e_R = 0.5 * np.c_[P[:, 2, 1] - P[:, 1, 2], P[:, 0, 2] - P[:, 2, 0], P[:, 1, 0] - P[:, 0, 1]]
     M = c.inner(q, w)
     J = np.array([2.4e-5, 2.4e-5, 3.2e-5])

@@ -91,26 +91,9 @@ def yaw(quat: np.ndarray) -> np.ndarray:
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-def rotations(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3), body to world, of quaternions (N, 4) [w, x, y, z]."""
-    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
-    R = np.empty((len(quat), 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - w * z)
-    R[:, 0, 2] = 2 * (x * z + w * y)
-    R[:, 1, 0] = 2 * (x * y + w * z)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - w * x)
-    R[:, 2, 0] = 2 * (x * z - w * y)
-    R[:, 2, 1] = 2 * (y * z + w * x)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
-
-
 def tilt(quat: np.ndarray) -> np.ndarray:
-    """Angle [rad] between each body's z axis and the world's, quaternions (N, 4)."""
-    w, x, y, z = quat.T
-    return np.arccos(np.clip(1 - 2 * (x * x + y * y), -1.0, 1.0))
+    """Angle [rad] between each body's z axis and the world's, quaternions (..., 4)."""
+    return np.arccos(np.clip(1 - 2 * (quat[..., 1] ** 2 + quat[..., 2] ** 2), -1.0, 1.0))
 
 
 _NEXT, _LAST = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a x b)_i = a_j b_k - a_k b_j
@@ -141,13 +124,6 @@ class Cascade:
         self.a_max = G * np.tan(tilt_max)
         self.T_max = thrust_max
         self._k1, self._k2 = -2 * self.J * w_att**2, -2 * self.J * w_att
-
-    def __call__(self, pos: np.ndarray, vel: np.ndarray, quat: np.ndarray, omega: np.ndarray,
-                 u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Both loops at once: thrust (N,) [N] and body moments (N, 3) [N m] for positions and
-        velocities (N, 3) in the world, quaternions (N, 4), body rates (N, 3), commands u."""
-        self.outer(pos, vel, quat, u)
-        return self.thrust, self.inner(quat, omega)
 
     def outer(self, pos: np.ndarray, vel: np.ndarray, quat: np.ndarray, u: np.ndarray) -> None:
         """The velocity and altitude loops: sets `thrust` (N,), the desired attitude and

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .basis import Grid
+from .bodies import tilt as tilt_of
+from .bodies import wrap
 
 # Runs are summarised by their mean over [0.1 T, 0.9 T]: on a moving field the value at T only
 # measures the s-curve's final jump, and the first 10% is the transient of a_hat(0) = 0.
@@ -132,7 +134,7 @@ def turning(poses: np.ndarray, dt: float, u_max: float) -> dict[str, float]:
     robot-time driving backward (the centre moving against its heading at above STUCK
     u_max)."""
     th = poses[..., 2]
-    rate = ((np.diff(th, axis=0) + np.pi) % (2 * np.pi) - np.pi) / dt
+    rate = wrap(np.diff(th, axis=0)) / dt
     step = np.diff(poses[..., :2], axis=0) / dt
     along = step[..., 0] * np.cos(th[:-1]) + step[..., 1] * np.sin(th[:-1])
     return {"turn_rms": float(np.sqrt(np.mean(rate**2))),
@@ -143,8 +145,7 @@ def flight(poses: np.ndarray, altitude: float) -> dict[str, float]:
     """A quadrotor team's attitude and height, poses (n + 1, N, 7) [x, y, z, quaternion]:
     tilt_rms and tilt_max [deg] (the body's z axis from the vertical), altitude_rms and
     altitude_max [m] (|z - altitude|)."""
-    q = poses[..., 3:]
-    tilt = np.degrees(np.arccos(np.clip(1 - 2 * (q[..., 1] ** 2 + q[..., 2] ** 2), -1, 1)))
+    tilt = np.degrees(tilt_of(poses[..., 3:]))
     dz = np.abs(poses[..., 2] - altitude)
     return {"tilt_rms": float(np.sqrt(np.mean(tilt**2))), "tilt_max": float(tilt.max()),
             "altitude_rms": float(np.sqrt(np.mean(dz**2))), "altitude_max": float(dz.max())}
