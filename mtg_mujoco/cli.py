@@ -15,6 +15,7 @@ Exit codes: 0 done; 1 the run failed (the folder is left as DIR.incomplete);
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -380,8 +381,11 @@ def experiments_parser() -> argparse.ArgumentParser:
                    help="the report's name: OUT/NAME.md, and DOCS/NAME.md with its figures in "
                    "DOCS/name/ (default METHODS)")
     q.add_argument("--variant", action="append", default=[], metavar="NAME:KEY=VALUE[;...]",
-                   help="also run every method with these changes, labelled METHOD+NAME, e.g. "
-                   "cbf:safety.kind=cbf (repeatable)")
+                   help="also run every method (or those after @) with these changes, labelled "
+                   "METHOD+NAME, e.g. cbf:safety.kind=cbf or res@gaps:gaps.forget=residual "
+                   "(repeatable)")
+    q.add_argument("--field-seeds", type=int, default=None, help="seeds of each random or "
+                   "family field (default: --seeds)")
     return p
 
 
@@ -393,15 +397,24 @@ def _report_name(text: str) -> str:
     return text
 
 
-def _variants(items: list[str]) -> dict[str, dict]:
+def _variants(items: list[str], methods: list[str]) -> tuple[dict[str, dict], dict]:
+    """--variant NAME[@M1,M2]:KEY=VALUE[;...] -> ({name: changes}, {name: its methods})."""
     from .scenario import NAME, parse_overrides
 
     out: dict[str, dict] = {}
+    only: dict[str, tuple[str, ...]] = {}
     for item in items:
-        name, sep, rest = item.partition(":")
+        head, sep, rest = item.partition(":")
+        name, at, of = head.partition("@")
         if not sep or not NAME[0](name) or "+" in name or name in out:
-            raise ScenarioError("--variant", "", "NAME:KEY=VALUE[;KEY=VALUE], NAME a new plain "
-                                "name", item)
+            raise ScenarioError("--variant", "", "NAME[@METHOD,...]:KEY=VALUE[;KEY=VALUE], NAME "
+                                "a new plain name", item)
+        if at:
+            ms = [m.strip() for m in of.split(",") if m.strip()]
+            if not ms or any(m not in methods for m in ms):
+                raise ScenarioError(f"--variant {name}", "", "methods among --methods ("
+                                    f"{', '.join(methods)}) after @", of)
+            only[name] = tuple(ms)
         try:
             out[name] = dict(parse_overrides([x for x in rest.split(";") if x.strip()]))
         except ScenarioError as e:
@@ -412,7 +425,7 @@ def _variants(items: list[str]) -> dict[str, dict]:
             raise ScenarioError(f"--variant {name}", "methods" if "methods" in out[name]
                                 else "seed", "a key other than methods and seed (--methods "
                                 "and --seeds choose those)")
-    return out
+    return out, only
 
 
 def _check_reach(args) -> None:
@@ -479,8 +492,11 @@ def _plan(args):
     if fields and args.family is None and load_scenario(args.random).field.kind != "random":
         raise ScenarioError("--random", "", "a scenario whose field.kind is random (the fields "
                             "are drawn by field.seed)", args.random)
+    if args.field_seeds is not None and not 1 <= args.field_seeds <= 10_000:
+        raise ScenarioError("--field-seeds", "", "an integer in [1, 10000]", args.field_seeds)
+    variants, only = _variants(args.variant, methods)
     return make_plan(names, fields, backends, args.seeds, args.duration, tuple(methods),
-                     args.random, _variants(args.variant), args.family)
+                     args.random, variants, args.family, only, args.field_seeds)
 
 
 @command
@@ -527,7 +543,7 @@ def experiments_main(argv: list[str] | None = None) -> int:
         print(f"failed: {r.name}: {f.error}", file=sys.stderr)
     if failed:
         (out / "failures.log").write_text("".join(f"== {r.name}\n{f.trace}\n" for r, f in failed))
-    cmd = "python -m mtg_mujoco.experiments " + " ".join(
+    cmd = "python -m mtg_mujoco.experiments " + shlex.join(  # as a shell would take it back
         a for a in (argv if argv is not None else sys.argv[1:]) if a != "--resume")
     if args.command == "methods":
         for line in methods_report(plan, done, out, args, cmd, wall, reused):

@@ -10,7 +10,8 @@ protocol of its own, that are simply absent when a scenario does not use them:
     sensor    `Sensor`: measure(x, t) -> values (N,)
     model     EnvModel or Network: measure(x, values), adapt(dts), phi_hat(), a_hat, owner
     exchange  `Exchanged` (coverage over the network's messages) or None
-    method    a registered Method: density(phi_hat), measure(x), command(x, mu, mu_k, smc, owner)
+    method    a registered Method: density(phi_hat), measure(x, phi, r),
+              command(x, mu, mu_k, smc, owner)
     safety    CBF or None: filter(x, u) -> u
     body      a registered robot backend: reset(x0), step(u), positions, velocities, totals
 
@@ -30,7 +31,7 @@ from threadpoolctl import ThreadpoolController
 
 from .core.comm import Network
 from .core.ergodic import SMC, Exchanged
-from .core.model import EnvModel
+from .core.model import EnvModel, innovations
 from .problem import Problem, initial_positions
 from .registry import FILTERS, METHODS
 from .robots import make_team
@@ -100,7 +101,8 @@ def make_model(p: Problem, seed: int) -> EnvModel | Network:
     common = dict(alpha=s.model.alpha, tau_forget=s.model.tau_forget, dts=dts,
                   integrator=s.model.integrator)
     if c.kind is None:
-        return EnvModel(p.rbf, N, sharing=s.model.sharing, **common)
+        return EnvModel(p.rbf, N, sharing=s.model.sharing, cells=s.model.cells,
+                        forget=s.model.forget, scale=s.model.scale, **common)
     period = 1 if c.period is None else round(c.period / dts)
     return Network(p.rbf, N, kind=c.kind, radius=c.radius, period=period,
                    delay=round(c.delay / dts), drop=c.drop, seed=seed, complete=s.pooled,
@@ -161,7 +163,7 @@ class Episode:
         p, s = self.p, self.p.scenario
         self.seed = s.seed if seed is None else seed
         self.sensor = Sensor(p.truth, s.field.noise_std, np.random.default_rng([self.seed, 1]))
-        self.method = p.method(self.name)
+        self.method = p.method(self.name, seed=self.seed)
         self.model = make_model(p, self.seed)
         self.smc = SMC(p.basis, self.N, self.u_max, s.ergodic.s_k, s.ergodic.boundary)
         self.exchange = Exchanged(self.smc, lambda: self.model.others) \
@@ -223,11 +225,13 @@ class Episode:
             if self.j > 0:
                 self.model.adapt(self.dts)  # a_hat over (t - dts, t] with Gamma, lambda held
             self.values = self.sensor.measure(x, t)
+            self.innovations = r = innovations(self.p.rbf, self.model.a_hat, self.model.owner,
+                                               x, self.values)
             if self.exchange is None:
                 self.model.measure(x, self.values)
             else:
                 self.model.measure(x, self.values, self.exchange.own)
-            self.method.measure(x)
+            self.method.measure(x, self.values, r)
             self.phi_hat = self.model.phi_hat()
             if self.method.adaptive:
                 self.mu = self.method.density(self.phi_hat)

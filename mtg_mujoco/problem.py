@@ -63,15 +63,18 @@ class Problem:
         iy = np.minimum((grid.ys / self.grid.Ly * G).astype(int), G - 1)
         return self.domain.free[np.ix_(ix, iy)]
 
-    def method(self, name: str, on: tuple[Grid, RBFBasis] | None = None) -> Method:
+    def method(self, name: str, on: tuple[Grid, RBFBasis] | None = None,
+               seed: int | None = None) -> Method:
         """A new instance of the registered method `name` (its state is one run's), on the
         problem's grid (or on another grid with its RBFs, e.g. `texels`), built from plain
-        parameters and its own section of the scenario."""
+        parameters and its own section of the scenario; `seed`: the run's (the scenario's if
+        None)."""
         s = self.scenario
         grid, rbf = on or (self.grid, self.rbf)
         ctx = Context(grid, rbf, s.team.n_robots, s.team.u_max, s.rates.control_dt,
                       1.0 / s.rates.sample_rate, s.target.floor, s.model.tau_forget, s.pooled,
-                      self.free_on(grid), s.dynamics.radius)
+                      self.free_on(grid), s.dynamics.radius,
+                      s.seed if seed is None else seed)
         cls = METHODS.get(name)
         if getattr(cls, "Config", None) is None:
             return cls(ctx, None)

@@ -209,6 +209,16 @@ class Model:
     tau_forget: float = _f(math.inf, TAU_FORGET, "tau_f: forgetting time constant in s")
     sharing: Literal["pooled", "per_robot"] = _f("pooled", None, "who shares Gamma, lambda")
     integrator: Literal["exact", "backward_euler"] = _f("exact", None, "a_hat ODE integrator")
+    cells: int | None = _f(None, _opt(between(1, 100)), "C: Gamma and lambda kept per cell of "
+                           "a C x C grid over A and summed so that every sampled cell weighs "
+                           "the same (null: every sample weighs the same)")
+    forget: Literal["time", "residual"] = _f(
+        "time", None, "time: forgetting by tau_forget alone | residual: also a cell's past "
+        "samples, by the share 1 - exp(-(r / (scale max |phi_i|))^2) for a new sample's "
+        "innovation r there (needs cells)")
+    scale: float = _f(0.1, between(1e-6, 1e3, "a number"), "the innovation, a multiple of the "
+                      "largest |phi_i| sampled, that forgets 1 - 1/e of a cell (forget: "
+                      "residual)")
 
 
 @dataclass(frozen=True)
@@ -904,6 +914,20 @@ def _check_comm(s: Scenario, source: str) -> None:
     if c.kind is not None and s.model.sharing != "pooled":
         raise ScenarioError(source, "model.sharing", "pooled (the default) with team.comm.kind "
                             "set: team.comm.kind none is each robot alone", s.model.sharing)
+    m = s.model
+    if m.forget == "residual" and m.cells is None:
+        raise ScenarioError(source, "model.forget", "time unless model.cells is set (residual "
+                            "forgetting is per cell)", m.forget)
+    if m.cells is not None and c.kind is not None:
+        raise ScenarioError(source, "model.cells", "null with team.comm.kind set (a network's "
+                            "models weigh every sample the same)", m.cells)
+    if m.cells is not None:
+        M = 1 if m.sharing == "pooled" else s.team.n_robots
+        size = 8 * M * m.cells**2 * m.n_basis**4
+        if size > MAX_CELL_BYTES:
+            raise ScenarioError(source, "model.cells", f"at most {MAX_CELL_BYTES / 2**30:g} GiB "
+                                "of per-cell Gamma (8 M C^2 n_b^4 bytes; this is "
+                                f"{size / 2**30:.3g} GiB): fewer cells or RBFs", m.cells)
     if c.zeta > 0 and c.kind is None:
         raise ScenarioError(source, "team.comm.zeta", "0 unless team.comm.kind is set (who hears "
                             "whom)", c.zeta)
@@ -916,6 +940,7 @@ def _check_comm(s: Scenario, source: str) -> None:
 
 
 MAX_LANES = 10_000  # lawnmower lanes over A
+MAX_CELL_BYTES = 2**30  # model.cells: the per-cell Gamma of every model
 MAX_CELL_ROBOTS = 50_000_000  # voronoi: G^2 N distances at every control tick
 
 

@@ -63,7 +63,7 @@ def test_a_small_benchmark_writes_the_ranking_figures_and_report(tmp_path):
     (["--random", "nowhere.yaml"], "nowhere.yaml: expected an existing scenario file"),
     (["--variant", "a:b"], "--variant a: b: expected key.path=value"),
     (["--variant", "cbf:safety.kind=qp"], "with --variant cbf: safety.kind: expected one of"),
-    (["--variant", "nocolon"], "--variant: expected NAME:KEY=VALUE"),
+    (["--variant", "nocolon"], "--variant: expected NAME[@METHOD,...]:KEY=VALUE"),
 ])
 def test_bad_benchmark_options_are_one_line(tmp_path, capsys, extra, expected):
     code = experiments_main(["methods", "--out", str(tmp_path / "x"), *extra])

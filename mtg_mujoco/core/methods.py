@@ -9,7 +9,9 @@ C_k and the metrics, so runs compare one to one; a method says only
 
 - `density(phi_hat)`: the density mu (M, G, G) it covers, from the model on the grid
   (M, G, G): the ergodic controller's target, and what videos show as the target floor;
-- `measure(x)`: where the team just sampled (for methods that keep their own information);
+- `measure(x, phi, r)`: where the team just sampled, what it measured, and each sample's
+  innovation r_i (phi_i less the model's prediction there), for methods that keep their own
+  information;
 - `command(x, mu, mu_k, smc, owner)`: the velocities u (N, 2), |u_i| <= u_max.
 
 `adaptive` says whether `density` follows the model (it is then re-evaluated at every sample).
@@ -19,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Literal, Protocol
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -47,6 +49,7 @@ class Context:
     pooled: bool  # one model for the team (else one per robot)
     free: np.ndarray | None = None  # (G, G) the free space the team covers (None: all of A)
     radius: float = 0.0  # the robots' radius [m]
+    seed: int = 0  # the run's seed, for a method that draws random numbers
 
 
 def relative_uncertainty(K: np.ndarray, info: np.ndarray, delta: float) -> np.ndarray:
@@ -63,7 +66,7 @@ class Method(Protocol):
     # Config: type | None, the class of its settings; section: str, their key in a scenario
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray: ...
-    def measure(self, x: np.ndarray) -> None: ...
+    def measure(self, x: np.ndarray, phi: np.ndarray, r: np.ndarray) -> None: ...
     def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
                 owner: np.ndarray) -> np.ndarray: ...
 
@@ -74,7 +77,7 @@ class Base:
     adaptive = True
     Config = None
 
-    def measure(self, x: np.ndarray) -> None:
+    def measure(self, x: np.ndarray, phi: np.ndarray, r: np.ndarray) -> None:
         pass
 
 
@@ -116,6 +119,27 @@ class Gaps(Ergodic):
     samples near x add to the information I = sum w dts K(x_i) K(x_i)^T (the model's Gamma,
     with its own forgetting time `gaps.tau`, so that old certainty fades on moving fields).
     delta (`gaps.prior`, s) is the sampling time that halves it. beta = 0 is `adaptive`.
+
+    Settings that make it another candidate for unseen fields:
+    - `uncertainty: reduction`: u(x) is instead what a sample at x would take off the model's
+      variance integrated over A, k^T P S P k / (1 + k^T P k) (P = (I / delta + 1)^-1, S = the
+      mean of K K^T over the free space), relative to its value before any sample: sampling
+      where it teaches the whole map most, not where the map is least known at one point.
+    - `forget: residual`: certainty fades where a sample disagrees with the model: after the
+      sample of robot i, I loses the share f_i = 1 - exp(-(r_i / (s max |phi_j|))^2) of its
+      information along K(x_i) (directional forgetting, Kulhavy 1987), r_i the sample's
+      innovation, s `gaps.scale` and max |phi_j| the largest sample yet; a moving field is
+      re-explored where it moved.
+    - `start: uniform`: the team covers mu = 1 / |A| until the features' variance left,
+      sum_j w_j P_jj (w_j: feature j's share of K's mass on the free space), falls to
+      `gaps.until`, then the target above: SMC's multiscale coverage spreads the first samples
+      over all of A, before any belief is trusted.
+    - `trust: informed`: phi_hat enters the target weighed by the share of A the samples
+      have informed, 1 - mean u: at first the team covers the gaps alone (an unknown map is
+      not trusted), and `gaps`' target as A becomes known.
+    - `noise`: the SMC direction of each robot is perturbed, u = u_max (b + sigma xi) /
+      |b + sigma xi| with b = -B / |B| and xi ~ N(0, I) drawn from the run's seed, which
+      breaks the symmetry of a team that meets the same gradients.
     """
 
     @dataclass(frozen=True)
@@ -126,47 +150,137 @@ class Gaps(Ergodic):
                               "sampling time near x that halves the uncertainty there [s]")
         tau: float | None = option(None, optional(TAU_FORGET), "forgetting time of the "
                                    "certainty [s] (null: model.tau_forget)")
+        uncertainty: Literal["variance", "reduction"] = option(
+            "variance", None, "u(x): variance (the model's relative variance at x) | "
+            "reduction (the share of the variance over A a sample at x would remove)")
+        forget: Literal["time", "residual"] = option(
+            "time", None, "how certainty fades: time (with tau alone) | residual (also along "
+            "the features of a sample that disagrees with the model)")
+        scale: float = option(0.1, between(1e-6, 1e3, "a number"), "s: the innovation, as a "
+                              "multiple of the largest |phi_i| sampled, that takes 1 - 1/e of "
+                              "the certainty along a sample's features (forget: residual)")
+        noise: float = option(0.0, between(0, 1e3, "a number"), "sigma: the perturbation of "
+                              "each robot's unit SMC direction (0: none)")
+        start: Literal["gaps", "uniform"] = option(
+            "gaps", None, "what the team covers first: gaps (its target from the start) | "
+            "uniform (mu = 1 / |A| until the features' variance left falls to `until`)")
+        until: float = option(0.3, between(0, 1, "a number"), "the features' variance left, "
+                              "sum_j w_j P_jj in (0, 1], at which a uniform start hands over "
+                              "to the gaps target")
+        trust: Literal["always", "informed"] = option(
+            "always", None, "the weight of phi_hat in the target: always 1 | informed: the "
+            "share of A the samples have informed, 1 - mean u (the gaps alone at first)")
 
     def __init__(self, ctx: Context, cfg: Config):
         grid, rbf = ctx.grid, ctx.rbf
         self.grid, self.rbf, self.floor, self.free = grid, rbf, ctx.floor, ctx.free
-        self.beta, self.delta = cfg.beta, cfg.prior
+        self.beta, self.delta, self.cfg = cfg.beta, cfg.prior, cfg
         tau = ctx.tau_forget if cfg.tau is None else cfg.tau
         self.dts = ctx.dts
         self.rho = 1.0 if math.isinf(tau) else math.exp(-self.dts / tau)
         # Whose samples inform whose uncertainty: the team's when the model is pooled, else
         # each robot's own (over a disk graph that is conservative: heard samples not counted).
         M = 1 if ctx.pooled else ctx.n_robots
+        self.owner = np.zeros(ctx.n_robots, int) if M == 1 else np.arange(ctx.n_robots)
         self.info = np.zeros((M, rbf.m, rbf.m))
+        self.peak = 0.0  # the largest |phi_i| sampled: the innovations' scale
+        self.rng = np.random.default_rng([ctx.seed, 7]) if cfg.noise > 0 else None
+        self.size = np.array([grid.Lx, grid.Ly])
+        self.started = cfg.start == "gaps"  # a uniform start hands over once A is informed
+        self.mu_uniform = uniform_density(grid, ctx.free)
         # Per-axis feature products on the grid, (G, n_b * n_b): u factors into two products.
         gx, gy = rbf.axis_x(grid.xs), rbf.axis_y(grid.ys)
         self._Xx = (gx[:, :, None] * gx[:, None, :]).reshape(len(gx), -1)
         self._Yy = (gy[:, :, None] * gy[:, None, :]).reshape(len(gy), -1)
         self._norm = np.outer((gx**2).sum(1), (gy**2).sum(1))  # |K(x)|^2 on the grid
         self._unreached = not np.all(self._norm > 0)
+        # each feature's share of K's mass on the free space: what "A informed" averages over
+        mass = gx.T @ (np.ones(self._norm.shape) if ctx.free is None else ctx.free) @ gy
+        self._mass = mass.ravel() / mass.sum()
+        if cfg.uncertainty == "reduction":
+            n = rbf.n_b
+            w = np.ones((len(gx), len(gy))) if ctx.free is None else ctx.free.astype(float)
+            # S = mean over the free cells of K K^T, from the same products: [a1 b1, a2 b2].
+            S = (self._Xx.T @ w @ self._Yy) / w.sum()
+            self.S = S.reshape(n, n, n, n).transpose(0, 2, 1, 3).reshape(n * n, n * n)
+            self._r0 = self._quad(self.S[None])[0] / (1.0 + self._norm)  # before any sample
 
-    def measure(self, x: np.ndarray) -> None:
-        fold(self.info, self.rbf.features(x), self.rho, self.dts)  # the model's Gamma, own rho
+    def measure(self, x: np.ndarray, phi: np.ndarray, r: np.ndarray) -> None:
+        Kx = self.rbf.features(x)
+        if self.cfg.forget == "residual":  # fade certainty along features the sample refutes
+            self.peak = max(self.peak, float(np.abs(phi).max()))
+            scale = self.cfg.scale * self.peak  # 0 while every sample was 0
+            with np.errstate(over="ignore"):  # a huge ratio fades all: exp(-inf) = 0
+                fade = -np.expm1(-np.square(r / scale)) if scale > 0 else \
+                    (r != 0).astype(float)
+            for i, f in enumerate(fade):
+                info = self.info[self.owner[i]]  # a view: changed in place
+                v = info @ Kx[i]
+                q = Kx[i] @ v
+                if f > 0 and q > 0:
+                    info -= (f / q) * np.outer(v, v)
+        fold(self.info, Kx, self.rho, self.dts)  # the model's Gamma, own rho
+        if not self.started:  # hand over once the features' variance left is `until`
+            P = np.linalg.inv(self.info / self.delta + np.eye(self.rbf.m))
+            left = np.einsum("mjj,j->m", P, self._mass)
+            self.started = bool(left.max() <= self.cfg.until)
+
+    def _quad(self, A: np.ndarray) -> np.ndarray:
+        """k(x)^T A k(x) on the grid for stacked (M, m, m) matrices A -> (M, G, G)."""
+        n = self.rbf.n_b
+        # sum_{a, b} Kx_a1 Kx_b1 Ky_a2 Ky_b2 A[a1 a2, b1 b2]: regroup A as [a1 b1, a2 b2].
+        Q = A.reshape(-1, n, n, n, n).transpose(0, 1, 3, 2, 4).reshape(-1, n * n, n * n)
+        return self._Xx @ Q @ self._Yy.T
 
     def uncertainty(self) -> np.ndarray:
         """u on the grid -> (M, G, G)."""
-        m, n = self.rbf.m, self.rbf.n_b
-        P = np.linalg.inv(self.info / self.delta + np.eye(m))  # (M, m, m), [a1 a2, b1 b2]
-        # sum_{a, b} Kx_a1 Kx_b1 Ky_a2 Ky_b2 P[a1 a2, b1 b2]: regroup P as [a1 b1, a2 b2].
-        Q = P.reshape(-1, n, n, n, n).transpose(0, 1, 3, 2, 4).reshape(-1, n * n, n * n)
+        P = np.linalg.inv(self.info / self.delta + np.eye(self.rbf.m))  # (M, m, m)
+        quad = self._quad(P)
+        if self.cfg.uncertainty == "reduction":
+            # Where no feature reaches x, nothing a sample there does is known: u = 1.
+            gain = self._quad(P @ self.S @ P) / (1.0 + quad)
+            return np.divide(gain, self._r0, out=np.ones_like(gain), where=self._r0 > 0)
         # Where no feature reaches x (|K(x)|^2 underflows to 0) nothing is known there: u = 1.
-        quad = self._Xx @ Q @ self._Yy.T  # (M, G, G)
         if self._unreached:
             return np.divide(quad, self._norm, out=np.ones_like(quad), where=self._norm > 0)
         return quad / self._norm
 
+    def _mean(self, u: np.ndarray) -> np.ndarray:
+        """The mean of u over the free space, per model (M, 1, 1)."""
+        if self.free is None:
+            return u.mean(axis=(-2, -1), keepdims=True)
+        return (u * self.free).sum(axis=(-2, -1), keepdims=True) / self.free.sum()
+
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
+        if not self.started:  # uniform until the team's samples have informed A
+            return np.broadcast_to(self.mu_uniform, phi_hat.shape)
         if self.beta == 0:
             return target_density(phi_hat, self.grid, self.floor, self.free)
         on = phi_hat if self.free is None else np.where(self.free, phi_hat, 0.0)
         peak = np.maximum(on.max(axis=(-2, -1), keepdims=True), 0.0)
-        return target_density(phi_hat + self.beta * peak * self.uncertainty(), self.grid,
-                              self.floor, self.free)
+        u = self.uncertainty()
+        if self.cfg.trust == "informed":  # phi_hat counts as much as A is known
+            known = 1.0 - self._mean(u)
+            return target_density(known * phi_hat + self.beta * peak * u, self.grid,
+                                  self.floor, self.free)
+        return target_density(phi_hat + self.beta * peak * u, self.grid, self.floor, self.free)
+
+    def steer(self, x: np.ndarray, mu_k: np.ndarray, smc: SMC, owner: np.ndarray
+              ) -> np.ndarray:
+        """The SMC law, with each direction perturbed when `noise` > 0."""
+        u = smc.command(x, mu_k, owner)
+        if self.rng is None:
+            return u
+        speed = np.linalg.norm(u, axis=1, keepdims=True)
+        b = u / np.where(speed > 0, speed, 1.0) + self.cfg.noise * self.rng.normal(
+            size=u.shape)
+        u = speed * b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-300)
+        out = ((x < 0) & (u < 0)) | ((x > self.size) & (u > 0))  # as SMC's reflect rule
+        return np.where(out, -u, u)
+
+    def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
+                owner: np.ndarray) -> np.ndarray:
+        return self.steer(x, mu_k, smc, owner)
 
 
 def lanes_per_strip(Lx: float, N: int, spacing: float) -> int:
@@ -271,8 +385,8 @@ class SweepGaps(Base):
         self.gaps = Gaps(ctx, cfg)
         self.swept = np.zeros(ctx.n_robots, bool)  # who has finished its pass
 
-    def measure(self, x: np.ndarray) -> None:
-        self.gaps.measure(x)
+    def measure(self, x: np.ndarray, phi: np.ndarray, r: np.ndarray) -> None:
+        self.gaps.measure(x, phi, r)
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         return self.gaps.density(phi_hat)
@@ -282,7 +396,7 @@ class SweepGaps(Base):
         u = self.sweep.command(x, mu, mu_k, smc, owner)
         self.swept |= self.sweep.step < 0  # turned back at its route's end
         if self.swept.any():
-            u = np.where(self.swept[:, None], smc.command(x, mu_k, owner), u)
+            u = np.where(self.swept[:, None], self.gaps.steer(x, mu_k, smc, owner), u)
         return u
 
 

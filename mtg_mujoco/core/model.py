@@ -58,11 +58,19 @@ def fold(info: np.ndarray, Kx: np.ndarray, rho: float, dts: float) -> None:
         info += dts * Kx[:, :, None] * Kx[:, None, :]
 
 
+def innovations(rbf: RBFBasis, a_hat: np.ndarray, owner: np.ndarray, x: np.ndarray,
+                values: np.ndarray) -> np.ndarray:
+    """r_i = phi_i - K(x_i)^T a_hat[owner[i]]: how far each new sample (N,) is from what its
+    robot's model predicted there, before the sample is folded in."""
+    return values - np.einsum("im,im->i", rbf.features(x), a_hat[owner])
+
+
 class EnvModel:
     """Gamma (M, m, m), lam (M, m) and a_hat (M, m) for M models over the RBF features."""
 
     def __init__(self, rbf: RBFBasis, n_robots: int, *, alpha: float, tau_forget: float,
-                 dts: float, sharing: str = "pooled", integrator: str = "exact"):
+                 dts: float, sharing: str = "pooled", integrator: str = "exact",
+                 cells: int | None = None, forget: str = "time", scale: float = 0.1):
         self.rbf, self.alpha, self.dts = rbf, alpha, dts
         self.M = 1 if sharing == "pooled" else n_robots
         self.M_max = self.M  # the number of models a run record keeps
@@ -73,16 +81,61 @@ class EnvModel:
         self.Gamma = np.zeros((self.M, m, m))
         self.lam = np.zeros((self.M, m))
         self.a_hat = np.zeros((self.M, m))
+        # Balanced cells: Gamma and lambda kept per cell c of a C x C grid over A, with the
+        # (forgetting-weighted) sampling time n_c there, and summed with weights nbar / n_c
+        # (nbar: the mean n_c of the cells sampled): every sampled cell weighs the same, so
+        # a_hat tends to the least-squares fit on A whatever the time the team spent where.
+        self.cells, self.forget, self.scale = cells, forget, scale
+        if cells is not None:
+            C = cells * cells
+            self.Gc = np.zeros((self.M, C, m, m))
+            self.lc = np.zeros((self.M, C, m))
+            self.nc = np.zeros((self.M, C))
+            self.size = np.array([rbf.grid.Lx, rbf.grid.Ly])
+            self.peak = 0.0  # the largest |phi_i| sampled: the innovations' scale
 
     def measure(self, x: np.ndarray, phi: np.ndarray) -> None:
         """Fold the samples phi_i = phi(x_i) (N,) at positions x (N, 2) into Gamma and lambda."""
         Kx = self.rbf.features(x)  # (N, m)
+        if self.cells is not None:
+            self._measure_cells(x, phi, Kx)
+            return
         fold(self.Gamma, Kx, self.rho, self.dts)
         self.lam *= self.rho
         if self.M == 1:
             self.lam[0] += self.dts * Kx.T @ phi
         else:
             self.lam += self.dts * Kx * phi[:, None]
+
+    def _measure_cells(self, x: np.ndarray, phi: np.ndarray, Kx: np.ndarray) -> None:
+        C = self.cells
+        ij = np.clip((x / self.size * C).astype(int), 0, C - 1)
+        cell = ij[:, 0] * C + ij[:, 1]
+        if self.rho < 1.0:
+            self.Gc *= self.rho
+            self.lc *= self.rho
+            self.nc *= self.rho
+        if self.forget == "residual":  # a cell whose new sample refutes the model forgets
+            r = innovations(self.rbf, self.a_hat, self.owner, x, phi)
+            self.peak = max(self.peak, float(np.abs(phi).max()))
+            scale = self.scale * self.peak
+            with np.errstate(over="ignore"):  # a huge ratio forgets all: exp(-inf) = 0
+                keep = np.exp(-np.square(r / scale)) if scale > 0 else (r == 0) * 1.0
+            for i, c in enumerate(cell):
+                o = self.owner[i]
+                self.Gc[o, c] *= keep[i]
+                self.lc[o, c] *= keep[i]
+                self.nc[o, c] *= keep[i]
+        for i, c in enumerate(cell):
+            o = self.owner[i]
+            self.Gc[o, c] += self.dts * np.outer(Kx[i], Kx[i])
+            self.lc[o, c] += self.dts * Kx[i] * phi[i]
+            self.nc[o, c] += self.dts
+        seen = self.nc > 0
+        nbar = self.nc.sum(axis=1, keepdims=True) / np.maximum(seen.sum(axis=1, keepdims=True), 1)
+        w = np.divide(nbar, self.nc, out=np.zeros_like(self.nc), where=seen)
+        self.Gamma = np.einsum("oc,ocab->oab", w, self.Gc)
+        self.lam = np.einsum("oc,oca->oa", w, self.lc)
 
     def adapt(self, duration: float) -> None:
         """Advance a_hat over `duration` with Gamma and lambda held (the time between samples)."""

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..colors import SAMPLE, robot_color
+from ..core.model import innovations
 from ..problem import Problem
 from ..record import atomic
 from ..sim import Result
@@ -217,8 +218,12 @@ class Floor:
             return phi_hat / self.p.phi_max
         if k < self._measured:  # back in time: a fresh rule sees the samples again
             self.rule, self._measured = self.p.method(self.r.method, (self.texels, self.rbf)), -1
+        r = self.r
+        owner = np.zeros(len(r.samples[0]), int) if r.a_hat.shape[1] == 1 else \
+            np.arange(len(r.samples[0]))
         for q in range(self._measured + 1, k + 1):
-            self.rule.measure(self.r.samples[q])
+            self.rule.measure(r.samples[q], r.values[q], innovations(
+                self.p.rbf, r.a_hat[q], owner, r.samples[q], r.values[q]))
         self._measured = k
         mu = self.rule.density(phi_hat[None])[0]
         return mu / mu.max()

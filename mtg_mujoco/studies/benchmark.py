@@ -47,9 +47,11 @@ SPREAD = ("coverage_1m", "block_tv", "stuck_time", "wall_contact")  # NaN in old
 def make_plan(scenarios: list[str], fields: int, backends: list[str], seeds: int,
               duration: float | None, methods: tuple[str, ...],
               random_file: str = RANDOM, variants: dict[str, dict] | None = None,
-              family: str | None = None) -> Plan:
+              family: str | None = None, only: dict[str, tuple[str, ...]] | None = None,
+              field_seeds: int | None = None) -> Plan:
     """The scenarios, then `fields` fields: random ones (field seeds 0..fields-1 of
-    `random_file`), or with `family` its members 0..fields-1 on `random_file`'s settings."""
+    `random_file`), or with `family` its members 0..fields-1 on `random_file`'s settings; the
+    fields run `field_seeds` seeds each (None: `seeds`), variants only of their `only` methods."""
     sources = {resolve(n).stem: resolve(n) for n in scenarios}
     changes = {}
     for k in range(fields):
@@ -57,7 +59,9 @@ def make_plan(scenarios: list[str], fields: int, backends: list[str], seeds: int
         sources[name] = resolve(random_file)
         changes[name] = {"field.seed": k} if family is None else \
             {"field.kind": "family", "field.family": family, "field.index": k}
-    return Plan(sources, backends, seeds, duration, methods, changes, variants or {})
+    seeds_of = {n: field_seeds for n in changes} if field_seeds is not None else {}
+    return Plan(sources, backends, seeds, duration, methods, changes, variants or {}, only or {},
+                seeds_of)
 
 
 FIELD_GROUPS = ("random", "train", "test")  # fields that rank together, by the name's stem
@@ -223,6 +227,158 @@ def gaps_goal(values: dict, backend: str) -> list[str]:
     return out
 
 
+UNSEEN = {"against": (("uniform", 0.7), ("lawnmower", 0.6)), "share": 2.0, "paper": 8}
+UNSEEN_HEADING = "## On fields it has never seen"
+
+
+def _below(a: dict, b: dict) -> tuple[int, int]:
+    """(pairs on which a < b, pairs both have)."""
+    pairs = [k for k in a if k in b]
+    return sum(a[k] < b[k] for k in pairs), len(pairs)
+
+
+def _unseen_row(values: dict, g: str, b: str, m: str, paper: list[str]
+                ) -> tuple[list[str], bool]:
+    """One candidate's cells in the unseen-fields table, and whether it meets the goal."""
+    u = UNSEEN["against"][0][0]
+    n = np.array(list(values[(g, b, m, "nrmse")].values()))
+    share = np.mean(list(values[(g, b, m, "efficiency")].values()))
+    ratio = share / np.mean(list(values[(g, b, u, "efficiency")].values()))
+    cells = [f"{fmt(n.mean())} ± {fmt(n.std(ddof=1) if len(n) > 1 else 0.0)}"]
+    met = ratio >= UNSEEN["share"]
+    for rival, need in UNSEEN["against"]:
+        if m == rival:
+            cells.append("")
+            continue
+        k, t = _below(values[(g, b, m, "nrmse")], values[(g, b, rival, "nrmse")])
+        met &= k >= need * t
+        cells.append(f"{k} of {t} ({k / t:.0%})")
+    cells.append(f"{fmt(share)} ({ratio:.2f}x)")
+    for f in paper:
+        k, t = _below(values[(f, b, m, "nrmse")], values[(f, b, u, "nrmse")]) \
+            if m != u else (0, 0)
+        met &= k >= UNSEEN["paper"] / 10 * t
+        cells.append(f"{k} of {t}" if m != u else "")
+    return cells, bool(met)
+
+
+def unseen_md(plan: Plan, values: dict) -> list[str]:
+    """The unseen-fields goal for every candidate (each method and variant but the baselines)
+    on a family's fields, per backend: window NRMSE, paired (field, seed) wins against uniform
+    and the lawnmower, the share of samples where phi >= HIGH max against uniform's, and, where
+    the plan ran them, the candidate against uniform on the paper's static and moving fields."""
+    fam = [g for g in ("test", "train") if any(group(n) == g for n in plan.base)]
+    if not fam:
+        return []
+    g = fam[0]
+    base = [m for m, _ in UNSEEN["against"]]
+    head = UNSEEN_HEADING if g == "test" else "## On the training fields"
+    (u, pu), (lm, pl) = UNSEEN["against"]
+    lines = ["", head, "",
+             f"The goal: on the `{g}` family, window NRMSE below {u}'s in >= {pu:.0%} and "
+             f"below the {lm}'s in >= {pl:.0%} of the paired (field, seed) runs, sampling where "
+             f"phi >= {HIGH:g} max at >= {UNSEEN['share']:g}x {u}'s share; and below {u} in "
+             f">= {UNSEEN['paper']} of 10 seeds on the paper's static and moving fields, on "
+             "each backend. Each row is one candidate (a method, or a method with the settings "
+             "after its +); the trade-off curve is the Pareto figure's family panel.", ""]
+    for b in plan.backends:
+        labels = sorted({m for (g2, b2, m, k) in values if (g2, b2, k) == (g, b, "nrmse")},
+                        key=lambda m: np.mean(list(values[(g, b, m, "nrmse")].values())))
+        if not all((g, b, m, "nrmse") in values for m in base):
+            continue
+        paper = [f for f in ("static", "moving")
+                 if all((f, b, m, "nrmse") in values for m in labels if m not in base)
+                 and (f, b, u, "nrmse") in values]
+        lines += [f"#### {g}, {b}", "",
+                  "| candidate | window NRMSE | below uniform | below lawnmower | share at "
+                  f"phi >= {HIGH:g} max (x uniform) | "
+                  + "".join(f"{f}: below uniform | " for f in paper) + "goal |",
+                  "| --- " * (6 + len(paper)) + "|"]
+        rows = [(m, *_unseen_row(values, g, b, m, paper)) for m in labels]
+        lines += [f"| {m} | " + " | ".join(cells + ["baseline" if m in base else
+                                                     "**met**" if met else "not met"]) + " |"
+                  for m, cells, met in rows]
+        hits = [m for m, _, met in rows if met and m not in base]
+        lines += ["", f"On {b}: " + (f"the goal is met by {', '.join(hits)}." if hits else
+                  "no candidate meets the goal." + ("" if paper else " (The paper's fields "
+                                                    "were not run here.)")), ""]
+    return lines[:-1]
+
+
+SPLIT = 0.3  # early [WINDOW[0] T, SPLIT T] against late [SPLIT T, WINDOW[1] T]
+
+
+def unseen_why(plan: Plan, done: dict[Run, Result]) -> list[str]:
+    """Where each candidate's paired wins over uniform come from, on a family's fields: static
+    members against moving ones, the early window against the late one, and NRMSE at T (the
+    model each design ends with)."""
+    from ..core.families import member
+
+    fam = [g for g in ("test", "train") if any(group(n) == g for n in plan.base)]
+    if not fam:
+        return []
+    g, lo, hi = fam[0], *WINDOW
+    parts: dict[tuple, dict[tuple, tuple]] = {}  # (backend, label) -> {(field, seed): ...}
+    moving = {}
+    for run, r in done.items():
+        if group(run.scenario) != g:
+            continue
+        if run.scenario not in moving:
+            f = r.scenario.field
+            moving[run.scenario] = member(g, f.index, r.scenario.duration,
+                                          r.scenario.domain.size).moving
+        T, t, n = r.scenario.duration, r.t_s, r.metrics["nrmse"]
+        early = n[(t >= lo * T) & (t <= SPLIT * T)].mean()
+        late = n[(t >= SPLIT * T) & (t <= hi * T)].mean()
+        whole = n[(t >= lo * T) & (t <= hi * T)].mean()
+        parts.setdefault((run.backend, run.label), {})[(run.scenario, run.seed)] = (
+            whole, early, late, n[-1])
+    lines = []
+    for b in plan.backends:
+        base = parts.get((b, "uniform"))
+        labels = [m for (b2, m) in parts if b2 == b and m not in ("uniform", "lawnmower")]
+        if base is None or not labels:
+            continue
+        lines += ["", f"Where the wins over uniform come from ({g}, {b}): paired runs below "
+                  f"uniform on the static and the moving members (window NRMSE), in the early "
+                  f"window [{lo:g} T, {SPLIT:g} T] and the late one [{SPLIT:g} T, {hi:g} T], and "
+                  "at T (the model each run ends with).", "",
+                  "| candidate | static members | moving members | early window | late window "
+                  "| at T |", "| --- " * 6 + "|"]
+        for m in labels:
+            mine = parts[(b, m)]
+            pairs = [k for k in mine if k in base]
+            cells = []
+            for sel in (False, True):
+                ks = [k for k in pairs if moving[k[0]] == sel]
+                w = sum(mine[k][0] < base[k][0] for k in ks)
+                cells.append(f"{w} of {len(ks)}")
+            for j in (1, 2, 3):
+                w = sum(mine[k][j] < base[k][j] for k in pairs)
+                cells.append(f"{w} of {len(pairs)}")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def splice(text: str, heading: str, section: list[str]) -> str:
+    """`text` with its `heading` section (up to the next heading of that level) replaced by
+    `section`, or with `section` put before its "## Figures" (or at its end)."""
+    lines = text.split("\n")
+    level = heading.split(" ")[0] + " "
+    body = [x for x in section if x != ""] and section
+    if heading in lines:
+        i = lines.index(heading)
+        j = next((k for k in range(i + 1, len(lines)) if lines[k].startswith(level)),
+                 len(lines))
+        while i > 0 and lines[i - 1] == "":
+            i -= 1
+        return "\n".join(lines[:i] + body + [""] + lines[j:])
+    j = lines.index("## Figures") if "## Figures" in lines else len(lines)
+    while j > 0 and lines[j - 1] == "":
+        j -= 1
+    return "\n".join(lines[:j] + body + [""] + lines[j:])
+
+
 # --- figures -----------------------------------------------------------------------------
 
 
@@ -313,11 +469,14 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
              f"{v['mtg_mujoco']}, MuJoCo {v['mujoco']}, numpy {v['numpy']}, Python "
              f"{v['python']}): {n_runs} runs.", "",
              f"Methods {', '.join(next(iter(plan.base.values())).methods)}"
-             + "".join(f", each also as METHOD+{v} ("
+             + "".join(f", {'each' if v not in plan.only else ' and '.join(plan.only[v])} "
+                       f"also as METHOD+{v} ("
                        + ", ".join(f"{k} = {x}" for k, x in c.items()) + ")"
                        for v, c in plan.variants.items())
              + " on " + " and ".join(on)
-             + f"; seeds 0..{plan.seeds - 1}; backends {', '.join(plan.backends)}. Window means "
+             + f"; seeds 0..{plan.seeds - 1}"
+             + "".join(f" (the fields' 0..{k - 1})" for k in set(plan.seeds_of.values()))
+             + f"; backends {', '.join(plan.backends)}. Window means "
              f"are over [{lo:g} T, {hi:g} T]; a paired win is a (field, seed) on which the method "
              "is strictly better than every other.", "", "## Verdicts", ""]
     lines += [f"- {s}" for s in verdicts(rows, order)]
@@ -326,6 +485,8 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
         lines += ["", "## The goal for `gaps`", ""] + [f"- {s}" for s in goal]
     lines += filtered_md(plan, values, done)
     lines += walls_md(plan, values, done)
+    lines += unseen_md(plan, values)
+    lines += unseen_why(plan, done)
     lines += ["", "## Figures", ""] + [f"![{n}]({img_prefix}{n})" for n in fig_names]
     lines += ["", "## Ranking", "", table]
     return "\n".join(lines) + "\n"

@@ -59,6 +59,8 @@ class Plan:
     methods: tuple[str, ...] | None = None
     changes: dict[str, dict] = field(default_factory=dict)
     variants: dict[str, dict] = field(default_factory=dict)  # name -> changes, for every method
+    only: dict[str, tuple[str, ...]] = field(default_factory=dict)  # variant -> its methods
+    seeds_of: dict[str, int] = field(default_factory=dict)  # name -> its seeds (else `seeds`)
     base: dict[str, Scenario] = field(init=False)  # the scenario of each source, read once
 
     def __post_init__(self):
@@ -82,7 +84,9 @@ class Plan:
 
     def runs(self) -> list[Run]:
         return [Run(n, b, m, k, v) for n, s in self.base.items() for b in self.backends
-                for v in ["", *self.variants] for m in s.methods for k in range(self.seeds)]
+                for v in ["", *self.variants] for m in s.methods
+                if not v or m in self.only.get(v, (m,))
+                for k in range(self.seeds_of.get(n, self.seeds))]
 
 
 def execute(plan: Plan, out: Path, jobs: int | None = None, scheduler=None, progress=None,

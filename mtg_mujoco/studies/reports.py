@@ -67,8 +67,26 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
         img.mkdir(parents=True, exist_ok=True)
         with resolution(100):  # lighter copies for the repository
             bm.figures(img, plan, done, rows, values, args.format)
-        (args.docs / f"{args.report}.md").write_text(bm.methods_md(
-            cmd, plan, rows, values, table, names, f"{folder}/", wall, reused, done, **title))
+        page = args.docs / f"{args.report}.md"
+        text = bm.methods_md(cmd, plan, rows, values, table, names, f"{folder}/", wall, reused,
+                             done, **title)
+        methods = args.docs / "METHODS.md"
+        unseen = bm.unseen_md(plan, values)
+        unseen += bm.unseen_why(plan, done) if unseen else []
+        if unseen and unseen[1] == bm.UNSEEN_HEADING and page != methods and methods.exists():
+            # the test family's verdicts also stand in METHODS.md, with this page's name
+            cite = [f"From `{cmd}` ({args.report}.md has its ranking and figures)."]
+            curves = [f"![{n}]({folder}/{n})" for n in names if n.startswith("pareto")]
+            methods.write_text(bm.splice(methods.read_text(), bm.UNSEEN_HEADING,
+                                         unseen[:3] + cite + unseen[2:] + curves + [""]))
+        elif page == methods and not unseen and methods.exists():  # keep the unseen section
+            old = methods.read_text().split("\n")
+            if bm.UNSEEN_HEADING in old:
+                i = old.index(bm.UNSEEN_HEADING)
+                j = next((k for k in range(i + 1, len(old)) if old[k].startswith("## ")),
+                         len(old))
+                text = bm.splice(text, bm.UNSEEN_HEADING, [""] + old[i:j])
+        page.write_text(text)
     return [s.replace("**", "") for s in bm.verdicts(rows, order)] + \
         [s for b in plan.backends for s in bm.gaps_goal(values, b)]
 
