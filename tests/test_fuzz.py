@@ -119,6 +119,16 @@ KEYS = {
     "dynamics.quadrotor.tilt": mostly(st.floats(5, 60), NUMBER),
     "field.family": mostly(st.sampled_from(["train", "test"]), ODD),
     "field.index": mostly(st.integers(0, 59), st.integers(-3, 100), ODD),
+    "model.cells": mostly(st.one_of(st.none(), st.integers(1, 12)), st.integers(-2, 500), ODD),
+    "model.forget": mostly(st.sampled_from(["time", "residual"]), st.just("never"), ODD),
+    "model.scale": mostly(st.floats(1e-3, 10), NUMBER),
+    "gaps.uncertainty": mostly(st.sampled_from(["variance", "reduction"]), ODD),
+    "gaps.forget": mostly(st.sampled_from(["time", "residual"]), ODD),
+    "gaps.scale": mostly(st.floats(1e-3, 10), NUMBER),
+    "gaps.noise": mostly(st.floats(0, 3), NUMBER),
+    "gaps.start": mostly(st.sampled_from(["gaps", "uniform"]), ODD),
+    "gaps.until": mostly(st.floats(0, 1), NUMBER),
+    "gaps.trust": mostly(st.sampled_from(["always", "informed"]), ODD),
 }
 
 

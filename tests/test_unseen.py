@@ -163,6 +163,21 @@ def test_balanced_cells_weigh_every_sampled_cell_the_same():
     np.testing.assert_allclose(skew.lam, even.lam * 3.25, rtol=1e-12)
 
 
+def test_balanced_cells_keep_forgetting_old_samples_against_new_ones():
+    p = Problem(scenario("static", **SMALL))
+    m = EnvModel(p.rbf, 1, alpha=1.0, tau_forget=5.0, dts=0.5, cells=2)
+    old, new = np.array([[3.0, 3.0]]), np.array([[16.0, 16.0]])
+    m.measure(old, np.ones(1))  # one cell sampled once, then only the other, ten times
+    for _ in range(10):
+        m.measure(new, np.ones(1))
+    rho = np.exp(-0.5 / 5.0)
+    K = p.rbf.features(np.r_[old, new])
+    nbar = (0.5 + 5.0) / 2
+    want = nbar * 0.5 * (rho**10 * np.outer(K[0], K[0]) / 0.5  # dts K K^T per sample
+                         + sum(rho**j for j in range(10)) * np.outer(K[1], K[1]) / 5.0)
+    np.testing.assert_allclose(m.Gamma[0], want, rtol=1e-12)
+
+
 def test_residual_forgetting_drops_a_cells_past_where_a_sample_refutes_it():
     p, m = model(cells=2, forget="residual", scale=0.1, n=2)
     x = np.array([[3.0, 3.0], [16.0, 16.0]])

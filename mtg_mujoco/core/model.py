@@ -82,9 +82,10 @@ class EnvModel:
         self.lam = np.zeros((self.M, m))
         self.a_hat = np.zeros((self.M, m))
         # Balanced cells: Gamma and lambda kept per cell c of a C x C grid over A, with the
-        # (forgetting-weighted) sampling time n_c there, and summed with weights nbar / n_c
-        # (nbar: the mean n_c of the cells sampled): every sampled cell weighs the same, so
-        # a_hat tends to the least-squares fit on A whatever the time the team spent where.
+        # sampling time n_c of the samples the cell holds (not discounted by tau_f), and summed
+        # with weights nbar / n_c (nbar: the mean n_c of the cells sampled): every sampled cell
+        # weighs the same, so a_hat tends to the least-squares fit on A whatever the time the
+        # team spent where, while tau_f still discounts old samples against new ones.
         self.cells, self.forget, self.scale = cells, forget, scale
         if cells is not None:
             C = cells * cells
@@ -111,10 +112,9 @@ class EnvModel:
         C = self.cells
         ij = np.clip((x / self.size * C).astype(int), 0, C - 1)
         cell = ij[:, 0] * C + ij[:, 1]
-        if self.rho < 1.0:
+        if self.rho < 1.0:  # old samples fade; the time they took does not (see nbar / n_c)
             self.Gc *= self.rho
             self.lc *= self.rho
-            self.nc *= self.rho
         if self.forget == "residual":  # a cell whose new sample refutes the model forgets
             r = innovations(self.rbf, self.a_hat, self.owner, x, phi)
             self.peak = max(self.peak, float(np.abs(phi).max()))
