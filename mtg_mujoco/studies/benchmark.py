@@ -238,28 +238,28 @@ def _below(a: dict, b: dict) -> tuple[int, int]:
 
 
 def _unseen_row(values: dict, g: str, b: str, m: str, paper: list[str]
-                ) -> tuple[list[str], bool]:
-    """One candidate's cells in the unseen-fields table, and whether it meets the goal."""
+                ) -> tuple[list[str], list[str]]:
+    """One candidate's cells in the unseen-fields table, and the parts of the goal it misses."""
     u = UNSEEN["against"][0][0]
     n = np.array(list(values[(g, b, m, "nrmse")].values()))
     share = np.mean(list(values[(g, b, m, "efficiency")].values()))
     ratio = share / np.mean(list(values[(g, b, u, "efficiency")].values()))
     cells = [f"{fmt(n.mean())} ± {fmt(n.std(ddof=1) if len(n) > 1 else 0.0)}"]
-    met = ratio >= UNSEEN["share"]
+    short = [] if ratio >= UNSEEN["share"] else [f"the share ({ratio:.2f}x)"]
     for rival, need in UNSEEN["against"]:
         if m == rival:
             cells.append("")
             continue
         k, t = _below(values[(g, b, m, "nrmse")], values[(g, b, rival, "nrmse")])
-        met &= k >= need * t
+        short += [] if k >= need * t else [f"below {rival} ({k / t:.0%})"]
         cells.append(f"{k} of {t} ({k / t:.0%})")
     cells.append(f"{fmt(share)} ({ratio:.2f}x)")
     for f in paper:
         k, t = _below(values[(f, b, m, "nrmse")], values[(f, b, u, "nrmse")]) \
             if m != u else (0, 0)
-        met &= k >= UNSEEN["paper"] / 10 * t
+        short += [] if k >= UNSEEN["paper"] / 10 * t else [f"{f} ({k} of {t})"]
         cells.append(f"{k} of {t}" if m != u else "")
-    return cells, bool(met)
+    return cells, short
 
 
 def unseen_md(plan: Plan, values: dict) -> list[str]:
@@ -296,12 +296,16 @@ def unseen_md(plan: Plan, values: dict) -> list[str]:
                   "| --- " * (6 + len(paper)) + "|"]
         rows = [(m, *_unseen_row(values, g, b, m, paper)) for m in labels]
         lines += [f"| {m} | " + " | ".join(cells + ["baseline" if m in base else
-                                                     "**met**" if met else "not met"]) + " |"
-                  for m, cells, met in rows]
-        hits = [m for m, _, met in rows if met and m not in base]
-        lines += ["", f"On {b}: " + (f"the goal is met by {', '.join(hits)}." if hits else
-                  "no candidate meets the goal." + ("" if paper else " (The paper's fields "
-                                                    "were not run here.)")), ""]
+                                                     "not met" if short else "**met**"])
+                  + " |" for m, cells, short in rows]
+        hits = [m for m, _, short in rows if not short and m not in base]
+        near = min((r for r in rows if r[0] not in base), key=lambda r: len(r[2]),
+                   default=None)
+        verdict = f"the goal is met by {', '.join(hits)}." if hits else \
+            "no candidate meets the goal" + (f"; the nearest, {near[0]}, misses only "
+                                             f"{', '.join(near[2])}." if near else ".")
+        lines += ["", f"On {b}: {verdict}" + ("" if paper else " (The paper's fields were "
+                                                 "not run here.)"), ""]
     return lines[:-1]
 
 
@@ -362,21 +366,24 @@ def unseen_why(plan: Plan, done: dict[Run, Result]) -> list[str]:
 
 def splice(text: str, heading: str, section: list[str]) -> str:
     """`text` with its `heading` section (up to the next heading of that level) replaced by
-    `section`, or with `section` put before its "## Figures" (or at its end)."""
+    `section`, or with `section` put before its "## Figures" (or at its end); one blank line
+    on either side."""
     lines = text.split("\n")
-    level = heading.split(" ")[0] + " "
-    body = [x for x in section if x != ""] and section
+    body = list(section)
+    while body and body[-1] == "":
+        body.pop()
     if heading in lines:
         i = lines.index(heading)
+        level = heading.split(" ")[0] + " "
         j = next((k for k in range(i + 1, len(lines)) if lines[k].startswith(level)),
                  len(lines))
-        while i > 0 and lines[i - 1] == "":
-            i -= 1
-        return "\n".join(lines[:i] + body + [""] + lines[j:])
-    j = lines.index("## Figures") if "## Figures" in lines else len(lines)
-    while j > 0 and lines[j - 1] == "":
-        j -= 1
-    return "\n".join(lines[:j] + body + [""] + lines[j:])
+    else:
+        i = j = lines.index("## Figures") if "## Figures" in lines else len(lines)
+    while i > 0 and lines[i - 1] == "":
+        i -= 1
+    while body and body[0] == "":
+        body.pop(0)
+    return "\n".join(lines[:i] + [""] + body + [""] + lines[j:])
 
 
 # --- figures -----------------------------------------------------------------------------

@@ -76,7 +76,7 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
         if unseen and unseen[1] == bm.UNSEEN_HEADING and page != methods and methods.exists():
             # the test family's verdicts also stand in METHODS.md, with this page's name
             cite = [f"From `{cmd}` ({args.report}.md has its ranking and figures)."]
-            curves = [f"![{n}]({folder}/{n})" for n in names if n.startswith("pareto")]
+            curves = [""] + [f"![{n}]({folder}/{n})" for n in names if n.startswith("pareto")]
             methods.write_text(bm.splice(methods.read_text(), bm.UNSEEN_HEADING,
                                          unseen[:3] + cite + unseen[2:] + curves + [""]))
         elif page == methods and not unseen and methods.exists():  # keep the unseen section
