@@ -99,11 +99,16 @@ def test_every_method_runs_on_both_backends_without_warnings(method, backend):
     assert np.linalg.norm(r.commands, axis=-1).max() <= s.team.u_max + 1e-9
 
 
-def test_the_videos_target_floor_of_gaps_replays_its_information_in_any_order():
+@pytest.mark.parametrize("changes", [
+    {},  # and the candidates for unseen fields, whose information depends on the innovations
+    {"gaps.forget": "residual", "model.cells": 3, "model.forget": "residual"},
+    {"gaps.uncertainty": "reduction", "gaps.noise": 0.3},
+    {"gaps.start": "uniform", "gaps.until": 0.9, "gaps.trust": "informed"}])
+def test_the_videos_target_floor_of_gaps_replays_its_information_in_any_order(changes):
     from mtg_mujoco.outputs.video import Floor
 
     s = scenario("static", **{"duration": 10.0, "dynamics.backend": "ideal",
-                              "video.texture": 32})
+                              "video.texture": 32, **changes})
     p = Problem(s)
     r = simulate(p, "gaps")
     floor = Floor(p, r, "target")

@@ -213,32 +213,6 @@ def test_bad_candidate_keys_are_refused_naming_the_key(changes, key):
         scenario("static", **changes)
 
 
-@pytest.mark.parametrize("changes", [{"gaps.forget": "residual", "model.cells": 3,
-                                      "model.forget": "residual"},
-                                     {"gaps.uncertainty": "reduction", "gaps.noise": 0.3},
-                                     {"gaps.start": "uniform", "gaps.until": 0.9,
-                                      "gaps.trust": "informed"}])
-def test_the_videos_target_floor_replays_each_candidate(changes):
-    from mtg_mujoco.outputs.video import Floor
-
-    s = scenario("static", **{"duration": 10.0, "dynamics.backend": "ideal",
-                              "video.texture": 32, **changes})
-    p = Problem(s)
-    r = simulate(p, "gaps")
-    floor = Floor(p, r, "target")
-
-    def fresh(k):
-        rule = p.method("gaps", (floor.texels, floor.rbf))
-        for q in range(k + 1):
-            rule.measure(r.samples[q], r.values[q], innovations(
-                p.rbf, r.a_hat[q], np.zeros(4, int), r.samples[q], r.values[q]))
-        mu = rule.density(floor.rbf.evaluate(r.a_hat[k]).mean(axis=0)[None])[0]
-        return mu / mu.max()
-
-    for k in (5, 12):
-        np.testing.assert_allclose(floor.heat(k, r.t_s[k]), fresh(k), rtol=1e-12)
-
-
 def test_the_unseen_report_counts_paired_wins_and_the_share(tmp_path):
     vals = {}
     rng = np.random.default_rng(0)
