@@ -245,14 +245,11 @@ class MujocoTeam:
         qvel, qpos, frc, sens = d.qvel, d.qpos, d.actuator_force, d.sensordata
         vel, pos, force, touch, flags = self._vel, self._pos, self._force, self._touch, \
             self._flags
-        posed = body.reads_pose  # the read point's velocity needs the pose of each step
         for j in range(self.substeps):
             if j % every == 0:
                 body.command(d, u)
             mujoco.mj_step(m, d)
-            vel[j], force[j], touch[j], flags[j] = qvel, frc, sens, body.flags
-            if posed:
-                pos[j] = qpos
+            vel[j], pos[j], force[j], touch[j], flags[j] = qvel, qpos, frc, sens, body.flags
         walls = touch[:, 1::2].sum(axis=1)
         pairs = (touch[:, 0::2].sum(axis=1) - walls) / 2  # each robot-robot contact twice
         if self._wall is not None:

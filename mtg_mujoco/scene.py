@@ -276,24 +276,13 @@ class FreeBody:
             "unexpected coordinate order"
         self.shapes = (n, nq), (n, nv), (n, nu)
 
-    def _bind(self, data: mujoco.MjData) -> None:
-        """The views of `data` the controllers use, made once per MjData (each access to
-        data.qpos makes a new array object: at hundreds of Hz that is a run's tenth)."""
-        self._data = data
-        self._views = (data.qpos.reshape(self.shapes[0])[:, :7],
-                       data.qvel.reshape(self.shapes[1])[:, :6], data.ctrl.reshape(self.shapes[2]))
-
     def state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """Views of each robot's free-joint pose (N, 7) and velocity (N, 6)."""
-        if data is not getattr(self, "_data", None):
-            self._bind(data)
-        return self._views[0], self._views[1]
+        return data.qpos.reshape(self.shapes[0])[:, :7], data.qvel.reshape(self.shapes[1])[:, :6]
 
     def ctrl(self, data: mujoco.MjData) -> np.ndarray:
         """A view of each robot's actuator commands (N, actuators), to write into."""
-        if data is not getattr(self, "_data", None):
-            self._bind(data)
-        return self._views[2]
+        return data.ctrl.reshape(self.shapes[2])
 
     def quats(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.qadr[:, 3:]]
@@ -310,7 +299,6 @@ class Unicycle(FreeBody):
     pose_size = 3  # (x, y, theta)
 
     channels = 2  # its wheels
-    reads_pose = True  # its read point's velocity depends on its heading
 
     def __init__(self, model: mujoco.MjModel, s: Scenario):
         super().__init__(model, s, ("left", "right"))
@@ -379,7 +367,6 @@ class Quadrotor(FreeBody):
     pose_size = 7
 
     channels = 1  # the robot: its thrust, a moment or its tilt at a limit
-    reads_pose = False  # the method reads its horizontal velocity as it is
 
     def __init__(self, model: mujoco.MjModel, s: Scenario):
         super().__init__(model, s, ("thrust", "mx", "my", "mz"))
