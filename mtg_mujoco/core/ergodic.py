@@ -71,10 +71,14 @@ class SMC:
             B = self.basis.feedback(x, W[0] if len(W) == 1 else W[owner])
         norm = np.sqrt((B * B).sum(axis=1, keepdims=True))
         u = -self.u_max * B / np.where(norm > 0, norm, np.inf)  # 0 where B_i = 0
-        if self.boundary == "reflect":
-            out = ((x < 0) & (u < 0)) | ((x > self.size) & (u > 0))
-            u = np.where(out, -u, u)
-        return u
+        return self.reflect(x, u)
+
+    def reflect(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """u with its outward components turned inward for robots outside A (`reflect`)."""
+        if self.boundary != "reflect":
+            return u
+        out = ((x < 0) & (u < 0)) | ((x > self.size) & (u > 0))
+        return np.where(out, -u, u)
 
     def metric(self, mu_k: np.ndarray) -> np.ndarray:
         """Ergodic metric eps^2 = sum_k Lambda_k (c_k - mu_k)^2, c_k = C_k / (N t).
@@ -115,3 +119,6 @@ class Exchanged:
 
     def command(self, x: np.ndarray, mu_k: np.ndarray, owner: np.ndarray) -> np.ndarray:
         return self.smc.command(x, mu_k, owner, self.estimates)
+
+    def reflect(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return self.smc.reflect(x, u)

@@ -185,7 +185,6 @@ class Gaps(Ergodic):
         self.info = np.zeros((M, rbf.m, rbf.m))
         self.peak = 0.0  # the largest |phi_i| sampled: the innovations' scale
         self.rng = np.random.default_rng([ctx.seed, 7]) if cfg.noise > 0 else None
-        self.size = np.array([grid.Lx, grid.Ly])
         self.started = cfg.start == "gaps"  # a uniform start hands over once A is informed
         self.mu_uniform = uniform_density(grid, ctx.free)
         # Per-axis feature products on the grid, (G, n_b * n_b): u factors into two products.
@@ -275,8 +274,7 @@ class Gaps(Ergodic):
         b = u / np.where(speed > 0, speed, 1.0) + self.cfg.noise * self.rng.normal(
             size=u.shape)
         u = speed * b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-300)
-        out = ((x < 0) & (u < 0)) | ((x > self.size) & (u > 0))  # as SMC's reflect rule
-        return np.where(out, -u, u)
+        return smc.reflect(x, u)  # a perturbed direction obeys SMC's boundary rule too
 
     def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
                 owner: np.ndarray) -> np.ndarray:
