@@ -364,6 +364,23 @@ def unseen_why(plan: Plan, done: dict[Run, Result]) -> list[str]:
     return lines
 
 
+def _span(lines: list[str], heading: str) -> tuple[int, int] | None:
+    """Where `heading`'s section lies in `lines`: [i, j), up to the next heading of its level."""
+    if heading not in lines:
+        return None
+    i = lines.index(heading)
+    level = heading.split(" ")[0] + " "
+    return i, next((k for k in range(i + 1, len(lines)) if lines[k].startswith(level)),
+                   len(lines))
+
+
+def section(text: str, heading: str) -> list[str]:
+    """`heading`'s section of `text` (its lines, the heading first), or [] if it has none."""
+    lines = text.split("\n")
+    span = _span(lines, heading)
+    return lines[span[0]:span[1]] if span else []
+
+
 def splice(text: str, heading: str, section: list[str]) -> str:
     """`text` with its `heading` section (up to the next heading of that level) replaced by
     `section`, or with `section` put before its "## Figures" (or at its end); one blank line
@@ -372,13 +389,10 @@ def splice(text: str, heading: str, section: list[str]) -> str:
     body = list(section)
     while body and body[-1] == "":
         body.pop()
-    if heading in lines:
-        i = lines.index(heading)
-        level = heading.split(" ")[0] + " "
-        j = next((k for k in range(i + 1, len(lines)) if lines[k].startswith(level)),
-                 len(lines))
-    else:
-        i = j = lines.index("## Figures") if "## Figures" in lines else len(lines)
+    span = _span(lines, heading)
+    if span is None:
+        span = (lines.index("## Figures"),) * 2 if "## Figures" in lines else (len(lines),) * 2
+    i, j = span
     while i > 0 and lines[i - 1] == "":
         i -= 1
     while body and body[0] == "":

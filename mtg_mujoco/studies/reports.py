@@ -80,12 +80,9 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
             methods.write_text(bm.splice(methods.read_text(), bm.UNSEEN_HEADING,
                                          unseen[:3] + cite + unseen[2:] + curves + [""]))
         elif page == methods and not unseen and methods.exists():  # keep the unseen section
-            old = methods.read_text().split("\n")
-            if bm.UNSEEN_HEADING in old:
-                i = old.index(bm.UNSEEN_HEADING)
-                j = next((k for k in range(i + 1, len(old)) if old[k].startswith("## ")),
-                         len(old))
-                text = bm.splice(text, bm.UNSEEN_HEADING, [""] + old[i:j])
+            kept = bm.section(methods.read_text(), bm.UNSEEN_HEADING)
+            if kept:
+                text = bm.splice(text, bm.UNSEEN_HEADING, kept)
         page.write_text(text)
     return [s.replace("**", "") for s in bm.verdicts(rows, order)] + \
         [s for b in plan.backends for s in bm.gaps_goal(values, b)]
