@@ -351,9 +351,10 @@ class Unicycle(FreeBody):
                                          c.projection)
         else:
             v, omega = bodies.heading(self.headings(data), u, c.turn_gain)
-        wheel = np.stack(bodies.wheels(v, omega, c.wheel_radius, c.track, c.wheel_speed), 1)
+        wheel = self.ctrl(data)
+        wheel[:, 0], wheel[:, 1] = bodies.wheels(v, omega, c.wheel_radius, c.track,
+                                                 c.wheel_speed)
         self.flags = np.abs(wheel) >= c.wheel_speed * (1 - 1e-9)
-        self.ctrl(data)[:] = wheel
 
 
 class Quadrotor(FreeBody):

@@ -34,9 +34,13 @@ def projection(e: np.ndarray, u: np.ndarray, lead: float) -> tuple[np.ndarray, n
 def forward(quat: np.ndarray) -> np.ndarray:
     """The unit heading (cos theta, sin theta) (N, 2) of MuJoCo quaternions (N, 4) [w, x, y,
     z]: the body's x axis in the horizontal plane, without trigonometry."""
-    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
-    e = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z)], axis=1)
-    return e / np.sqrt((e * e).sum(axis=1, keepdims=True))
+    w, x, y, z = quat.T
+    e = np.empty((len(quat), 2))
+    c, s = e.T  # views: the controller calls this at its rate, so few array operations
+    np.multiply(2, x * y + w * z, out=s)
+    np.subtract(1, 2 * (y * y + z * z), out=c)
+    e /= np.sqrt(c * c + s * s)[:, None]
+    return e
 
 
 def heading(theta: np.ndarray, u: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray]:
@@ -50,10 +54,9 @@ def wheels(v: np.ndarray, omega: np.ndarray, radius: float, track: float,
            limit: float) -> tuple[np.ndarray, np.ndarray]:
     """Wheel speeds (left, right) [rad/s] of (v, omega), both scaled down by one factor where
     either would exceed `limit` (the turn's curvature is kept, as the Robotarium does)."""
-    left = (v - 0.5 * track * omega) / radius
-    right = (v + 0.5 * track * omega) / radius
-    top = np.maximum(np.abs(left), np.abs(right))
-    scale = np.where(top > limit, limit / np.where(top > 0, top, 1.0), 1.0)
+    half = 0.5 * track * omega
+    left, right = (v - half) / radius, (v + half) / radius
+    scale = limit / np.maximum(np.maximum(np.abs(left), np.abs(right)), limit)  # 1 within it
     return left * scale, right * scale
 
 
@@ -96,9 +99,6 @@ def tilt(quat: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(1 - 2 * (quat[..., 1] ** 2 + quat[..., 2] ** 2), -1.0, 1.0))
 
 
-_NEXT, _LAST = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a x b)_i = a_j b_k - a_k b_j
-
-
 class Cascade:
     """A quadrotor's flight controller at a fixed altitude z_ref, in two loops:
 
@@ -124,6 +124,7 @@ class Cascade:
         self.a_max = G * np.tan(tilt_max)
         self.T_max = thrust_max
         self._k1, self._k2 = -2 * self.J * w_att**2, -2 * self.J * w_att
+        self._J2 = np.concatenate([self.J, self.J])
 
     def outer(self, pos: np.ndarray, vel: np.ndarray, quat: np.ndarray, u: np.ndarray) -> None:
         """The velocity and altitude loops: sets `thrust` (N,), the desired attitude and
@@ -158,7 +159,10 @@ class Cascade:
     def inner(self, quat: np.ndarray, omega: np.ndarray) -> np.ndarray:
         """The attitude loop: body moments (N, 3) toward the desired attitude."""
         qe = np.matmul(self._L, quat[:, :, None])[:, :, 0]
-        Jw = self.J * omega
-        # -J (w_a^2 e_R + 2 w_a omega) + omega x J omega, e_R = 2 w_e v_e
+        # omega twice over, so that omega x J omega takes slices, not gathers (250 Hz)
+        w2 = np.concatenate([omega, omega], axis=1)
+        Jw = self._J2 * w2
+        # -J (w_a^2 e_R + 2 w_a omega) + omega x J omega, e_R = 2 w_e v_e;
+        # (a x b)_i = a_j b_k - a_k b_j with (i, j, k) cyclic
         return (self._k1 * qe[:, :1]) * qe[:, 1:] + self._k2 * omega \
-            + omega[:, _NEXT] * Jw[:, _LAST] - omega[:, _LAST] * Jw[:, _NEXT]
+            + w2[:, 1:4] * Jw[:, 2:5] - w2[:, 2:5] * Jw[:, 1:4]
