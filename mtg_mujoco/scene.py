@@ -276,13 +276,17 @@ class FreeBody:
             "unexpected coordinate order"
         self.shapes = (n, nq), (n, nv), (n, nu)
 
-    def state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Views of each robot's free-joint pose (N, 7) and velocity (N, 6)."""
-        return data.qpos.reshape(self.shapes[0])[:, :7], data.qvel.reshape(self.shapes[1])[:, :6]
-
-    def ctrl(self, data: mujoco.MjData) -> np.ndarray:
-        """A view of each robot's actuator commands (N, actuators), to write into."""
-        return data.ctrl.reshape(self.shapes[2])
+    def views(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Views of each robot's free-joint pose (N, 7), velocity (N, 6) and actuator commands
+        (N, actuators) in `data`, made once per MjData: the controllers use them at hundreds
+        of Hz, where making them (data.qpos is a new array each time) costs as much as using
+        them."""
+        if data is not getattr(self, "_data", None):
+            self._data = data
+            self._views = (data.qpos.reshape(self.shapes[0])[:, :7],
+                           data.qvel.reshape(self.shapes[1])[:, :6],
+                           data.ctrl.reshape(self.shapes[2]))
+        return self._views
 
     def quats(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.qadr[:, 3:]]
@@ -345,13 +349,11 @@ class Unicycle(FreeBody):
         return np.stack([v[..., 0] - w * np.sin(th), v[..., 1] + w * np.cos(th)], axis=-1)
 
     def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
-        c = self.c
+        c, (q, _, wheel) = self.c, self.views(data)
         if c.control == "projection":
-            v, omega = bodies.projection(bodies.forward(self.state(data)[0][:, 3:]), u,
-                                         c.projection)
+            v, omega = bodies.projection(bodies.forward(q[:, 3:]), u, c.projection)
         else:
-            v, omega = bodies.heading(self.headings(data), u, c.turn_gain)
-        wheel = self.ctrl(data)
+            v, omega = bodies.heading(bodies.yaw(q[:, 3:]), u, c.turn_gain)
         wheel[:, 0], wheel[:, 1] = bodies.wheels(v, omega, c.wheel_radius, c.track,
                                                  c.wheel_speed)
         self.flags = np.abs(wheel) >= c.wheel_speed * (1 - 1e-9)
@@ -418,14 +420,14 @@ class Quadrotor(FreeBody):
         return (np.abs(force[:, self.act]) >= self._top).any(axis=2, keepdims=True) | flags
 
     def command(self, data: mujoco.MjData, u: np.ndarray) -> None:
-        q, v = self.state(data)
-        ctrl, c = self.ctrl(data), self.cascade
+        q, v, ctrl = self.views(data)
+        c = self.cascade
         if self.updates % self.outer == 0:  # the velocity and altitude loops
             c.outer(q[:, :3], v[:, :3], q[:, 3:], u)
             self.flags = c.tilted[:, None]
             ctrl[:, 0] = c.thrust
         self.updates += 1
-        ctrl[:, 1:] = c.inner(q[:, 3:], v[:, 3:])
+        c.inner(q[:, 3:], v[:, 3:], out=ctrl[:, 1:])
 
 
 BODIES = {"point": PointMass, "unicycle": Unicycle, "quadrotor": Quadrotor}

@@ -133,9 +133,8 @@ class Cascade:
             self._L = np.zeros((len(u), 4, 4))
         a = self.kv * (u - vel[:, :2])
         norm = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2)
-        over = self.tilted = norm > self.a_max
-        if over.any():
-            a[over] *= (self.a_max / norm[over])[:, None]
+        self.tilted = norm > self.a_max
+        a *= (self.a_max / np.maximum(norm, self.a_max))[:, None]  # 1 where within the limit
         fz = self.w_z**2 * (self.z_ref - pos[:, 2]) - 2 * self.w_z * vel[:, 2] + G
         w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
         b3 = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
@@ -156,13 +155,15 @@ class Cascade:
         L[:, 2, 0], L[:, 0, 2], L[:, 3, 1], L[:, 1, 3] = y, -y, -y, y
         L[:, 3, 0], L[:, 0, 3], L[:, 1, 2], L[:, 2, 1] = z, -z, -z, z
 
-    def inner(self, quat: np.ndarray, omega: np.ndarray) -> np.ndarray:
-        """The attitude loop: body moments (N, 3) toward the desired attitude."""
+    def inner(self, quat: np.ndarray, omega: np.ndarray,
+              out: np.ndarray | None = None) -> np.ndarray:
+        """The attitude loop: body moments (N, 3) toward the desired attitude (into `out`,
+        where given)."""
         qe = np.matmul(self._L, quat[:, :, None])[:, :, 0]
         # omega twice over, so that omega x J omega takes slices, not gathers (250 Hz)
         w2 = np.concatenate([omega, omega], axis=1)
         Jw = self._J2 * w2
         # -J (w_a^2 e_R + 2 w_a omega) + omega x J omega, e_R = 2 w_e v_e;
         # (a x b)_i = a_j b_k - a_k b_j with (i, j, k) cyclic
-        return (self._k1 * qe[:, :1]) * qe[:, 1:] + self._k2 * omega \
-            + w2[:, 1:4] * Jw[:, 2:5] - w2[:, 2:5] * Jw[:, 1:4]
+        M = (self._k1 * qe[:, :1]) * qe[:, 1:] + self._k2 * omega + w2[:, 1:4] * Jw[:, 2:5]
+        return np.subtract(M, w2[:, 2:5] * Jw[:, 1:4], out=out)
