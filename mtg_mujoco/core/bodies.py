@@ -123,14 +123,19 @@ class Cascade:
         self.kv, self.w_att, self.w_z = 1.0 / tau_v, w_att, w_z
         self.a_max = G * np.tan(tilt_max)
         self.T_max = thrust_max
-        self._k1, self._k2 = -2 * self.J * w_att**2, -2 * self.J * w_att
-        self._J2 = np.concatenate([self.J, self.J])
+        J = self.J
+        self._k1, self._k2 = -2 * J * w_att**2, -2 * J * w_att
+        # omega x J omega for a diagonal J: its i-th component is (J_k - J_j) w_j w_k, with
+        # (i, j, k) cyclic
+        self._gyro = np.array([J[2] - J[1], J[0] - J[2], J[1] - J[0]])
+        self._rows = np.r_[1.0, self._k1][:, None]  # the gains on the rows of q_d^-1's matrix
 
     def outer(self, pos: np.ndarray, vel: np.ndarray, quat: np.ndarray, u: np.ndarray) -> None:
         """The velocity and altitude loops: sets `thrust` (N,), the desired attitude and
         `tilted` (N,), where the acceleration was cut to the tilt limit."""
         if getattr(self, "_L", None) is None or len(self._L) != len(u):
             self._L = np.zeros((len(u), 4, 4))
+            self._w2 = np.empty((len(u), 6))
         a = self.kv * (u - vel[:, :2])
         norm = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2)
         self.tilted = norm > self.a_max
@@ -154,16 +159,16 @@ class Cascade:
         L[:, 1, 0], L[:, 0, 1], L[:, 2, 3], L[:, 3, 2] = x, -x, -x, x
         L[:, 2, 0], L[:, 0, 2], L[:, 3, 1], L[:, 1, 3] = y, -y, -y, y
         L[:, 3, 0], L[:, 0, 3], L[:, 1, 2], L[:, 2, 1] = z, -z, -z, z
+        # and with the gain on its vector rows, the attitude loop's product gives (w_e, k_1 v_e)
+        self._Lk = L * self._rows
 
     def inner(self, quat: np.ndarray, omega: np.ndarray,
               out: np.ndarray | None = None) -> np.ndarray:
         """The attitude loop: body moments (N, 3) toward the desired attitude (into `out`,
         where given)."""
-        qe = np.matmul(self._L, quat[:, :, None])[:, :, 0]
-        # omega twice over, so that omega x J omega takes slices, not gathers (250 Hz)
-        w2 = np.concatenate([omega, omega], axis=1)
-        Jw = self._J2 * w2
-        # -J (w_a^2 e_R + 2 w_a omega) + omega x J omega, e_R = 2 w_e v_e;
-        # (a x b)_i = a_j b_k - a_k b_j with (i, j, k) cyclic
-        M = (self._k1 * qe[:, :1]) * qe[:, 1:] + self._k2 * omega + w2[:, 1:4] * Jw[:, 2:5]
-        return np.subtract(M, w2[:, 2:5] * Jw[:, 1:4], out=out)
+        qe = np.matmul(self._Lk, quat[:, :, None])[:, :, 0]
+        w2 = self._w2  # omega twice over: the cyclic shifts are slices, not gathers (250 Hz)
+        w2[:, :3] = w2[:, 3:] = omega
+        # -J (w_a^2 e_R + 2 w_a omega) + omega x J omega, with e_R = 2 w_e v_e
+        M = qe[:, :1] * qe[:, 1:] + self._k2 * omega
+        return np.add(M, self._gyro * w2[:, 1:4] * w2[:, 2:5], out=out)
