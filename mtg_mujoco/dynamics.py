@@ -39,7 +39,8 @@ class UnicycleConfig:
     turn_gain: float = option(4.0, between(0.01, 100, "a number"), "heading: omega = k "
                               "wrap(atan2(u) - theta) [1/s]")
     rate: float = option(100.0, between(1.0, 10000, "a number of Hz"), "how often the robot "
-                         "recomputes its wheel speeds from u within a control period [Hz]")
+                         "recomputes its wheel speeds from u [Hz]; its period a whole number "
+                         "of physics steps that divides the control period")
     mass: float = option(9.0, between(0.01, 1000, "a number of kg"), "chassis and wheels [kg]")
     wheel_radius: float = option(0.0975, between(0.005, 1.0, "a number of metres"), "[m]")
     track: float = option(0.33, between(0.01, 2.0, "a number of metres"),
@@ -66,10 +67,11 @@ class QuadrotorConfig:
     tilt: float = option(35.0, between(1.0, 80.0, "a number of degrees"),
                          "largest commanded tilt [deg]")
     rate: float = option(250.0, between(1.0, 10000, "a number of Hz"),
-                         "rate of the attitude loop [Hz]")
+                         "rate of the attitude loop [Hz]; its period a whole number of physics "
+                         "steps that divides the control period")
     velocity_rate: float = option(50.0, between(1.0, 10000, "a number of Hz"),
                                   "rate of the velocity and altitude loops [Hz], at most the "
-                                  "attitude loop's")
+                                  "attitude loop's, its period a whole number of the latter's")
     mass: float = option(0.027, between(1e-3, 100, "a number of kg"), "[kg]")
     thrust_to_weight: float = option(2.25, between(1.05, 20, "a number"),
                                      "largest total thrust over m g")

@@ -623,6 +623,7 @@ def _check(s: Scenario, source: str) -> None:
     _check_field(s, source)
     _check_plugins(s, source)
     _check_methods(s, source)
+    _check_body(s, source)
     _check_comm(s, source)
     if getattr(s.safety, "gamma", 0.0) * r.control_dt > 1 + 1e-9:
         raise ScenarioError(source, "safety.gamma", "at most 1 / rates.control_dt = "
@@ -942,6 +943,29 @@ def _check_comm(s: Scenario, source: str) -> None:
 MAX_LANES = 10_000  # lawnmower lanes over A
 MAX_CELL_BYTES = 2**30  # model.cells: the per-cell Gamma of every model
 MAX_CELL_ROBOTS = 50_000_000  # voronoi: G^2 N distances at every control tick
+
+
+def _check_body(s: Scenario, source: str) -> None:
+    """A body's own controller runs every whole number of physics steps, a whole number of
+    times a control period (so that it keeps its rate across the ticks); a quadrotor's
+    velocity loop every whole number of attitude updates. Rates that cannot be kept are
+    refused rather than rounded."""
+    r, robot = s.rates, s.dynamics.robot
+    if robot not in ("unicycle", "quadrotor"):
+        return
+    c = getattr(s.dynamics, robot)
+    n = round(r.control_dt / r.physics_dt)  # physics steps a control period
+    if not (_is_multiple(1.0 / c.rate, r.physics_dt)
+            and n % round(1.0 / (c.rate * r.physics_dt)) == 0):
+        rates = ", ".join(f"{1 / (k * r.physics_dt):g}" for k in range(1, n + 1) if n % k == 0)
+        raise ScenarioError(source, f"dynamics.{robot}.rate", "a rate whose period is a whole "
+                            f"number of physics steps (rates.physics_dt = {r.physics_dt:g} s) "
+                            f"and divides rates.control_dt = {r.control_dt:g} s: one of "
+                            f"{rates} Hz", c.rate)
+    if robot == "quadrotor" and not _is_multiple(1.0 / c.velocity_rate, 1.0 / c.rate):
+        raise ScenarioError(source, "dynamics.quadrotor.velocity_rate", "at most the attitude "
+                            f"loop's rate {c.rate:g} Hz, with a period that is a whole number "
+                            "of its periods", c.velocity_rate)
 
 
 def _check_methods(s: Scenario, source: str) -> None:

@@ -1,9 +1,10 @@
 """Hashes of what runs compute, to show that a refactor changes no number.
 
 Every packaged scenario (a sweep's base) x every registered method x both backends, at 20 s,
-and a safety run and a comm run: the SHA-256 of the trajectories, commands, samples, model
-parameters and metrics of each. Bit-identity is a property of one machine (BLAS kernels and
-compilers differ between machines), so the hashes are recorded and checked here, not in CI:
+a safety run, a comm run and a run of each robot body: the SHA-256 of the trajectories,
+commands, samples, model parameters and metrics of each. Bit-identity is a property of one
+machine (BLAS kernels and compilers differ between machines), so the hashes are recorded and
+checked here, not in CI:
 
     python scripts/hashes.py > before.json      # before the change
     python scripts/hashes.py --check before.json  # after: exit 1 naming each run that differs
@@ -25,6 +26,12 @@ from mtg_mujoco.studies.sweep import is_sweep, load_sweep
 
 DURATION = 20.0
 NEW = ("wall_contact", "coverage_1m", "stuck_time", "block_tv")  # measures added since
+BODIES = {  # the bodies with controllers of their own, and the unicycle's other controller
+    "unicycle": {"dynamics.robot": "unicycle"},
+    "unicycle-heading": {"dynamics.robot": "unicycle", "dynamics.unicycle.control": "heading"},
+    "quadrotor": {"dynamics.robot": "quadrotor"},
+    "unicycle-cbf8": {"dynamics.robot": "unicycle", "safety.kind": "cbf", "team.n_robots": 8},
+}
 
 
 def digest(r) -> str:
@@ -56,6 +63,11 @@ def cases():
         "team.comm.drop": 0.2, "team.comm.coverage": "exchanged", "team.comm.zeta": 1.0})
     for method in ("adaptive", "gaps", "voronoi"):
         yield f"network/ideal/{method}", s, method
+    s = replace(load_scenario("moving"), **{"duration": DURATION, "video.enabled": False})
+    for body, extra in BODIES.items():
+        for backend in ("ideal", "mujoco"):
+            sb = replace(s, **{"dynamics.backend": backend, **extra})
+            yield f"{body}/{backend}/adaptive", sb, "adaptive"
 
 
 def main() -> int:
@@ -73,6 +85,9 @@ def main() -> int:
     for k in bad:
         print(f"differs: {k}: {want[k]} -> {got.get(k)}")
     print(f"{len(want) - len(bad)} of {len(want)} runs bit-identical")
+    new = sorted(set(got) - set(want))
+    if new:  # cases added after the file was written: nothing to compare them with
+        print(f"{len(new)} runs not in {args.check}: {', '.join(new)}")
     return 1 if bad else 0
 
 

@@ -237,6 +237,15 @@ def test_records_keep_the_poses(robot, tmp_path):
     (["dynamics.quadrotor.tilt=90"], "dynamics.quadrotor.tilt"),
     (["dynamics.quadrotor.attitude_bandwidth=-1"], "dynamics.quadrotor.attitude_bandwidth"),
     (["dynamics.quadrotor.thrust_to_weight=1"], "dynamics.quadrotor.thrust_to_weight"),
+    # rates a body's controller cannot keep: not a whole number of physics steps (3.33), or
+    # not a whole number of times a control period (250 Hz: 12.5 updates in 50 ms), or a
+    # velocity loop faster than the attitude loop or between its updates
+    (["dynamics.robot=unicycle", "dynamics.unicycle.rate=150"], "dynamics.unicycle.rate"),
+    (["dynamics.robot=quadrotor", "rates.control_dt=0.05"], "dynamics.quadrotor.rate"),
+    (["dynamics.robot=quadrotor", "dynamics.quadrotor.velocity_rate=500"],
+     "dynamics.quadrotor.velocity_rate"),
+    (["dynamics.robot=quadrotor", "dynamics.quadrotor.velocity_rate=60"],
+     "dynamics.quadrotor.velocity_rate"),
 ])
 def test_bad_body_keys_are_one_line_naming_the_key(sets, key, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
