@@ -117,6 +117,10 @@ KEYS = {
     "dynamics.quadrotor.attitude_bandwidth": mostly(st.floats(2, 80), NUMBER),
     "dynamics.quadrotor.velocity_tau": mostly(st.floats(0.05, 2), NUMBER),
     "dynamics.quadrotor.tilt": mostly(st.floats(5, 60), NUMBER),
+    # rates a controller keeps at h = 2 ms and 10 Hz control, and any other number
+    "dynamics.unicycle.rate": mostly(st.sampled_from([10.0, 50.0, 100.0, 250.0]), NUMBER),
+    "dynamics.quadrotor.rate": mostly(st.sampled_from([100.0, 250.0, 500.0]), NUMBER),
+    "dynamics.quadrotor.velocity_rate": mostly(st.sampled_from([10.0, 50.0]), NUMBER),
     "field.family": mostly(st.sampled_from(["train", "test"]), ODD),
     "field.index": mostly(st.integers(0, 59), st.integers(-3, 100), ODD),
     "model.cells": mostly(st.one_of(st.none(), st.integers(1, 12)), st.integers(-2, 500), ODD),
