@@ -3,12 +3,12 @@
     python benchmarks/bench.py [SCENARIO] [--repeat 3] [--frames 300]
 
 Prints wall time per method without video, simulated seconds per wall second, the cost per tick
-against the team's size, a run of each robot body against the point mass's, the environments'
-steps per second (and against simulate's ticks, and
-two environments in an AsyncVectorEnv against one), microseconds per
-control tick (controller alone, model update alone), and the video pipeline's frames per second
-beside the bare renderer's (scene update + render + read-back of the same scene, same size),
-both measured here in one run. Best of --repeat runs, since this machine is shared and noisy.
+against the team's size, a run of each robot body against the point mass's (and its mj_step
+alone), the environments' steps per second (and against simulate's ticks, and two environments
+in an AsyncVectorEnv against one), microseconds per control tick (controller alone, model update
+alone), and the video pipeline's frames per second beside the bare renderer's (scene update +
+render + read-back of the same scene, same size), both measured here in one run. Best of
+--repeat runs, since this machine is shared and noisy.
 """
 
 from __future__ import annotations
@@ -102,15 +102,37 @@ def teams(s) -> None:
     print(f"N=64 cbf / N=4: {wall[64, 'cbf'] / wall[4, 'none']:.1f}")
 
 
+def physics(p: Problem, steps: int = 20000) -> float:
+    """Seconds of mj_step alone over a whole run of p's team (timed on the team at its starts,
+    driven for a second first, and scaled to the run's physics steps)."""
+    import mujoco
+
+    from mtg_mujoco.robots import MujocoTeam
+
+    s = p.scenario
+    team = MujocoTeam(s)
+    team.reset(p.initial_positions())
+    u = np.tile([s.team.u_max, 0.0], (s.team.n_robots, 1))
+    for _ in range(round(1.0 / s.rates.control_dt)):
+        team.step(u)
+    m, d = team.model, team.data
+    t = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+    return (time.perf_counter() - t) / steps * s.duration / s.rates.physics_dt
+
+
 def bodies(s, repeat: int) -> None:
     """A whole run of each robot body on MuJoCo, as a ratio to the point mass's (goal:
-    unicycle <= 2, quadrotor <= 3)."""
+    unicycle <= 2, quadrotor <= 3), and how much of it MuJoCo's steps alone take."""
     wall = {}
     for robot in ("point", "unicycle", "quadrotor"):
         sb = Problem(replace(s, **{"dynamics.robot": robot, "dynamics.backend": "mujoco"}))
         wall[robot] = best(lambda sb=sb: simulate(sb, s.methods[0]), repeat)
+        alone = min(physics(sb) for _ in range(repeat))
         print(f"  {robot:9s} {wall[robot]:6.2f} s wall   "
-              f"{wall[robot] / wall['point']:4.2f} x the point mass")
+              f"{wall[robot] / wall['point']:4.2f} x the point mass   physics alone "
+              f"{alone:5.2f} s = {alone / wall['point']:4.2f} x")
 
 
 def envs(s, repeat: int, T: float = 60.0) -> None:
