@@ -954,6 +954,8 @@ def _check_body(s: Scenario, source: str) -> None:
     if robot not in ("unicycle", "quadrotor"):
         return
     c = getattr(s.dynamics, robot)
+    if s.dynamics.backend == "ideal" and getattr(c, "control", None) != "heading":
+        return  # the ideal backend has no controller at a rate here (an exact map, x_dot = u)
     n = round(r.control_dt / r.physics_dt)  # physics steps a control period
     if not (_is_multiple(1.0 / c.rate, r.physics_dt)
             and n % round(1.0 / (c.rate * r.physics_dt)) == 0):

@@ -11,6 +11,7 @@ from mtg_mujoco.cli import replay_main, run_main
 from mtg_mujoco.core import bodies
 from mtg_mujoco.record import load, save
 from mtg_mujoco.robots import IdealUnicycle, MujocoTeam
+from mtg_mujoco.scenario import ScenarioError, replace
 
 from .conftest import needs_egl, scenario
 from .test_domains import SERPENTINE
@@ -254,6 +255,20 @@ def test_bad_body_keys_are_one_line_naming_the_key(sets, key, tmp_path, monkeypa
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and key in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_rate_is_checked_where_a_controller_keeps_it():
+    """The ideal backend runs no controller at a rate (the exact map, x_dot = u) except the
+    heading unicycle's; the refused rate stands where one does."""
+    odd = {"rates.control_dt": 0.05, "duration": 2.0}  # 12.5 attitude updates a period
+    s = scenario("static", **{"dynamics.backend": "ideal", "dynamics.robot": "quadrotor", **odd})
+    assert s.dynamics.quadrotor.rate == 250.0
+    with pytest.raises(ScenarioError, match="dynamics.quadrotor.rate"):
+        replace(s, **{"dynamics.backend": "mujoco"})
+    u = scenario("static", **{"dynamics.backend": "ideal", "dynamics.robot": "unicycle",
+                              "dynamics.unicycle.rate": 150.0})
+    with pytest.raises(ScenarioError, match="dynamics.unicycle.rate"):
+        replace(u, **{"dynamics.unicycle.control": "heading"})
 
 
 @needs_egl
