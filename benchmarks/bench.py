@@ -125,11 +125,15 @@ def physics(p: Problem, steps: int = 20000) -> float:
 def bodies(s, repeat: int) -> None:
     """A whole run of each robot body on MuJoCo, as a ratio to the point mass's (goal:
     unicycle <= 2, quadrotor <= 3), and how much of it MuJoCo's steps alone take."""
-    wall = {}
-    for robot in ("point", "unicycle", "quadrotor"):
-        sb = Problem(replace(s, **{"dynamics.robot": robot, "dynamics.backend": "mujoco"}))
-        wall[robot] = best(lambda sb=sb: simulate(sb, s.methods[0]), repeat)
-        alone = min(physics(sb) for _ in range(repeat))
+    runs = {robot: Problem(replace(s, **{"dynamics.robot": robot, "dynamics.backend": "mujoco"}))
+            for robot in ("point", "unicycle", "quadrotor")}
+    times = {robot: [] for robot in runs}
+    for _ in range(repeat):  # the bodies in turn, so that a busy spell slows every one of them
+        for robot, p in runs.items():
+            times[robot].append(best(lambda p=p: simulate(p, s.methods[0]), 1))
+    wall = {robot: min(v) for robot, v in times.items()}
+    for robot, p in runs.items():
+        alone = min(physics(p) for _ in range(repeat))
         print(f"  {robot:9s} {wall[robot]:6.2f} s wall   "
               f"{wall[robot] / wall['point']:4.2f} x the point mass   physics alone "
               f"{alone:5.2f} s = {alone / wall['point']:4.2f} x")

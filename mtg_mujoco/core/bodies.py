@@ -99,6 +99,18 @@ def tilt(quat: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(1 - 2 * (quat[..., 1] ** 2 + quat[..., 2] ** 2), -1.0, 1.0))
 
 
+# b_3 = R(q) e_3 as a linear map of the products q_i q_j (row-major, [w, x, y, z]) plus e_3
+_B3 = np.zeros((16, 3))
+_B3[[7, 2], 0] = 2.0  # 2 (xz + wy)
+_B3[11, 1], _B3[1, 1] = 2.0, -2.0  # 2 (yz - wx)
+_B3[[5, 10], 2] = -2.0  # 1 - 2 (xx + yy)
+_E3 = np.array([0.0, 0.0, 1.0])
+_CONJ = np.array([1.0, -1.0, -1.0, 1.0])  # (cp cr, cp sr, sp cr, sp sr) -> q_d's conjugate
+# the left-multiplication matrix of a quaternion (w, x, y, z) as indices into
+# (w, x, y, z, -x, -y, -z): row r gives the r-th component of (w, x, y, z) q
+_LEFT = np.array([0, 4, 5, 6, 1, 0, 6, 2, 2, 3, 0, 4, 3, 5, 1, 0])
+
+
 class Cascade:
     """A quadrotor's flight controller at a fixed altitude z_ref, in two loops:
 
@@ -133,34 +145,37 @@ class Cascade:
     def outer(self, pos: np.ndarray, vel: np.ndarray, quat: np.ndarray, u: np.ndarray) -> None:
         """The velocity and altitude loops: sets `thrust` (N,), the desired attitude and
         `tilted` (N,), where the acceleration was cut to the tilt limit."""
-        if getattr(self, "_L", None) is None or len(self._L) != len(u):
-            self._L = np.zeros((len(u), 4, 4))
-            self._w2 = np.empty((len(u), 6))
-        a = self.kv * (u - vel[:, :2])
-        norm = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2)
+        n = len(u)
+        if getattr(self, "_w2", None) is None or len(self._w2) != n:
+            self._w2 = np.empty((n, 6))
+        f = np.empty((n, 3))  # the specific force a + g e_z
+        a = f[:, :2]
+        np.multiply(self.kv, u - vel[:, :2], out=a)
+        norm = np.hypot(a[:, 0], a[:, 1])
         self.tilted = norm > self.a_max
         a *= (self.a_max / np.maximum(norm, self.a_max))[:, None]  # 1 where within the limit
-        fz = self.w_z**2 * (self.z_ref - pos[:, 2]) - 2 * self.w_z * vel[:, 2] + G
-        w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
-        b3 = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
-        thrust = self.m * (a[:, 0] * b3[0] + a[:, 1] * b3[1] + fz * b3[2])
+        f[:, 2] = self.w_z**2 * (self.z_ref - pos[:, 2]) - 2 * self.w_z * vel[:, 2] + G
+        # b_3 = R(q) e_3 from the products q_i q_j: (2 (xz + wy), 2 (yz - wx), 1 - 2 (xx + yy))
+        b3 = (quat[:, :, None] * quat[:, None, :]).reshape(n, 16) @ _B3 + _E3
+        thrust = self.m * np.matmul(f[:, None, :], b3[:, :, None])[:, 0, 0]
         self.thrust = np.minimum(np.maximum(thrust, 0.0), self.T_max)
         # q_d: zero yaw, b_3 along f. With pitch p about y then roll r about x (R = Ry Rx),
-        # b_3 = (cos r sin p, -sin r, cos r cos p); half angles from f directly
-        f = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2 + fz**2)
-        h = np.maximum(np.sqrt(a[:, 0] ** 2 + fz**2), 1e-12)  # f cos r
-        cr, sr = np.sqrt(0.5 * (1 + h / f)), -np.sign(a[:, 1]) * np.sqrt(0.5 * (1 - h / f))
-        cp, sp = np.sqrt(0.5 * (1 + fz / h)), np.sign(a[:, 0]) * np.sqrt(0.5 * (1 - fz / h))
-        # q_d = q_y(p) q_x(r) = (cp cr, cp sr, sp cr, -sp sr); the matrix of q -> q_d^-1 q,
-        # so that the attitude loop is one product
-        w, x, y, z = cp * cr, -cp * sr, -sp * cr, sp * sr  # the conjugate's components
-        L = self._L
-        L[:, 0, 0] = L[:, 1, 1] = L[:, 2, 2] = L[:, 3, 3] = w
-        L[:, 1, 0], L[:, 0, 1], L[:, 2, 3], L[:, 3, 2] = x, -x, -x, x
-        L[:, 2, 0], L[:, 0, 2], L[:, 3, 1], L[:, 1, 3] = y, -y, -y, y
-        L[:, 3, 0], L[:, 0, 3], L[:, 1, 2], L[:, 2, 1] = z, -z, -z, z
+        # b_3 = (cos r sin p, -sin r, cos r cos p), so (cos p, sin p) ~ (f_z, f_x) and
+        # (cos r, sin r) ~ (h, -f_y), h = |(f_x, f_z)|; a half angle's (cos, sin) is the unit
+        # vector along (1 + cos, sin), here along (h + f_z, f_x) and (|f| + h, -f_y)
+        sq = f * f
+        h = np.sqrt(sq[:, 0] + sq[:, 2])
+        half = np.empty((n, 2, 2))  # [(cos p/2, sin p/2), (cos r/2, sin r/2)]
+        half[:, 0, 0], half[:, 0, 1] = h + f[:, 2], f[:, 0]
+        half[:, 1, 0], half[:, 1, 1] = np.hypot(h, f[:, 1]) + h, -f[:, 1]
+        half /= np.maximum(np.hypot(half[:, :, 0], half[:, :, 1]), 1e-12)[:, :, None]
+        # q_d = q_y(p) q_x(r) = (cp cr, cp sr, sp cr, -sp sr); its conjugate's matrix of
+        # q -> q_d^-1 q, so that the attitude loop is one product
+        conj = (half[:, 0, :, None] * half[:, 1, None, :]).reshape(n, 4) * _CONJ
+        self._L = np.concatenate([conj, -conj[:, 1:]], axis=1).take(_LEFT, axis=1) \
+            .reshape(n, 4, 4)
         # and with the gain on its vector rows, the attitude loop's product gives (w_e, k_1 v_e)
-        self._Lk = L * self._rows
+        self._Lk = self._L * self._rows
 
     def inner(self, quat: np.ndarray, omega: np.ndarray,
               out: np.ndarray | None = None) -> np.ndarray:
