@@ -9,6 +9,7 @@ import pytest
 from mtg_mujoco import load_run, simulate
 from mtg_mujoco.cli import replay_main, run_main
 from mtg_mujoco.core import bodies
+from mtg_mujoco.episode import numerics
 from mtg_mujoco.record import load, save
 from mtg_mujoco.robots import IdealUnicycle, MujocoTeam
 from mtg_mujoco.scenario import ScenarioError, replace
@@ -323,3 +324,24 @@ def test_the_cascade_aims_the_thrust_and_its_attitude_error_is_lees():
     M = c.inner(q, w)
     J = np.array([2.4e-5, 2.4e-5, 3.2e-5])
     np.testing.assert_allclose(M, -J * (900 * e_R + 60 * w) + np.cross(w, J * w), atol=1e-15)
+    # the thrust: the force's component along the body's z axis, within [0, T_max]
+    b3 = rotations(q)[:, :, 2]
+    np.testing.assert_allclose(c.thrust, np.clip(0.027 * (f * b3).sum(axis=1), 0, 0.6),
+                               atol=1e-15)
+
+
+def test_the_cascade_resolves_the_smallest_tilts_and_survives_free_fall():
+    """Near hover the desired attitude tilts by angles of 1e-10 rad (sqrt(1 - cos) would
+    round them to 0); a command of no force at all (free fall) stops nothing."""
+    c = bodies.Cascade(0.027, np.array([2.4e-5, 2.4e-5, 3.2e-5]), 1.0, 0.25, 30, 4, 0.6, 0.6)
+    level = np.array([[1.0, 0.0, 0.0, 0.0]])
+    c.outer(np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)), level, np.array([[1e-9, 2e-9]]))
+    qd = c._L[:, :, 0] * [1, -1, -1, -1]
+    f = np.array([4e-9, 8e-9, bodies.G])
+    np.testing.assert_allclose(rotations(qd)[0, :, 2], f / np.linalg.norm(f), rtol=1e-9,
+                               atol=1e-20)
+    with numerics():  # floating-point errors raise here, as in every run
+        c.outer(np.array([[0.0, 0.0, 1.0 + bodies.G / 16]]), np.zeros((1, 3)), level,
+                np.zeros((1, 2)))  # a_z = -g: no force to aim along
+        M = c.inner(level, np.zeros((1, 3)))
+    assert c.thrust[0] == 0.0 and np.isfinite(M).all()
