@@ -290,6 +290,30 @@ def test_hedacs_potential_solves_its_equation_and_decays_as_the_closed_form():
     assert np.allclose(got / got[0], want / want[0], rtol=0.05)
 
 
+def test_hedacs_coverage_stays_on_its_side_of_a_wall():
+    """With walls, what a robot covers spreads through the free space: all of it on the
+    robot's side of a thin wall (a Euclidean kernel of width sigma = 1 m puts a quarter of it
+    across one 0.3 m away), its mass kept, and on open ground the Gaussian's spread."""
+    free = np.ones((100, 100), bool)  # 20 m, 0.2 m cells
+    free[51:53, :] = False  # a closed wall at x = 10.2-10.6 m
+    h = hedac(free)
+    x = np.array([[9.9, 10.1]])  # 0.3 m from the wall
+    for _ in range(10):
+        h.command(x, np.ones((1, 100, 100)), None, None, None)
+    c = h.covered()
+    assert c[53:].max() == 0  # nothing behind the wall
+    assert c.sum() * 0.2 * 0.2 == pytest.approx(1.0)  # a density, as the Gaussian's
+    euclid = h._kernel(x) * 0.04
+    assert euclid[53:].sum() > 0.2
+    # on open ground, the variance per axis is sigma^2, as K's
+    h = hedac(np.pad(np.ones((98, 98), bool), 1))
+    x = np.array([[10.1, 10.1]])  # a cell's centre
+    h.command(x, np.ones((1, 100, 100)), None, None, None)
+    c = h.covered() * 0.04
+    xs = (np.arange(100) + 0.5) * 0.2 - 10.1
+    assert (c.sum(axis=1) * xs**2).sum() == pytest.approx(1.0, rel=0.02)
+
+
 def test_hedacs_heat_does_not_pass_through_walls():
     free = np.ones((40, 40), bool)
     free[19:21, :] = False  # a wall across A, closed

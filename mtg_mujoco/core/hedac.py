@@ -1,14 +1,16 @@
 """HEDAC: coverage by a heat-equation potential (Ivic, Crnkovic and Mezic 2017; with obstacles,
 Ivic et al. 2019). Its potential respects walls by construction.
 
-The coverage still owed is a heat source s = max(mu - c, 0)^2, with c(x, t) = (1 / (N t))
-sum_i int_0^t K(x - x_i) dtau the team's time-averaged coverage through a Gaussian kernel K of
-width sigma (a density, as mu). The potential u is the stationary temperature of a plate that
-conducts and cools: -ell^2 Lap u + u = s on the free space, Neumann (insulated) at walls, with
-ell = sqrt(alpha / beta) how far an uncovered region's heat reaches. Each robot climbs it:
-u_i = u_max grad u(x_i) / |grad u(x_i)|. On the grid -Lap is the free cells' graph Laplacian
-(no edge into a wall: no heat flows through one), factorised once; u is solved again at every
-sample instant, and read between cell centres by the domain's wall-respecting interpolant.
+The coverage still owed is a heat source s = max(mu - c, 0)^2, with c(x, t) = (1 / (N t)) sum_i
+int_0^t K(x - x_i) dtau the team's time-averaged coverage through a kernel K of width sigma (a
+density, as mu): a Gaussian on an empty rectangle, and where there are walls the free space's
+own heat kernel, so that no coverage is counted behind a wall. The potential u is the
+stationary temperature of a plate that conducts and cools: -ell^2 Lap u + u = s on the free
+space, Neumann (insulated) at walls, with ell = sqrt(alpha / beta) how far an uncovered
+region's heat reaches. Each robot climbs it: u_i = u_max grad u(x_i) / |grad u(x_i)|. On the
+grid -Lap is the free cells' graph Laplacian (no edge into a wall: no heat flows through one),
+factorised once; u is solved again at every sample instant, and read between cell centres by
+the domain's wall-respecting interpolant.
 Robots that climb one potential climb it together (on the packaged domains two of four were
 within 1 m of each other at 93-96% of the ticks), so by default (`hedac.apart`) each robot has
 its own: its source leaves out a bump of height max mu around each other robot.
@@ -59,9 +61,16 @@ class Hedac(Base):
         self.every = max(1, round(ctx.dts / ctx.dt))  # ticks between solves: one per sample
         self.domain = Domain(grid, free)
         L, self.cells = laplacian(self.domain)
-        self.lu = splu((identity(L.shape[0]) + cfg.length**2 * L).tocsc())
+        eye = identity(L.shape[0])
+        self.lu = splu((eye + cfg.length**2 * L).tocsc())
         self.sigma, self.apart = cfg.sigma, cfg.apart
-        self.coverage = np.zeros((grid.G, grid.G))  # sum_i int K(x - x_i) dtau
+        self.walls = not free.all()
+        self.coverage = np.zeros((grid.G, grid.G))  # sum_i int K(x - x_i) dtau, on a rectangle
+        if self.walls:  # K spreads through the free space only (see covered)
+            self.spread = splu((eye + 0.25 * cfg.sigma**2 * L).tocsc())
+            self.index = np.full((grid.G, grid.G), -1)
+            self.index[self.cells[:, 0], self.cells[:, 1]] = np.arange(len(self.cells))
+            self.time = np.zeros(len(self.cells))  # robot-seconds spent in each free cell
         self.t, self.ticks = 0.0, 0
         self.table = None
         self.u = np.zeros((1, grid.G, grid.G))  # the potentials, one per robot if apart
@@ -88,16 +97,30 @@ class Hedac(Base):
             self.lu.solve(rhs)
         return u
 
+    def covered(self) -> np.ndarray | float:
+        """c on the grid (G, G): the team's time-averaged coverage density. Where there are
+        walls, K is the free space's own: the robots' time in each free cell, spread by two
+        implicit steps of the heat equation for sigma^2 / 2 (a Gaussian of width sigma on open
+        ground, in variance and mass; none of it crosses a wall), where a Euclidean K would
+        count the cells behind a thin wall as seen."""
+        if self.t == 0:
+            return 0.0
+        if not self.walls:
+            return self.coverage / (self.N * self.t)
+        c = np.zeros((self.grid.G, self.grid.G))
+        cell = self.grid.Lx / self.grid.G * (self.grid.Ly / self.grid.G)
+        c[self.cells[:, 0], self.cells[:, 1]] = self.spread.solve(self.spread.solve(self.time))
+        return c / (self.N * self.t * cell)
+
     def source(self, mu: np.ndarray) -> np.ndarray:
         """s = max(mu - c, 0)^2 on the grid: the coverage still owed, squared."""
-        c = self.coverage / (self.N * self.t) if self.t > 0 else 0.0
-        return np.maximum(mu - c, 0.0) ** 2 * self.domain.free
+        return np.maximum(mu - self.covered(), 0.0) ** 2 * self.domain.free
 
     def sources(self, mu: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Each robot's source (N, G, G): what is owed, less a bump of height max mu (width
         sigma) around each other robot, squared, so that robots part instead of climbing one
         potential together."""
-        owed = mu - (self.coverage / (self.N * self.t) if self.t > 0 else 0.0)
+        owed = mu - self.covered()
         bumps = self._bumps(x) * float(mu.max())  # (N, G, G), one per robot
         others = bumps.sum(axis=0) - bumps
         return np.maximum(owed - others, 0.0) ** 2 * self.domain.free
@@ -120,7 +143,11 @@ class Hedac(Base):
         g = self.domain.interpolant.gradients(self.table, x)  # (N, functions, 2)
         g = g[np.arange(len(x)), np.arange(len(x))] if self.apart else g[:, 0]  # each its own
         # this tick's coverage, as SMC's C_k: the positions the tick starts from
-        self.coverage += self.dt * self._kernel(x)
+        if self.walls:  # in the nearest free cell (a MuJoCo disc may lean into a wall's cell)
+            ix, iy = self.domain.nearest[:, *self.domain.cells(x).T]
+            np.add.at(self.time, self.index[ix, iy], self.dt)
+        else:
+            self.coverage += self.dt * self._kernel(x)
         self.t += self.dt
         self.ticks += 1
         norm = np.sqrt((g * g).sum(axis=1, keepdims=True))
