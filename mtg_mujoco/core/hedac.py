@@ -65,7 +65,8 @@ class Hedac(Base):
         self.lu = splu((eye + cfg.length**2 * L).tocsc())
         self.sigma, self.apart = cfg.sigma, cfg.apart
         self.walls = not free.all()
-        self.coverage = np.zeros((grid.G, grid.G))  # sum_i int K(x - x_i) dtau, on a rectangle
+        # sum_i int K(x - x_i) dtau on the grid: the Gaussian's, kept on an empty rectangle only
+        self.coverage = None if self.walls else np.zeros((grid.G, grid.G))
         if self.walls:  # K spreads through the free space only (see covered)
             self.spread = splu((eye + 0.25 * cfg.sigma**2 * L).tocsc())
             self.index = np.full((grid.G, grid.G), -1)
