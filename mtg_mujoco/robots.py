@@ -183,6 +183,7 @@ class MujocoTeam:
         if walls:
             self._wall = np.zeros(self.model.ngeom, bool)
             self._wall[walls] = True
+            self.margin = scene.contact_margin(s)
             self._wcon = np.zeros(self.substeps, int)
 
     def reset(self, x0: np.ndarray) -> None:
@@ -224,8 +225,7 @@ class MujocoTeam:
             vel[j] = qvel
             ncon[j] = d.ncon
             if self._wall is not None and d.ncon:  # contacts with walls are counted apart
-                g = d.contact.geom
-                walls = np.count_nonzero(self._wall[g[:, 0]] | self._wall[g[:, 1]])
+                walls = self._on_walls(d)
                 ncon[j] -= walls
                 self._wcon[j] = walls
             if self._frc is not None:
@@ -250,6 +250,8 @@ class MujocoTeam:
                 body.command(d, u)
             mujoco.mj_step(m, d)
             vel[j], pos[j], force[j], touch[j], flags[j] = qvel, qpos, frc, sens, body.flags
+            if self._wall is not None:
+                self._on_walls(d)
         walls = touch[:, 1::2].sum(axis=1)
         pairs = (touch[:, 0::2].sum(axis=1) - walls) / 2  # each robot-robot contact twice
         if self._wall is not None:
@@ -258,6 +260,16 @@ class MujocoTeam:
             self.substeps, -1)
         self._totals(v, np.asarray(u, float).ravel(), pairs.astype(int))
         self.totals.saturated_time += np.count_nonzero(body.limits(force, flags)) * self.h
+
+    def _on_walls(self, d) -> int:
+        """The robot-wall contacts of this step; the deepest into a wall's margin is kept."""
+        g = d.contact.geom
+        on = self._wall[g[:, 0]] | self._wall[g[:, 1]]
+        walls = int(np.count_nonzero(on))
+        if walls:
+            depth = self.margin - float(d.contact.dist[on].min())
+            self.totals.wall_depth = max(self.totals.wall_depth, depth)
+        return walls
 
     def _totals(self, v: np.ndarray, ctrl: np.ndarray, ncon: np.ndarray) -> None:
         """Tracking error of v (steps, 2N) against ctrl (2N,), and robot-robot contacts."""

@@ -172,12 +172,23 @@ def build_spec(s: Scenario) -> mujoco.MjSpec:
 
 WALL = "wall"  # the prefix of the walls' geom names
 WALL_RGBA = [0.32, 0.32, 0.36, 1.0]
+IMPACT = 0.01  # s: the walls' contact margin per m/s of u_max (see contact_margin)
+
+
+def contact_margin(s: Scenario) -> float:
+    """How far from a wall a robot's contact with it begins [m]: IMPACT u_max. MuJoCo's
+    contacts are soft: a disc that meets a wall head-on at v presses about v / (e omega) into
+    it before it stops (a critically damped spring, omega = 51 rad/s at the default solref's
+    time constant of 0.02 s: 7.5 mm at 1 m/s), where pressing on at rest takes 0.6 mm. The
+    contact begins half a time constant per m/s out (1 cm at 1 m/s), so the hull stops short
+    of the wall itself."""
+    return IMPACT * s.team.u_max
 
 
 def _walls(spec: mujoco.MjSpec, s: Scenario) -> None:
     """Static boxes where the domain is occupied (cells merged into rectangles) and a rim just
     outside A, three robot radii taller than the robots fly; they touch robots only (contype
-    0, conaffinity 2)."""
+    0, conaffinity 2), from `contact_margin` out."""
     if not s.walls:
         return
     from .domains import team_region
@@ -188,7 +199,7 @@ def _walls(spec: mujoco.MjSpec, s: Scenario) -> None:
         height += s.dynamics.quadrotor.altitude
     boxes = [((x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
              for x0, x1, y0, y1 in team_region(s)[0].boxes]
-    rim = 0.5
+    rim, margin = 0.5, contact_margin(s)
     boxes += [(Lx / 2, -rim / 2, Lx / 2 + rim, rim / 2),
               (Lx / 2, Ly + rim / 2, Lx / 2 + rim, rim / 2),
               (-rim / 2, Ly / 2, rim / 2, Ly / 2), (Lx + rim / 2, Ly / 2, rim / 2, Ly / 2)]
@@ -199,6 +210,7 @@ def _walls(spec: mujoco.MjSpec, s: Scenario) -> None:
         g.pos = [x, y, height / 2]
         g.size = [sx, sy, height / 2]
         g.contype, g.conaffinity = 0, 2
+        g.margin = margin
         g.rgba = WALL_RGBA
 
 

@@ -106,3 +106,22 @@ def test_the_walls_goal_is_read_from_the_runs(tmp_path):
     assert covered["uniform"] == 0  # 20 s cannot cover a 20 m office
     assert "- office, ideal, uniform target: uniform covers in 0 of 1" in walls
     assert "not met" in walls
+
+
+def test_the_walls_goal_holds_mujoco_discs_to_the_contact_margin():
+    """On MuJoCo the goal also needs every disc within the walls' contact margin; a record
+    without the depth (made before it was kept) is not counted as met."""
+    def case(deep, backend="mujoco", inside=0):
+        # (covered, coverage, method, seeds, lower, pairs, centres in walls, depth, margin)
+        return {("lake", backend, "uniform"): [(10, 0.99, "uniform", 10, 10, 10, inside, deep,
+                                                0.01)]}
+
+    def verdict(best):
+        return bm.walls_goal(best)[-1]
+
+    assert verdict(case(0.0078)).endswith("7.8 mm deep into the 10 mm contact margin: met.")
+    assert verdict(case(0.0101)).endswith("not met.")
+    assert verdict(case(math.nan)).endswith("not met.")
+    assert verdict(case(0.25, "ideal")).endswith("0 centres in walls: met.")
+    assert verdict(case(0.25, "ideal", inside=3)).endswith("not met.")
+    assert bm.walls_goal({}) == []

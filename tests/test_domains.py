@@ -11,7 +11,9 @@ from mtg_mujoco.core.domain import Domain, rectangles, slide
 from mtg_mujoco.core.ergodic import SMC
 from mtg_mujoco.core.laplacian import LaplacianBasis, eigenpairs, laplacian
 from mtg_mujoco.problem import Problem
+from mtg_mujoco.robots import make_team
 from mtg_mujoco.scenario import replace
+from mtg_mujoco.scene import contact_margin
 
 from .conftest import scenario
 
@@ -201,11 +203,32 @@ def test_no_robot_centre_is_ever_in_a_wall(backend, method):
     p = Problem(s)
     x = r.positions.reshape(-1, 2)
     assert p.domain.is_free(x).all()
-    if backend == "mujoco":  # the disc stays out too, to MuJoCo's contact softness
+    if backend == "mujoco":  # the disc stays out too: never beyond the walls' contact margin
         c = p.domain.cells(x)
         assert p.domain.distance[c[:, 0], c[:, 1]].min() > s.dynamics.radius - 0.1
         assert "wall_contact" in r.tracking
+        assert 0.0 <= r.tracking["wall_depth"] <= contact_margin(s)
     assert np.isfinite(r.metrics["nrmse"]).all()
+
+
+@pytest.mark.parametrize("robot", ["point", "unicycle", "quadrotor"])
+@pytest.mark.parametrize("u_max", [1.0, 2.0])
+def test_a_robot_driven_into_a_wall_stops_within_its_contact_margin(robot, u_max):
+    """Head-on into a wall at u_max, then pressing on: MuJoCo's soft contact lets the hull in
+    by about v / (e omega) (7.5 mm at 1 m/s for the point mass, omega = 51 rad/s at the default
+    solref), inside the margin of 10 mm per m/s; at rest the disc stays clear of the wall."""
+    s = scenario("office", **{"team.n_robots": 1, "team.u_max": u_max, "dynamics.robot": robot,
+                              "dynamics.backend": "mujoco"})
+    team = make_team(s)
+    team.reset(np.array([[2.0, 8.0]]))  # a wall along y = 9.8 for x in [0, 4]
+    for _ in range(round(4.0 / s.rates.control_dt)):  # 1.8 m to go, at 1.2 m/s at most (unicycle)
+        team.step(np.array([[0.0, u_max]]))
+    margin = contact_margin(s)
+    assert margin == pytest.approx(0.01 * u_max)
+    assert 0.3 * margin < team.totals.wall_depth < margin  # it met the wall, and stayed out
+    assert team.totals.wall_time > 1.0  # then pressed on against it
+    if robot == "point":
+        assert 9.8 - s.dynamics.radius - team.positions[0, 1] > 0.5 * margin
 
 
 def test_sliding_keeps_the_part_along_the_wall():

@@ -37,6 +37,7 @@ class Totals:
     contact_time: float = 0.0  # seconds with at least one robot-robot contact
     contact_onsets: int = 0  # contacts begun
     wall_time: float = 0.0  # seconds with at least one robot-wall contact
+    wall_depth: float = 0.0  # the deepest a robot went into a wall's contact margin [m]
 
 # Per-sample columns of metrics.csv, with what each means.
 COLUMNS = {
@@ -103,7 +104,9 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
       its torque or speed limit; a quadrotor's: robot-time with thrust, a moment or the tilt
       at its limit); contact: fraction of time with
       a robot-robot contact; contacts_per_min: contact onsets per minute; wall_contact:
-      fraction of time with a robot-wall contact;
+      fraction of time with a robot-wall contact; wall_depth: the deepest a robot went into a
+      wall's contact margin over all physics steps, m (margin - distance; below the margin
+      its hull never reached the wall itself);
       path_length and effort (int |u|^2 dt) per robot.
     """
     x = positions
@@ -123,6 +126,7 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
         "contact": float(totals.contact_time / T),
         "contacts_per_min": float(totals.contact_onsets / (T / 60.0)),
         "wall_contact": float(totals.wall_time / T),
+        "wall_depth": float(totals.wall_depth),
         "path_length": float(np.linalg.norm(np.diff(x, axis=0), axis=-1).sum() / N),
         "effort": float((commands**2).sum() * dt / N),
     }

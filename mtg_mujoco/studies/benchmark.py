@@ -576,26 +576,34 @@ def filtered_md(plan: Plan, values: dict, done) -> list[str]:
 COVERED = 0.95  # the walls goal: coverage_1m at T in every seed
 
 
-def wall_runs(done: dict[Run, Result]) -> dict[tuple, tuple[int, float]]:
+def wall_runs(done: dict[Run, Result]) -> dict[tuple, tuple[int, float, float]]:
     """(group, backend, label) -> (robot centres ever in a wall over its runs, the deepest a disc
-    went into a wall [m]) for runs on domains with walls."""
+    went into a wall [m], the walls' contact margin [m]) for runs on domains with walls. On
+    MuJoCo the depth is into the contact margin, over every physics step (a hull that stays
+    within the margin never reaches the wall); on the ideal backend, which keeps centres out,
+    how far a disc overlaps a wall at the control ticks."""
     from ..domains import team_region
+    from ..scene import contact_margin
 
-    out: dict[tuple, tuple[int, float]] = {}
+    out: dict[tuple, tuple[int, float, float]] = {}
     for run, r in done.items():
         s = r.scenario
         if not s.walls:
             continue
         region = team_region(s)[0]
         x = r.positions.reshape(-1, 2)
-        b = region.boxes
-        q = np.stack([np.clip(x[:, None, 0], b[:, 0], b[:, 1]),
-                      np.clip(x[:, None, 1], b[:, 2], b[:, 3])], axis=-1)
-        gap = float(np.linalg.norm(x[:, None] - q, axis=-1).min()) if len(b) else math.inf
+        if s.dynamics.backend == "mujoco":
+            depth, margin = r.tracking.get("wall_depth", math.nan), contact_margin(s)
+        else:
+            b = region.boxes
+            q = np.stack([np.clip(x[:, None, 0], b[:, 0], b[:, 1]),
+                          np.clip(x[:, None, 1], b[:, 2], b[:, 3])], axis=-1)
+            gap = float(np.linalg.norm(x[:, None] - q, axis=-1).min()) if len(b) else math.inf
+            depth, margin = s.dynamics.radius - gap, 0.0
         key = (group(run.scenario), run.backend, run.label)
-        inside, deep = out.get(key, (0, 0.0))
+        inside, deep, _ = out.get(key, (0, 0.0, margin))
         out[key] = (inside + int(np.count_nonzero(~region.is_free(x))),
-                    max(deep, s.dynamics.radius - gap))
+                    max(deep, depth) if np.isfinite(depth) else math.nan, margin)
     return out
 
 
@@ -623,8 +631,7 @@ def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
     """Domains with walls: per method, the seeds whose paths came within 1 m of at least
     COVERED of the free cells, block_tv against the same method on the cosine basis (a variant
     that sets ergodic.basis = cosine), centres in walls and the deepest penetration; the goal
-    per field: the best wall-aware method covers in every seed with block_tv below the cosine
-    basis's, no centre in a wall on the ideal backend."""
+    per field (`walls_goal`)."""
     walled = wall_runs(done)
     if not walled:
         return []
@@ -634,13 +641,14 @@ def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
            "free cells by T; block_tv against the same method on the cosine basis (paired: "
            "seeds where it is lower; a method without a basis, as hedac, against the best "
            "cosine-basis method in each seed); centres found in a wall over all ticks of all "
-           "runs; the deepest a robot's disc went into a wall (on MuJoCo contacts are soft; "
-           "on the ideal backend only centres are kept out, so a disc may overlap a wall by "
-           "its radius).", "",
-           "| group | backend | method | covered | coverage_1m | block_tv | vs cosine | "
-           "centres in walls | deepest [m] |", "| --- " * 9 + "|"]
+           "runs; the deepest a robot's disc went into a wall: on MuJoCo, whose contacts are "
+           "soft, into the walls' contact margin (margin - distance, at every physics step: "
+           "below the margin the disc never reached the wall itself); on the ideal backend, "
+           "which keeps only centres out, how far a disc overlaps a wall (up to its radius).",
+           "", "| group | backend | method | covered | coverage_1m | block_tv | vs cosine | "
+           "centres in walls | deepest [mm] |", "| --- " * 9 + "|"]
     best: dict[tuple, list] = {}
-    for (g, b, m), (inside, deep) in sorted(walled.items()):
+    for (g, b, m), (inside, deep, margin) in sorted(walled.items()):
         cov, tv = values[(g, b, m, "coverage_1m")], values[(g, b, m, "block_tv")]
         n_cov = sum(v >= COVERED for v in cov.values())
         ref, vs = _cosine_reference(values, g, b, m, cosine), "-"
@@ -651,18 +659,35 @@ def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
                   f"({fmt(np.mean([ref[1][k] for k in pairs]))})")
             target = "the model's" if getattr(METHODS.get(m), "adaptive", True) else "uniform"
             best.setdefault((g, b, target), []).append(  # most seeds covered, then coverage
-                (n_cov, np.mean(list(cov.values())), m, len(cov), lower, len(pairs), inside))
+                (n_cov, np.mean(list(cov.values())), m, len(cov), lower, len(pairs), inside,
+                 deep, margin))
+        depth = f"{1e3 * max(deep, 0.0):.1f}" + (f" of {1e3 * margin:g}" if margin else "")
         out.append(f"| {g} | {b} | {m} | {n_cov} of {len(cov)} | "
                    f"{fmt(np.mean(list(cov.values())))} | {fmt(np.mean(list(tv.values())))} | "
-                   f"{vs} | {inside} | {max(deep, 0.0):.3f} |")
-    if best:
-        out += ["", "Goal (per field, backend and kind of target, uniform or the model's: the "
-                "best wall-aware method covers in every seed, with block_tv below the cosine "
-                "basis's in every seed, and no centre in a wall on the ideal backend):", ""]
-        for (g, b, target), cands in sorted(best.items()):
-            n_cov, _, m, n, lower, pairs, inside = max(cands)
-            met = n_cov == n and lower == pairs and (b != "ideal" or inside == 0)
-            out.append(f"- {g}, {b}, {target} target: {m} covers in {n_cov} of {n} seeds, "
-                       f"block_tv below the cosine basis's in {lower} of {pairs}, {inside} "
-                       f"centres in walls: {'met' if met else 'not met'}.")
+                   f"{vs} | {inside} | {depth} |")
+    return out + walls_goal(best)
+
+
+def walls_goal(best: dict[tuple, list]) -> list[str]:
+    """Per field, backend and kind of target: does the best wall-aware method (most seeds
+    covered, then coverage) cover in every seed, with block_tv below the cosine basis's in
+    every seed, no centre in a wall on the ideal backend and, on MuJoCo, no disc beyond the
+    walls' contact margin?"""
+    if not best:
+        return []
+    out = ["", "Goal (per field, backend and kind of target, uniform or the model's: the best "
+           "wall-aware method covers in every seed, with block_tv below the cosine basis's in "
+           "every seed, no centre in a wall on the ideal backend, no disc beyond the walls' "
+           "contact margin on MuJoCo):", ""]
+    for (g, b, target), cands in sorted(best.items()):
+        n_cov, _, m, n, lower, pairs, inside, deep, margin = max(cands)
+        if b == "ideal":
+            walls, ok = f"{inside} centres in walls", inside == 0
+        else:
+            walls = f"{1e3 * deep:.1f} mm deep into the {1e3 * margin:g} mm contact margin"
+            ok = bool(deep <= margin)  # NaN (a record without the depth) is not met
+        met = n_cov == n and lower == pairs and ok
+        out.append(f"- {g}, {b}, {target} target: {m} covers in {n_cov} of {n} seeds, "
+                   f"block_tv below the cosine basis's in {lower} of {pairs}, {walls}: "
+                   f"{'met' if met else 'not met'}.")
     return out
