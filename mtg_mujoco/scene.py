@@ -173,16 +173,19 @@ def build_spec(s: Scenario) -> mujoco.MjSpec:
 WALL = "wall"  # the prefix of the walls' geom names
 WALL_RGBA = [0.32, 0.32, 0.36, 1.0]
 IMPACT = 0.01  # s: the walls' contact margin per m/s of u_max (see contact_margin)
+WIDEST = 0.2  # the widest contact margin, in robot radii (starts are 1.25 radii clear)
 
 
 def contact_margin(s: Scenario) -> float:
-    """How far from a wall a robot's contact with it begins [m]: IMPACT u_max. MuJoCo's
-    contacts are soft: a disc that meets a wall head-on at v presses about v / (e omega) into
-    it before it stops (a critically damped spring, omega = 51 rad/s at the default solref's
-    time constant of 0.02 s: 7.5 mm at 1 m/s), where pressing on at rest takes 0.6 mm. The
-    contact begins half a time constant per m/s out (1 cm at 1 m/s), so the hull stops short
-    of the wall itself."""
-    return IMPACT * s.team.u_max
+    """How far from a wall a robot's contact with it begins [m]: IMPACT u_max, at most WIDEST
+    radii. MuJoCo's contacts are soft: a disc that meets a wall head-on at v presses about
+    v / (e omega) into it before it stops (a critically damped spring, omega = 51 rad/s at the
+    default solref's time constant of 0.02 s: 7.5 mm at 1 m/s), where pressing on at rest
+    takes 0.6 mm. The contact begins half a time constant per m/s out (1 cm at 1 m/s), so the
+    hull stops short of the wall itself; a wider margin would start robots inside it and
+    narrow the corridors, so faster robots (above 5 m/s at a radius of 0.25 m) may press into
+    a wall, which `wall_depth` then shows."""
+    return min(IMPACT * s.team.u_max, WIDEST * s.dynamics.radius)
 
 
 def _walls(spec: mujoco.MjSpec, s: Scenario) -> None:

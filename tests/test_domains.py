@@ -231,6 +231,13 @@ def test_a_robot_driven_into_a_wall_stops_within_its_contact_margin(robot, u_max
         assert 9.8 - s.dynamics.radius - team.positions[0, 1] > 0.5 * margin
 
 
+def test_the_contact_margin_grows_with_speed_up_to_a_fifth_of_a_radius():
+    s = scenario("office")
+    assert contact_margin(replace(s, **{"team.u_max": 0.5})) == pytest.approx(0.005)
+    assert contact_margin(replace(s, **{"team.u_max": 100.0})) == pytest.approx(0.05)
+    assert contact_margin(replace(s, **{"dynamics.radius": 0.01})) == pytest.approx(0.002)
+
+
 def test_sliding_keeps_the_part_along_the_wall():
     d = small_map()  # cells of 1 m; cell (3, 0..4) is wall
     x = np.array([[2.5, 1.5], [2.5, 1.5], [2.5, 6.5]])
