@@ -112,14 +112,15 @@ def test_the_walls_goal_holds_mujoco_discs_to_the_contact_margin():
     """On MuJoCo the goal also needs every disc within the walls' contact margin; a record
     without the depth (made before it was kept) is not counted as met."""
     def case(deep, backend="mujoco", inside=0):
-        # (covered, coverage, method, seeds, lower, pairs, centres in walls, depth, margin)
-        return {("lake", backend, "uniform"): [(10, 0.99, "uniform", 10, 10, 10, inside, deep,
-                                                0.01)]}
+        return {("lake", backend, "uniform"): [bm.Claim(10, 0.99, "uniform", 10, 10, 10, inside,
+                                                        deep, 0.01, 0.03, 0.06)]}
 
     def verdict(best):
         return bm.walls_goal(best)[-1]
 
-    assert verdict(case(0.0078)).endswith("7.8 mm deep into the 10 mm contact margin: met.")
+    assert verdict(case(0.0078)).endswith("below the cosine basis's in 10 of 10 (means 0.030 "
+                                          "against 0.060), 7.8 mm deep into the 10 mm contact "
+                                          "margin: met.")
     assert verdict(case(0.0101)).endswith("not met.")
     assert verdict(case(math.nan)).endswith("not met.")
     assert verdict(case(0.25, "ideal")).endswith("0 centres in walls: met.")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -576,6 +577,23 @@ def filtered_md(plan: Plan, values: dict, done) -> list[str]:
 COVERED = 0.95  # the walls goal: coverage_1m at T in every seed
 
 
+class Claim(NamedTuple):
+    """A wall-aware method's standing on the walls goal in one (field, backend, target);
+    the best is the greatest (most seeds covered, then coverage)."""
+
+    covered: int  # seeds with coverage_1m >= COVERED
+    coverage: float  # coverage_1m, mean over seeds
+    method: str
+    seeds: int
+    lower: int  # seeds with block_tv below the cosine basis's
+    pairs: int  # seeds held against the cosine basis
+    inside: int  # robot centres found in a wall
+    deep: float  # the deepest a disc went into a wall (MuJoCo: into its margin) [m]
+    margin: float  # the walls' contact margin (MuJoCo) [m]
+    tv: float  # block_tv, mean over the pairs
+    tv_cosine: float  # the cosine basis's, mean over the pairs
+
+
 def wall_runs(done: dict[Run, Result]) -> dict[tuple, tuple[int, float, float]]:
     """(group, backend, label) -> (robot centres ever in a wall over its runs, the deepest a disc
     went into a wall [m], the walls' contact margin [m]) for runs on domains with walls. On
@@ -655,12 +673,12 @@ def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
         if ref is not None:
             pairs = [k for k in tv if k in ref[1]]
             lower = sum(tv[k] < ref[1][k] for k in pairs)
-            vs = (f"lower in {lower} of {len(pairs)} than {ref[0]} "
-                  f"({fmt(np.mean([ref[1][k] for k in pairs]))})")
+            theirs = float(np.mean([ref[1][k] for k in pairs]))
+            vs = f"lower in {lower} of {len(pairs)} than {ref[0]} ({fmt(theirs)})"
             target = "the model's" if getattr(METHODS.get(m), "adaptive", True) else "uniform"
-            best.setdefault((g, b, target), []).append(  # most seeds covered, then coverage
-                (n_cov, np.mean(list(cov.values())), m, len(cov), lower, len(pairs), inside,
-                 deep, margin))
+            best.setdefault((g, b, target), []).append(Claim(
+                n_cov, float(np.mean(list(cov.values()))), m, len(cov), lower, len(pairs),
+                inside, deep, margin, float(np.mean([tv[k] for k in pairs])), theirs))
         depth = f"{1e3 * max(deep, 0.0):.1f}" + (f" of {1e3 * margin:g}" if margin else "")
         out.append(f"| {g} | {b} | {m} | {n_cov} of {len(cov)} | "
                    f"{fmt(np.mean(list(cov.values())))} | {fmt(np.mean(list(tv.values())))} | "
@@ -668,11 +686,11 @@ def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
     return out + walls_goal(best)
 
 
-def walls_goal(best: dict[tuple, list]) -> list[str]:
+def walls_goal(best: dict[tuple, list[Claim]]) -> list[str]:
     """Per field, backend and kind of target: does the best wall-aware method (most seeds
     covered, then coverage) cover in every seed, with block_tv below the cosine basis's in
     every seed, no centre in a wall on the ideal backend and, on MuJoCo, no disc beyond the
-    walls' contact margin?"""
+    walls' contact margin? The means of block_tv are given beside the seeds."""
     if not best:
         return []
     out = ["", "Goal (per field, backend and kind of target, uniform or the model's: the best "
@@ -680,14 +698,15 @@ def walls_goal(best: dict[tuple, list]) -> list[str]:
            "every seed, no centre in a wall on the ideal backend, no disc beyond the walls' "
            "contact margin on MuJoCo):", ""]
     for (g, b, target), cands in sorted(best.items()):
-        n_cov, _, m, n, lower, pairs, inside, deep, margin = max(cands)
+        c = max(cands)
         if b == "ideal":
-            walls, ok = f"{inside} centres in walls", inside == 0
+            walls, ok = f"{c.inside} centres in walls", c.inside == 0
         else:
-            walls = f"{1e3 * deep:.1f} mm deep into the {1e3 * margin:g} mm contact margin"
-            ok = bool(deep <= margin)  # NaN (a record without the depth) is not met
-        met = n_cov == n and lower == pairs and ok
-        out.append(f"- {g}, {b}, {target} target: {m} covers in {n_cov} of {n} seeds, "
-                   f"block_tv below the cosine basis's in {lower} of {pairs}, {walls}: "
+            walls = f"{1e3 * c.deep:.1f} mm deep into the {1e3 * c.margin:g} mm contact margin"
+            ok = bool(c.deep <= c.margin)  # NaN (a record without the depth) is not met
+        met = c.covered == c.seeds and c.lower == c.pairs and ok
+        out.append(f"- {g}, {b}, {target} target: {c.method} covers in {c.covered} of "
+                   f"{c.seeds} seeds, block_tv below the cosine basis's in {c.lower} of "
+                   f"{c.pairs} (means {fmt(c.tv)} against {fmt(c.tv_cosine)}), {walls}: "
                    f"{'met' if met else 'not met'}.")
     return out
