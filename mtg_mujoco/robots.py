@@ -250,7 +250,7 @@ class MujocoTeam:
                 body.command(d, u)
             mujoco.mj_step(m, d)
             vel[j], pos[j], force[j], touch[j], flags[j] = qvel, qpos, frc, sens, body.flags
-            if self._wall is not None:
+            if self._wall is not None and d.ncon:  # a quadrotor in flight has none
                 self._on_walls(d)
         walls = touch[:, 1::2].sum(axis=1)
         pairs = (touch[:, 0::2].sum(axis=1) - walls) / 2  # each robot-robot contact twice

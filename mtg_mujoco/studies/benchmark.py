@@ -621,7 +621,8 @@ def wall_runs(done: dict[Run, Result]) -> dict[tuple, tuple[int, float, float]]:
         key = (group(run.scenario), run.backend, run.label)
         inside, deep, _ = out.get(key, (0, 0.0, margin))
         out[key] = (inside + int(np.count_nonzero(~region.is_free(x))),
-                    max(deep, depth) if np.isfinite(depth) else math.nan, margin)
+                    max(deep, depth) if np.isfinite(deep) and np.isfinite(depth)
+                    else math.nan, margin)  # a run without the depth leaves it unknown
     return out
 
 
