@@ -16,8 +16,9 @@ from gymnasium.envs.registration import register as _register  # noqa: E402
 from .problem import Problem  # noqa: E402
 from .record import load_run  # noqa: E402
 from .registry import BACKENDS, FIELDS, FILTERS, METHODS  # noqa: E402
+from .result import Result  # noqa: E402
 from .scenario import Scenario, ScenarioError, load_scenario  # noqa: E402
-from .sim import Result, simulate  # noqa: E402
+from .sim import simulate  # noqa: E402
 from .version import __version__  # noqa: E402
 
 _register(id="mtg_mujoco/Coverage-v0", entry_point="mtg_mujoco.envs.coverage:CoverageEnv")

@@ -11,29 +11,26 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import option
-from .core.basis import Grid
+from .config import ConfigError, option
+from .core.basis import Grid, bins
 from .core.domain import Domain
+from .fields import stamp
 from .registry import DOMAINS
-
-if TYPE_CHECKING:
-    from .scenario import Scenario
+from .schema import Domain as Section
 
 POINTS = 10_000  # vertices of an outline or of all holes together
 PIXELS = 4096**2
 
 
-class DomainError(ValueError):
+class DomainError(ConfigError):
     """A domain that cannot be built: `key` of the domain section, what was expected, what was
-    got."""
+    got (None: nothing to show)."""
 
     def __init__(self, key: str, expected: str, got: object = None):
-        self.key, self.expected, self.got = key, expected, got
-        super().__init__(f"domain.{key}: expected {expected}")
+        super().__init__(f"domain.{key}", expected, got)
 
 
 def rectangle(cfg, grid: Grid) -> Domain:
@@ -124,28 +121,16 @@ def occupancy(cfg, grid: Grid) -> Domain:
     else:
         occupied = values < 0.5 * 255  # luminance of an 8-bit image: dark is occupied
     nx, ny = occupied.shape
-    ix = np.minimum((grid.xs / grid.Lx * nx).astype(int), nx - 1)
-    iy = np.minimum((grid.ys / grid.Ly * ny).astype(int), ny - 1)
-    return Domain(grid, ~occupied[np.ix_(ix, iy)])
+    return Domain(grid, ~occupied[np.ix_(bins(grid.xs, grid.Lx, nx), bins(grid.ys, grid.Ly, ny))])
 
 
 polygon.Config, occupancy.Config = PolygonConfig, MapConfig
 
 
-def stamp(path: str | None) -> tuple[int, int] | None:
-    """A file's (mtime, size), so that a cache of what was built from it sees it change (None:
-    no file, or none there: the kind says what is wrong with it)."""
-    try:
-        st = Path(path).stat() if path else None
-    except OSError:
-        return None  # the kind says what is wrong with it
-    return None if st is None else (st.st_mtime_ns, st.st_size)
-
-
-def build_domain(s: Scenario) -> Domain:
-    """The scenario's free space (a core.domain.Domain), built once per process for the same
-    settings and file."""
-    return _domain(s.domain, stamp(getattr(s.domain, "file", None)))
+def build_domain(d: Section) -> Domain:
+    """The free space of the `domain` section (a core.domain.Domain), built once per process
+    for the same settings and file."""
+    return _domain(d, stamp(getattr(d, "file", None)))
 
 
 @functools.lru_cache(maxsize=8)
@@ -153,15 +138,14 @@ def _domain(d, stamp) -> Domain:
     return DOMAINS.get(d.kind)(d, Grid(*d.size, d.grid))
 
 
-def team_region(s: Scenario) -> tuple[Domain, float]:
+def team_region(dom: Domain, starts: tuple | None) -> tuple[Domain, float]:
     """The part of the free space the team can reach, and the free area it cannot [m^2]: the
-    pieces that hold an explicit start, or the largest piece for seeded starts."""
-    dom = build_domain(s)
+    pieces that hold an explicit start (`starts`), or the largest piece for seeded starts."""
     labels = dom.pieces
     if dom.empty or labels.max() <= 1:
         return dom, 0.0
-    if s.team.initial_positions is not None:
-        c = dom.cells(np.array(s.team.initial_positions, float))
+    if starts is not None:
+        c = dom.cells(np.array(starts, float))
         keep = np.unique(labels[c[:, 0], c[:, 1]])
     else:
         keep = [np.bincount(labels.ravel())[1:].argmax() + 1]

@@ -1,23 +1,27 @@
 """One run as a steppable episode: the paper's Fig. 2 feedback cycle as `reset` and `step`.
 
-    physics (h)       body: the robots track the held command (MuJoCo servos or x_dot = u)
+    physics (h)       team: the bodies track the held command (MuJoCo, or their ideal twin)
     control (dt)      coverage C_k from the actual positions -> method's u -> safety filter
     sampling (1/f_s)  sensor: phi(x_i) + noise -> model: Gamma, lambda, a_hat -> method: mu, mu_k
 
 An `Episode` is built once from a Problem and a method, and composed of stages, each with a small
 protocol of its own, that are simply absent when a scenario does not use them:
 
-    sensor    `Sensor`: measure(x, t) -> values (N,)
-    model     EnvModel or Network: measure(x, values), adapt(dts), phi_hat(), a_hat, owner
+    sensor    core.sensor.Sensor: measure(x, t) -> (values, truth) (N,)
+    model     EnvModel or Network: measure(x, values, K, r), adapt(dts), phi_hat(), a_hat, owner
     exchange  `Exchanged` (coverage over the network's messages) or None
-    method    a registered Method: density(phi_hat), measure(x, phi, r),
+    method    a registered Method: density(phi_hat), measure(sample),
               command(x, mu, mu_k, smc, owner)
-    safety    CBF or None: filter(x, u) -> u
-    body      a registered robot backend: reset(x0), step(u), positions, velocities, totals
+    safety    a registered filter (CBF) or None: filter(x, u) -> u
+    team      the robot body on a registered backend: reset(x0), step(u), positions,
+              velocities, totals
 
-Its state between ticks is public (`t`, `x`, `values`, `phi_hat`, `mu`, `mu_k`, the stages), so an
-environment can observe it, and observers (`Observer`) are told of each reset, sample and tick;
-`simulate()` is a loop over `step` with a Recorder among them.
+Each stage is made by the Problem, from its own section and what the Problem has built. At a
+sample instant the features K(x_i) and the innovations are computed once (`sample`, a
+core.sensor.Sample) and shared by the model, the method and the recorder. Its state between
+ticks is public (`t`, `x`, `sample`, `phi_hat`, `mu`, `mu_k`, the stages), so an environment can
+observe it, and observers (`Observer`) are told of each reset, sample and tick; `simulate()` is
+a loop over `step` with a Recorder among them.
 """
 
 from __future__ import annotations
@@ -29,12 +33,11 @@ from typing import Protocol
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from .core.comm import Network
 from .core.ergodic import SMC, Exchanged
-from .core.model import EnvModel, innovations
-from .problem import Problem, initial_positions
-from .registry import FILTERS, METHODS
-from .robots import make_team
+from .core.model import innovations
+from .core.sensor import Sample
+from .problem import Problem
+from .registry import METHODS
 
 SPEED_TOL = 1e-9  # |u_i| within u_max (1 + SPEED_TOL) is u_max to round-off: left as it is
 
@@ -81,35 +84,6 @@ class Observer(Protocol):
     def on_tick(self, ep: Episode, u: np.ndarray | None) -> None: ...  # u: None at the last tick
 
 
-class Sensor:
-    """Point measurements phi(x_i, t) with additive Gaussian noise of std `noise_std` (seeded)."""
-
-    def __init__(self, truth, noise_std: float, rng: np.random.Generator):
-        self.truth, self.noise_std, self.rng = truth, noise_std, rng
-
-    def measure(self, x: np.ndarray, t: float) -> np.ndarray:
-        values = self.truth(x, t)
-        if self.noise_std > 0:
-            values = values + self.rng.normal(0.0, self.noise_std, len(x))
-        return values
-
-
-def make_model(p: Problem, seed: int) -> EnvModel | Network:
-    """The team's environment model: pooled or per robot, or each robot's own over a network."""
-    s = p.scenario
-    N, dts, c = s.team.n_robots, 1.0 / s.rates.sample_rate, s.team.comm
-    common = dict(alpha=s.model.alpha, tau_forget=s.model.tau_forget, dts=dts,
-                  integrator=s.model.integrator)
-    if c.kind is None:
-        return EnvModel(p.rbf, N, sharing=s.model.sharing, cells=s.model.cells,
-                        forget=s.model.forget, scale=s.model.scale, **common)
-    period = 1 if c.period is None else round(c.period / dts)
-    return Network(p.rbf, N, kind=c.kind, radius=c.radius, period=period,
-                   delay=round(c.delay / dts), drop=c.drop, seed=seed, complete=s.pooled,
-                   coverage=p.basis.shape if c.coverage == "exchanged" else None,
-                   zeta=c.zeta, **common)
-
-
 class Episode:
     """A run of `method` on problem `p`, one control tick per `step`.
 
@@ -121,14 +95,12 @@ class Episode:
     def __init__(self, p: Problem, method: str, record_steps: bool = False):
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r}; expected {METHODS.choices()}")
-        s = p.scenario
         self.p, self.name = p, method
-        self.N, self.u_max, self.dt = s.team.n_robots, s.team.u_max, s.rates.control_dt
-        self.dts = 1.0 / s.rates.sample_rate
-        self.n_ticks, self.every = s.n_ticks, s.ticks_per_sample
+        self.N, self.u_max, self.dt, self.dts = p.n_robots, p.u_max, p.dt, p.dts
+        self.n_ticks, self.every = p.n_ticks, p.every
         self._s2_max = (self.u_max * (1 + SPEED_TOL)) ** 2  # |u_i|^2 within u_max
         self._who = f"method {method!r}"  # who gave the commands, for a CommandError
-        self.body = make_team(s, record_steps)
+        self.team = p.team(record_steps)
         self.observers: list = []
         self.j = -1  # no episode until reset
 
@@ -148,6 +120,11 @@ class Episode:
         return self.j >= self.n_ticks
 
     @property
+    def values(self) -> np.ndarray:
+        """What the robots measured at the latest sample instant (N,)."""
+        return self.sample.phi
+
+    @property
     def coverage(self) -> SMC | Exchanged:
         """The coverage the method steers by: the team's C_k, or each robot's belief of it."""
         return self.smc if self.exchange is None else self.exchange
@@ -160,25 +137,20 @@ class Episode:
             return self._reset(seed)
 
     def _reset(self, seed: int | None) -> Episode:
-        p, s = self.p, self.p.scenario
-        self.seed = s.seed if seed is None else seed
-        self.sensor = Sensor(p.truth, s.field.noise_std, np.random.default_rng([self.seed, 1]))
+        p = self.p
+        self.seed = p.scenario.seed if seed is None else seed
+        self.sensor = p.sensor(self.seed)
         self.method = p.method(self.name, seed=self.seed)
-        self.model = make_model(p, self.seed)
-        self.smc = SMC(p.basis, self.N, self.u_max, s.ergodic.s_k, s.ergodic.boundary)
-        self.exchange = Exchanged(self.smc, lambda: self.model.others) \
-            if s.team.comm.coverage == "exchanged" else None
-        walled = s.walls and s.safety.walls if s.filtered else False
-        self.safety = FILTERS.get(s.safety.kind)(
-            self.N, self.u_max, s.safe_distance, s.safety.gamma, s.domain.size,
-            s.safety.walls, boxes=p.domain.boxes if walled else None,
-            radius=s.dynamics.radius + s.dynamics.lead) if s.filtered else None
+        self.model = p.model(self.seed)
+        self.smc = p.coverage()
+        self.exchange = p.exchange(self.smc, self.model)
+        self.safety = p.filter()
         self.clipped = 0  # ticks at which a command above u_max (the method's or given) was clipped
         # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
         self.phi_hat = self.model.phi_hat()
         self.mu = self.method.density(self.phi_hat)
         self.mu_k = p.basis.project(self.mu)
-        self.body.reset(initial_positions(s, self.seed))
+        self.team.reset(p.initial_positions(self.seed))
         self.j = 0
         self._tell("on_reset")
         self._arrive()
@@ -209,14 +181,14 @@ class Episode:
         if self.safety is not None:
             u = self.safety.filter(x, u)
         self._tell("on_tick", u)
-        self.body.step(u)
+        self.team.step(u)
         self.j += 1
         self._arrive()
         return self
 
     def _arrive(self) -> None:
         """The tick's coverage, and at a sampling instant: measure, adapt, retarget."""
-        self.x = x = self.body.positions.copy()
+        self.x = x = self.team.positions.copy()
         t = self.t
         self.smc.accumulate(x, t, self.mu_k)
         if self.exchange is not None:
@@ -224,14 +196,15 @@ class Episode:
         if self.j % self.every == 0:
             if self.j > 0:
                 self.model.adapt(self.dts)  # a_hat over (t - dts, t] with Gamma, lambda held
-            self.values = self.sensor.measure(x, t)
-            self.innovations = r = innovations(self.p.rbf, self.model.a_hat, self.model.owner,
-                                               x, self.values)
+            values, truth = self.sensor.measure(x, t)
+            K = self.p.rbf.features(x)  # once: the model, the method and the recorder share it
+            r = innovations(self.p.rbf, self.model.a_hat, self.model.owner, x, values, K)
+            self.sample = Sample(t, x, values, K, r, truth)
             if self.exchange is None:
-                self.model.measure(x, self.values)
+                self.model.measure(x, values, K=K, r=r)
             else:
-                self.model.measure(x, self.values, self.exchange.own)
-            self.method.measure(x, self.values, r)
+                self.model.measure(x, values, self.exchange.own, K=K)
+            self.method.measure(self.sample)
             self.phi_hat = self.model.phi_hat()
             if self.method.adaptive:
                 self.mu = self.method.density(self.phi_hat)

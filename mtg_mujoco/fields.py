@@ -6,9 +6,11 @@ Python function (`python`). They read and check their input here, at the edge, a
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import numpy as np
 
@@ -16,10 +18,8 @@ from .config import SEED, UNIT_OPEN_CLOSED, between, option
 from .core.basis import Grid
 from .core.families import FAMILY_SIZE, member
 from .core.field import Bumps, FieldError, Gridded, on_grid_pointwise, random_bumps
-from .registry import ENTRY, load
-
-if TYPE_CHECKING:
-    from .scenario import Field
+from .registry import ENTRY, FIELDS, load
+from .schema import Field
 
 # Each kind's own keys of the `field` section (beside `kind` and `noise_std`, which all share).
 
@@ -82,8 +82,12 @@ class PythonConfig:
                           "once; a function that changes is then refused)")
 
 def bumps(cfg: Field, duration: float, size: tuple[float, float] = (20.0, 20.0)) -> Bumps:
-    """`field.kind: bumps`: the listed bumps, each from `center` to `end` (or still)."""
+    """`field.kind: bumps`: the listed bumps, each from `center` to `end` (or still); at least
+    one, with finite centres, reaching A at t = 0 (phi is zero on A otherwise)."""
     b = cfg.bumps
+    if not b:
+        raise FieldError("bumps", "at least one bump", [])
+    _reach(b, size)
     return Bumps([x.center for x in b], [x.center if x.end is None else x.end for x in b],
                  [x.sigma for x in b], [x.amplitude for x in b], duration, cfg.profile,
                  cfg.gamma)
@@ -99,6 +103,22 @@ def family_field(cfg: Field, duration: float, size: tuple[float, float] = (20.0,
     """`field.kind: family`: member `index` of the `train` or `test` family
     (core/families.py says how each is drawn)."""
     return member(cfg.family, cfg.index, duration, size)
+
+
+def _reach(b: tuple[Bump, ...], size: tuple[float, float]) -> None:
+    """Finite centres, and a bump within about 6 sigma of A."""
+    Lx, Ly = size
+    peaks = []
+    for i, x in enumerate(b):
+        for name, c in (("center", x.center), ("end", x.end)):
+            if c is not None and not all(math.isfinite(v) for v in c):
+                raise FieldError(f"bumps[{i}].{name}", "finite coordinates", list(c))
+        dx = max(0.0, -x.center[0], x.center[0] - Lx)  # distance from A
+        dy = max(0.0, -x.center[1], x.center[1] - Ly)
+        peaks.append(-(dx * dx + dy * dy) / (2 * x.sigma**2))  # log of its largest share on A
+    if max(peaks) < math.log(1e-9):
+        raise FieldError("bumps", "a bump that reaches A at t = 0 (within about 6 sigma of it): "
+                         "phi is zero on A otherwise")
 
 
 bumps.Config, random_field.Config = BumpsConfig, RandomConfig
@@ -247,3 +267,30 @@ class PythonField:
 
     def paths(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return []
+
+
+# The key a field kind's values come from, named when phi is not usable over the run.
+KEYS = {"bumps": "bumps", "grid": "file", "random": "sigmas", "python": "callable",
+        "family": "index"}
+
+
+def build_field(f: Field, duration: float, size: tuple[float, float]):
+    """The true field phi(x, t) of the `field` section, built once per process for the same
+    settings and the same file (validation and a run's Problem share it: a file is read, a
+    function probed, once)."""
+    return _field(f, duration, size, stamp(getattr(f, "file", None)))
+
+
+@functools.lru_cache(maxsize=8)
+def _field(f: Field, duration: float, size: tuple[float, float], stamp):
+    return FIELDS.get(f.kind)(f, duration, size)
+
+
+def stamp(path: str | None) -> tuple[int, int] | None:
+    """A file's (mtime, size), so that a cache of what was built from it sees it change (None:
+    no file, or none there: the kind says what is wrong with it)."""
+    try:
+        st = Path(path).stat() if path else None
+    except OSError:
+        return None
+    return None if st is None else (st.st_mtime_ns, st.st_size)

@@ -3,6 +3,11 @@
 Run folders, sweeps and experiments all store runs in this one format, so any stored run can be
 reloaded, re-plotted and re-rendered without simulating. Every file is written to a temporary
 name beside its target and renamed into place: a file that exists is whole.
+
+A record is data: reading one imports neither MuJoCo nor any plug-in outside the package, and
+runs no user code (a python field's function is a name; a method or field of the user's keeps
+its settings as data). Its scenario is resolved, and what it names imported, only when it is
+run or drawn again (a Problem built from it says then what is missing).
 """
 
 from __future__ import annotations
@@ -20,9 +25,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .config import ScenarioError
+from .loading import FILES, build
 from .registry import SEARCHED, search
-from .scenario import FILES, Scenario, from_dict, replace
-from .sim import Result
+from .result import Result
+from .schema import Scenario
 from .version import __version__
 
 FORMAT = 1  # bump when the layout below changes
@@ -75,7 +82,12 @@ def keep(s: Scenario, folder: Path) -> Scenario:
             with atomic(dst) as tmp:
                 shutil.copyfile(src, tmp)
         changes[key] = str(dst)
-    return replace(s, "keep", **changes) if changes else s
+    if not changes:
+        return s
+    data = s.data()  # the same settings, on the copies (same contents: nothing to check again)
+    for key, path in changes.items():
+        data[key.split(".")[0]]["file"] = path
+    return build(data, "keep")
 
 
 def portable(s: Scenario, folder: Path) -> dict:
@@ -135,7 +147,10 @@ def load(path: Path) -> Result:
     if not isinstance(data, dict) or not data:
         raise RecordError(f"{path}: not a whole run record (its scenario is empty)")
     _check_files(path, data, meta.get("files", {}))
-    s = from_dict(data, str(path))
+    try:
+        s = build(data, str(path), resolve=False)  # data: no plug-in's code, no user code
+    except ScenarioError as e:
+        raise RecordError(f"{path}: not a readable run record (its scenario: {e})") from None
     _check_shapes(path, s, arrays, metrics)
     return Result(meta["method"], s, metrics=metrics, tracking=meta["tracking"],
                   warnings=meta["warnings"], wall_time=meta["wall_time"], **extra, **arrays)

@@ -1,4 +1,5 @@
-"""Plug-ins by name: fields, coverage methods and robot backends, one small table each.
+"""Plug-ins by name: domains, fields, coverage methods, robot bodies, robot backends and safety
+filters, one small table each.
 
 An entry is "package.module:attribute", imported only when it is first used, so a scenario can
 be validated without MuJoCo or matplotlib. Adding a method is a new module and one line below,
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 ENTRY = re.compile(r"[A-Za-z_][\w.]*:[A-Za-z_][\w.]*")  # "package.module:attribute"
+PACKAGE = __name__.rpartition(".")[0]  # "mtg_mujoco": entries inside it are the package's code
 
 
 class RegistryError(KeyError):
@@ -111,6 +113,19 @@ class Registry:
     def names(self) -> tuple[str, ...]:
         return tuple(self._entries)
 
+    def known(self, name: object) -> bool:
+        """Is `name` a registered name or of the entry-point form (nothing is imported)?"""
+        return isinstance(name, str) and (name in self._entries or ENTRY.fullmatch(name)
+                                          is not None)
+
+    def trusted(self, name: str) -> bool:
+        """Does using `name` run the package's code alone (an entry in mtg_mujoco, or an object
+        already loaded), so that it may be imported to read data that names it?"""
+        if name in self._loaded:
+            return True
+        entry = self._entries.get(name, name)
+        return not isinstance(entry, str) or entry.startswith(PACKAGE + ".")
+
     def added(self) -> dict[str, Any]:
         """What was registered beyond the built-in entries: entry points, or (for objects that
         cannot be imported by name, e.g. from a script's __main__) the objects, which a spawned
@@ -202,10 +217,18 @@ METHODS = Registry("method", {
     "sweepgaps": "mtg_mujoco.core.methods:SweepGaps",
 })
 
-# How the robots realise the commands (robots.py).
+# What a robot is: its MJCF, its own controller from u to its actuators, its ideal twin, its
+# pose and measures (mtg_mujoco/bodies/).
+BODIES = Registry("robot body", {
+    "point": "mtg_mujoco.bodies.point:Point",
+    "unicycle": "mtg_mujoco.bodies.unicycle:Unicycle",
+    "quadrotor": "mtg_mujoco.bodies.quadrotor:Quadrotor",
+})
+
+# How the robots realise the commands (robots.py): the body in MuJoCo, or its ideal twin.
 BACKENDS = Registry("robot backend", {
     "mujoco": "mtg_mujoco.robots:MujocoTeam",
-    "ideal": "mtg_mujoco.robots:ideal",
+    "ideal": "mtg_mujoco.robots:IdealTeam",
 }, configs={"mujoco": "mtg_mujoco.dynamics:MujocoConfig", "ideal": None})
 
 # What stands between a method's commands and the robots (core/safety.py); `none` is no filter.
@@ -213,5 +236,5 @@ FILTERS = Registry("safety filter", {
     "cbf": "mtg_mujoco.core.safety:CBF",
 })
 
-REGISTRIES = {"domains": DOMAINS, "fields": FIELDS, "methods": METHODS, "backends": BACKENDS,
-              "filters": FILTERS}
+REGISTRIES = {"domains": DOMAINS, "fields": FIELDS, "methods": METHODS, "bodies": BODIES,
+              "backends": BACKENDS, "filters": FILTERS}

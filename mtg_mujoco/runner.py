@@ -11,7 +11,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .record import load, record_name, save
-from .scenario import Scenario
+from .schema import Scenario
 from .studies.jobs import report, run_jobs
 
 

@@ -1,13 +1,12 @@
 """A run to its end: an Episode (the feedback cycle, episode.py) stepped with the method's own
-commands while a Recorder watches; the recorder alone sees the truth, for the metrics, and
-nothing flows back upstream.
+commands while a Recorder watches and makes its `Result` (result.py); the recorder alone sees
+the truth, for the metrics, and nothing flows back upstream.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -16,42 +15,8 @@ from .core.comm import Network
 from .core.safety import pair_distances
 from .episode import Episode, numerics
 from .problem import Problem
-from .scenario import Scenario
-
-
-@dataclass
-class Result:
-    """What one method did: arrays at the control ticks and at the sample instants."""
-
-    method: str
-    scenario: Scenario
-    t: np.ndarray  # (n + 1,) control tick times
-    positions: np.ndarray  # (n + 1, N, 2) actual positions at the ticks
-    velocities: np.ndarray  # (n + 1, N, 2) actual velocities at the ticks
-    commands: np.ndarray  # (n, N, 2) u held over [t_j, t_j+1)
-    t_s: np.ndarray  # (n_s,) sample instants
-    samples: np.ndarray  # (n_s, N, 2) where each robot measured
-    values: np.ndarray  # (n_s, N) what it measured
-    a_hat: np.ndarray  # (n_s, M, m) model parameters in use at each sample instant
-    metrics: dict[str, np.ndarray]  # each (n_s,), see metrics.COLUMNS
-    tracking: dict[str, float] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-    wall_time: float = 0.0
-    step_velocities: np.ndarray | None = None  # (n * substeps, N, 2) if asked for
-    headings: np.ndarray | None = None  # (n + 1, N) [rad] at the ticks, for bodies with one
-    poses: np.ndarray | None = None  # (n + 1, N, P) the bodies' whole poses, for P > 2
-
-    def summary(self) -> dict:
-        """Final values, means over the metrics.WINDOW of T and the tracking statistics."""
-        w = metrics.window(self.t_s, self.scenario.duration)
-        out: dict = {"final": {}, "window_mean": {}}
-        for key, v in self.metrics.items():
-            out["final"][key] = float(v[-1])
-            out["window_mean"][key] = float(np.nanmean(v[w])) if w.any() else None
-        out["tracking"] = dict(self.tracking)
-        out["warnings"] = list(self.warnings)
-        out["wall_time_s"] = self.wall_time
-        return out
+from .result import Result
+from .schema import Scenario
 
 
 class Recorder:
@@ -62,8 +27,8 @@ class Recorder:
         self.p = p
 
     def on_reset(self, ep: Episode) -> None:
-        p, s, M = self.p, self.p.scenario, ep.model.M_max
-        N, n, n_s = s.team.n_robots, s.n_ticks, s.n_ticks // s.ticks_per_sample + 1
+        p, M = self.p, ep.model.M_max
+        N, n, n_s = p.n_robots, p.n_ticks, p.n_ticks // p.every + 1
         self.positions = np.zeros((n + 1, N, 2))
         self.velocities = np.zeros((n + 1, N, 2))
         self.commands = np.zeros((n, N, 2))
@@ -82,14 +47,14 @@ class Recorder:
 
     def on_tick(self, ep: Episode, u: np.ndarray | None) -> None:
         j = ep.j
-        self.positions[j], self.velocities[j] = ep.x, ep.body.velocities
-        body = ep.body
-        heading = body.headings
+        team = ep.team
+        self.positions[j], self.velocities[j] = ep.x, team.velocities
+        heading = team.headings
         if heading is not None:
             if self.headings is None:
                 self.headings = np.zeros(self.positions.shape[:2])
             self.headings[j] = heading
-        pose = getattr(body, "poses", None)  # a backend of one's own may not have them
+        pose = getattr(team, "poses", None)  # a backend of one's own may not have them
         if pose is not None and pose.shape[1] > 2:
             if self.poses is None:
                 self.poses = np.zeros((*self.positions.shape[:2], pose.shape[1]))
@@ -117,9 +82,9 @@ class Recorder:
         mu = ep.mu.mean(axis=0).ravel()
         self._mass += np.bincount(self._blocks, weights=mu, minlength=len(self._mass)) * p.grid.dA
         self._n += 1
-        self._hits += np.count_nonzero(p.truth(x, t) >= metrics.HIGH * phi.max())
+        self._hits += np.count_nonzero(ep.sample.truth >= metrics.HIGH * phi.max())
         row["efficiency"][k] = self._hits / ((k + 1) * len(x))
-        err_sq = ep.body.totals.err_sq
+        err_sq = ep.team.totals.err_sq
         if k > 0:
             span = t - self.t_s[k - 1]
             row["tracking_rms"][k] = np.sqrt((err_sq - self._err_sq) / (len(x) * span))
@@ -129,38 +94,34 @@ class Recorder:
 
     def result(self, ep: Episode) -> Result:
         """The episode's Result, once it is done."""
-        s, team = self.p.scenario, ep.body
-        dt = s.rates.control_dt
+        p, s, team = self.p, self.p.scenario, ep.team
+        dt = p.dt
         warnings = team.warnings()
         if ep.clipped:
             warnings.append(f"commands above u_max clipped: {ep.clipped}x")
-        if ep.safety is not None and ep.safety.stats.failures:
-            warnings.append(f"safety filter: {ep.safety.stats.failures} QPs without a solution; "
-                            "those robots stopped for the tick (at rest every barrier holds)")
+        if ep.safety is not None and hasattr(ep.safety, "warnings"):
+            warnings += ep.safety.warnings()
         if self.p.left_out > 0:
             total = self.p.domain.area + self.p.left_out
             warnings.append(f"domain: the free space is in pieces; the team covers the ones it "
                             f"starts in ({self.p.domain.area:.4g} of {total:.4g} m^2) and leaves "
                             f"out {self.p.left_out:.4g} m^2 (targets and metrics too)")
-        result = Result(ep.name, s, np.arange(s.n_ticks + 1) * dt, self.positions,
+        result = Result(ep.name, s, np.arange(p.n_ticks + 1) * dt, self.positions,
                         self.velocities, self.commands, self.t_s, self.samples, self.values,
                         self.a_hat, self.metrics, warnings=warnings)
         result.tracking = metrics.tracking(self.positions, self.velocities, self.commands, dt,
-                                           s.team.u_max, team.totals)
-        if self.poses is not None and self.poses.shape[-1] == 3:
-            result.tracking.update(metrics.turning(self.poses, dt, s.team.u_max))
-        if self.poses is not None and self.poses.shape[-1] == 7:
-            result.tracking.update(metrics.flight(self.poses, s.dynamics.quadrotor.altitude))
-        free = self.p.domain.free
-        result.tracking.update(metrics.spread(self.positions, self.velocities, s.team.u_max,
-                                              self.p.grid, free, self._mass / max(self._n, 1)))
-        if s.team.n_robots > 1:  # the closest approach, at the control ticks
+                                           p.u_max, team.totals)
+        if self.poses is not None:  # what the body's own pose adds
+            result.tracking.update(p.body.measures(self.poses, dt))
+        result.tracking.update(metrics.spread(self.positions, self.velocities, p.u_max, p.grid,
+                                              p.domain.free, self._mass / max(self._n, 1)))
+        if p.n_robots > 1:  # the closest approach, at the control ticks
             closest = pair_distances(self.positions)
             result.tracking["min_distance"] = float(closest.min())
-            result.tracking["below_time"] = float(np.count_nonzero(closest < s.safe_distance)
+            result.tracking["below_time"] = float(np.count_nonzero(closest < p.safe_distance)
                                                   * dt)
-        if ep.safety is not None:
-            result.tracking.update(ep.safety.stats.summary())
+        if ep.safety is not None and hasattr(ep.safety, "summary"):
+            result.tracking.update(ep.safety.summary())
         if isinstance(ep.model, Network):
             result.tracking.update(comm_messages=float(ep.model.messages),
                                    comm_lost=float(ep.model.lost))

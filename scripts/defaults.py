@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mtg_mujoco.problem import Problem
 from mtg_mujoco.scenario import load_scenario, replace
-from mtg_mujoco.starts import initial_positions
 from mtg_mujoco.studies.jobs import run_jobs, simulate_job
 
 ROWS = (("static", "ideal"), ("static", "mujoco"), ("moving", "ideal"), ("moving", "mujoco"),
@@ -37,7 +37,7 @@ HEAD = ("scenario", "dynamics", "method", "NRMSE(T)", "NRMSE window", "NRMSE_hi 
 
 def nudged(s):
     """`s` with robot 0's first start coordinate one ulp larger."""
-    x = initial_positions(s, s.seed)
+    x = Problem(s).initial_positions()
     x[0, 0] = np.nextafter(x[0, 0], np.inf)
     return replace(s, "nudged", **{"team.initial_positions": x.tolist()})
 

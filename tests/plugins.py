@@ -105,11 +105,15 @@ class Unnamed(Orbit):
     section = None
 
 
-from mtg_mujoco.robots import IdealTeam  # noqa: E402
+from mtg_mujoco.bodies.point import IdealPoint  # noqa: E402
 
 
-class Pointing(IdealTeam):
-    """An ideal body with a heading: it turns at once to face where it was last commanded."""
+class Pointing(IdealPoint):
+    """A backend of one's own: an ideal body with a heading, that turns at once to face where it
+    was last commanded."""
+
+    def __init__(self, p, record_steps=False):
+        super().__init__(p.body_context, record_steps)
 
     def reset(self, x0):
         super().reset(x0)

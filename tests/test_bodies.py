@@ -10,8 +10,9 @@ from mtg_mujoco import load_run, simulate
 from mtg_mujoco.cli import replay_main, run_main
 from mtg_mujoco.core import bodies
 from mtg_mujoco.episode import numerics
+from mtg_mujoco.problem import Problem
 from mtg_mujoco.record import load, save
-from mtg_mujoco.robots import IdealUnicycle, MujocoTeam
+from mtg_mujoco.robots import MujocoTeam
 from mtg_mujoco.scenario import ScenarioError, replace
 
 from .conftest import needs_egl, scenario
@@ -88,7 +89,7 @@ def test_arcs_and_wheel_speeds_are_exact():
 
 def test_the_ideal_unicycle_reads_the_point_it_steers():
     s = scenario("static", **{"dynamics.backend": "ideal", "dynamics.robot": "unicycle"})
-    team = IdealUnicycle(s)
+    team = Problem(s).team()
     x0 = np.array([[4.0, 4.0], [15.0, 5.0], [5.0, 15.0], [14.0, 16.0]])
     team.reset(x0)
     np.testing.assert_allclose(team.positions, x0 + [0.1, 0.0])  # l ahead, facing +x
@@ -105,7 +106,7 @@ def test_the_ideal_unicycle_reads_the_point_it_steers():
 
 def drive(s, left, right, seconds):
     """A MuJoCo unicycle team with its wheels held at (left, right) rad/s for `seconds`."""
-    team = MujocoTeam(s)
+    team = MujocoTeam(Problem(s))
     team.reset(np.array([[10.0, 10.0]]))
     m, d = team.model, team.data
     poses, wheel = [], []
@@ -141,7 +142,7 @@ def test_the_mujoco_unicycle_drives_straight_and_in_circles(left, right):
 def test_the_quadrotor_holds_its_altitude_and_lags_as_its_velocity_loop():
     s = scenario("static", **{"team.n_robots": 1, **BODY["quadrotor"]})
     c = s.dynamics.quadrotor
-    team = MujocoTeam(s)
+    team = MujocoTeam(Problem(s))
     team.reset(np.array([[5.0, 10.0]]))
     v, z = [], []
     for _ in range(30):  # 3 s: a 0.8 m/s step along x
@@ -160,7 +161,7 @@ def test_the_quadrotor_holds_its_altitude_and_lags_as_its_velocity_loop():
 @pytest.mark.parametrize("robot", ["point", "unicycle", "quadrotor"])
 def test_every_body_compiles_and_steps_random_commands_without_a_warning(robot):
     s = scenario("static", **{"dynamics.robot": robot, "team.n_robots": 8})
-    team = MujocoTeam(s)
+    team = MujocoTeam(Problem(s))
     team.reset(np.array([[2.5 + 5 * (i % 4), 5 + 10 * (i // 4)] for i in range(8)]))
     rng = np.random.default_rng(4)
     for _ in range(50):  # 5 s of commands that jump every tick

@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 
 from mtg_mujoco import simulate
+from mtg_mujoco.cache import cached_eigenpairs
 from mtg_mujoco.cli import run_main
 from mtg_mujoco.core.basis import CosineBasis, Grid
 from mtg_mujoco.core.domain import Domain, rectangles, slide
 from mtg_mujoco.core.ergodic import SMC
 from mtg_mujoco.core.laplacian import LaplacianBasis, eigenpairs, laplacian
 from mtg_mujoco.problem import Problem
-from mtg_mujoco.robots import make_team
 from mtg_mujoco.scenario import replace
 from mtg_mujoco.scene import contact_margin
 
@@ -72,7 +72,7 @@ def test_rectangles_cover_exactly_the_occupied_cells():
 
 def test_on_an_empty_square_the_laplacian_basis_is_the_cosine_one():
     grid = Grid(20.0, 20.0, 100)
-    lap = LaplacianBasis(Domain(grid, np.ones((100, 100), bool)), 100, cache=False)
+    lap = LaplacianBasis(Domain(grid, np.ones((100, 100), bool)), 100)
     k = np.arange(12)
     exact = np.sort((np.pi**2 * (k[:, None] ** 2 + k[None] ** 2) / 400.0).ravel())
     assert np.allclose(lap.lam[1:20], exact[1:20], rtol=0.01) and abs(lap.lam[0]) < 1e-9
@@ -137,9 +137,9 @@ def test_a_robot_beside_a_face_is_drawn_back_off_it():
 def test_the_basis_is_cached_by_the_domains_hash(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     d = small_map()
-    a = LaplacianBasis(d, 20)
+    a = LaplacianBasis(d, 20, cached_eigenpairs(d, 20))
     assert len(list((tmp_path / "mtg_mujoco").glob("laplacian-*.npz"))) == 1
-    b = LaplacianBasis(d, 20)
+    b = LaplacianBasis(d, 20, cached_eigenpairs(d, 20))
     assert np.array_equal(a.f, b.f) and np.array_equal(a.lam, b.lam)
     assert np.allclose(eigenpairs(d, 20)[1], a.f)
 
@@ -207,7 +207,7 @@ def test_no_robot_centre_is_ever_in_a_wall(backend, method):
         c = p.domain.cells(x)
         assert p.domain.distance[c[:, 0], c[:, 1]].min() > s.dynamics.radius - 0.1
         assert "wall_contact" in r.tracking
-        assert 0.0 <= r.tracking["wall_depth"] <= contact_margin(s)
+        assert 0.0 <= r.tracking["wall_depth"] <= contact_margin(s.team.u_max, s.dynamics.radius)
     assert np.isfinite(r.metrics["nrmse"]).all()
 
 
@@ -219,23 +219,27 @@ def test_a_robot_driven_into_a_wall_stops_within_its_contact_margin(robot, u_max
     solref), inside the margin of 10 mm per m/s; at rest the disc stays clear of the wall."""
     s = scenario("office", **{"team.n_robots": 1, "team.u_max": u_max, "dynamics.robot": robot,
                               "dynamics.backend": "mujoco"})
-    team = make_team(s)
+    team = Problem(s).team()
     team.reset(np.array([[2.0, 8.0]]))  # a wall along y = 9.8 for x in [0, 4]
     for _ in range(round(4.0 / s.rates.control_dt)):  # 1.8 m to go, at 1.2 m/s at most (unicycle)
         team.step(np.array([[0.0, u_max]]))
-    margin = contact_margin(s)
+    margin = contact_margin(s.team.u_max, s.dynamics.radius)
     assert margin == pytest.approx(0.01 * u_max)
     assert 0.3 * margin < team.totals.wall_depth < margin  # it met the wall, and stayed out
-    assert team.totals.wall_time > 1.0  # then pressed on against it
+    assert team.totals.wall_contact_time > 1.0  # then pressed on against it
     if robot == "point":
         assert 9.8 - s.dynamics.radius - team.positions[0, 1] > 0.5 * margin
 
 
+def margin_of(s):
+    return contact_margin(s.team.u_max, s.dynamics.radius)
+
+
 def test_the_contact_margin_grows_with_speed_up_to_a_fifth_of_a_radius():
     s = scenario("office")
-    assert contact_margin(replace(s, **{"team.u_max": 0.5})) == pytest.approx(0.005)
-    assert contact_margin(replace(s, **{"team.u_max": 100.0})) == pytest.approx(0.05)
-    assert contact_margin(replace(s, **{"dynamics.radius": 0.01})) == pytest.approx(0.002)
+    assert margin_of(replace(s, **{"team.u_max": 0.5})) == pytest.approx(0.005)
+    assert margin_of(replace(s, **{"team.u_max": 100.0})) == pytest.approx(0.05)
+    assert margin_of(replace(s, **{"dynamics.radius": 0.01})) == pytest.approx(0.002)
 
 
 def test_sliding_keeps_the_part_along_the_wall():
@@ -268,7 +272,7 @@ def test_no_robot_stops_for_good_in_a_walls_corner():
     free[:5, :] = False
     free[:, :5] = False
     d = Domain(Grid(4.0, 4.0, 20), free)
-    lap = LaplacianBasis(d, 30, cache=False)
+    lap = LaplacianBasis(d, 30)
     corner = np.array([[1.01, 1.01]])  # in cell (5, 5), towards the wall corner
     assert np.abs(lap.gradients(corner)[0, 0, 1:]).max() > 1e-3
     s = scenario("static", **SERPENTINE, **{"dynamics.backend": "ideal", "duration": 60.0})

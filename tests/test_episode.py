@@ -139,9 +139,9 @@ def test_simulate_builds_its_problem_with_blas_on_one_thread(monkeypatch):
     seen = []
 
     class Spy(Problem):
-        def __post_init__(self):
+        def __init__(self, *args, **kwargs):
             seen.append({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
-            super().__post_init__()
+            super().__init__(*args, **kwargs)
 
     monkeypatch.setattr(sim, "Problem", Spy)
     simulate(scenario("static", **{"duration": 1.0, "dynamics.backend": "ideal"}), "uniform")

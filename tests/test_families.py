@@ -7,7 +7,8 @@ import pytest
 from mtg_mujoco.cli import experiments_main
 from mtg_mujoco.core.basis import Grid
 from mtg_mujoco.core.families import FAMILY_SIZE, KINDS, Shapes, member, shape
-from mtg_mujoco.scenario import ScenarioError, build_field
+from mtg_mujoco.problem import Problem
+from mtg_mujoco.scenario import ScenarioError
 from mtg_mujoco.studies import benchmark as bm
 
 from .conftest import scenario
@@ -39,7 +40,7 @@ def test_every_member_is_a_sound_field_over_the_run(family):
     for i in range(FAMILY_SIZE):
         s = scenario("random", **{"field.kind": "family", "field.family": family,
                                   "field.index": i})  # the scenario's checks over [0, T]
-        f = build_field(s)
+        f = Problem(s).truth
         for t in (0.0, 150.0, 300.0):
             phi = f.on_grid(grid, t)
             assert np.isfinite(phi).all() and phi.min() >= 0 and 0.05 < phi.max() < 10

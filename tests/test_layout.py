@@ -4,6 +4,7 @@ repository that stands on its own."""
 import ast
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,18 +12,27 @@ import pytest
 from .conftest import ROOT
 
 PKG = ROOT / "mtg_mujoco"
-# Lowest first: a module may import its own layer or those below, never one above.
+# Every module in a layer of its own, lowest first: a module may import those below it, never
+# one above (annotations included), so the order is the package's one way of data.
 LAYERS = [
-    {"version", "registry", "config", "colors", "gl"},
-    {"core"},
-    {"scenario", "fields", "domains", "dynamics", "starts"},
-    {"problem"},
-    {"scene", "robots"},
-    {"sim", "episode"},
-    {"record"},
-    {"outputs"},
-    {"studies", "envs", "runner"},
-    {"cli", "run", "replay", "experiments", "__init__"},
+    "version", "config", "registry", "colors", "gl",
+    # the numerics: arrays in, arrays out
+    "core.__init__", "core.basis", "core.domain", "core.bodies", "core.metrics", "core.target",
+    "core.field", "core.families", "core.laplacian", "core.model", "core.sensor", "core.comm",
+    "core.ergodic", "core.survey", "core.methods", "core.hedac", "core.safety",
+    # the scenario, and what is built from it once
+    "schema", "checks", "loading", "fields", "domains", "dynamics", "bodies.__init__",
+    "bodies.base", "bodies.point", "bodies.unicycle", "bodies.quadrotor", "starts", "cache",
+    "problem", "scenario",
+    # a run, and what it leaves
+    "scene", "robots", "episode", "result", "sim", "record",
+    "outputs.__init__", "outputs.style", "outputs.files", "outputs.figures", "outputs.video",
+    "outputs.rerun",
+    # what is made of runs
+    "studies.__init__", "studies.jobs", "studies.store", "studies.figures", "studies.sweep",
+    "studies.experiments", "studies.benchmark", "studies.reports", "runner",
+    "envs.common", "envs.coverage", "envs.parallel", "envs.policy", "envs.__init__",
+    "cli", "run", "replay", "experiments", "__init__",
 ]
 
 
@@ -31,23 +41,17 @@ def modules() -> dict[str, Path]:
 
 
 def layer(name: str) -> int:
-    head = name.split(".")[0]
-    return next(i for i, names in enumerate(LAYERS) if head in names)
-
-
-def _type_checking(node) -> bool:
-    return isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+    return LAYERS.index(name)
 
 
 def imports(name: str, path: Path) -> set[str]:
-    """Package modules that `name` imports (at any depth, TYPE_CHECKING blocks excepted)."""
+    """Package modules that `name` imports (at any depth, for type checking too), as names of
+    `modules()` (a package as its __init__)."""
     pkg = name.split(".")[:-1]  # the package a relative import starts from
     found, todo = set(), [ast.parse(path.read_text())]
     while todo:
         node = todo.pop()
         for child in ast.iter_child_nodes(node):
-            if _type_checking(child):
-                continue
             if isinstance(child, ast.ImportFrom) and child.level > 0:
                 base = pkg[: len(pkg) - (child.level - 1)]
                 target = ".".join([*base, *(child.module or "").split(".")]).strip(".")
@@ -59,7 +63,12 @@ def imports(name: str, path: Path) -> set[str]:
                 found.add(child.module.removeprefix("mtg_mujoco").strip(".") or "__init__")
             todo.append(child)
     mods = modules()
-    return {m for m in found if m in mods or f"{m}.__init__" in mods} - {name}
+    return {m if m in mods else f"{m}.__init__" for m in found
+            if m in mods or f"{m}.__init__" in mods} - {name}
+
+
+def test_every_module_has_a_layer_of_its_own():
+    assert sorted(LAYERS) == sorted(modules()) and len(set(LAYERS)) == len(LAYERS)
 
 
 def test_no_module_imports_a_layer_above_it():
@@ -70,8 +79,7 @@ def test_no_module_imports_a_layer_above_it():
 
 def test_the_import_graph_has_no_cycle():
     mods = modules()
-    graph = {n: {m if m in mods else f"{m}.__init__" for m in imports(n, p)}
-             for n, p in mods.items()}
+    graph = {n: imports(n, p) for n, p in mods.items()}
     state: dict[str, int] = {}
 
     def visit(n, trail):
@@ -111,6 +119,16 @@ def test_the_core_imports_nothing_above_it_not_even_for_type_checking():
                 if top not in allowed:
                     bad.append(f"{name}: from {'.' * node.level}{node.module or ''}")
     assert bad == []
+
+
+def test_nothing_is_built_through_a_registry_when_the_package_is_imported():
+    """Importing the package imports no plug-in by name (a section's defaults are made when a
+    scenario is, not at import), and no MuJoCo."""
+    code = ("import sys, mtg_mujoco; from mtg_mujoco.registry import REGISTRIES; "
+            "print([k for k, r in REGISTRIES.items() if r._loaded], 'mujoco' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True)
+    assert out.stdout.split() == ["[]", "False"]
 
 
 def test_no_function_is_longer_than_60_lines():

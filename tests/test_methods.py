@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mtg_mujoco import simulate
+from mtg_mujoco.core.sensor import Sample
 from mtg_mujoco.problem import Problem
 from mtg_mujoco.registry import METHODS
 
@@ -28,7 +29,7 @@ def test_gaps_uncertainty_equals_its_definition_at_every_cell(sharing):
     g = p.method("gaps")
     rng = np.random.default_rng(0)
     for _ in range(3):
-        g.measure(rng.uniform(0, 20, (4, 2)), np.zeros(4), np.zeros(4))
+        g.measure(Sample.at(p.rbf, rng.uniform(0, 20, (4, 2)), np.zeros(4)))
     X, Y = np.meshgrid(p.grid.xs, p.grid.ys, indexing="ij")
     K = p.rbf.features(np.stack([X.ravel(), Y.ravel()], axis=1))  # (G * G, m)
     for M, info in enumerate(g.info):
@@ -44,7 +45,7 @@ def test_gaps_uncertainty_equals_its_definition_at_every_cell(sharing):
 def test_gaps_raises_the_target_where_nothing_was_sampled():
     p = Problem(scenario("static", **{"gaps.beta": 1.0}))
     g = p.method("gaps")
-    g.measure(np.array([[2.0, 2.0]] * 4), np.zeros(4), np.zeros(4))
+    g.measure(Sample.at(p.rbf, np.array([[2.0, 2.0]] * 4), np.zeros(4), np.zeros(4)))
     phi_hat = np.zeros((1, 100, 100))
     phi_hat[0, 10, 10] = 1.0
     mu = g.density(phi_hat)[0]
@@ -116,8 +117,8 @@ def test_the_videos_target_floor_of_gaps_replays_its_information_in_any_order(ch
     def fresh(k):
         rule = p.method("gaps", (floor.texels, floor.rbf))
         for q in range(k + 1):
-            rule.measure(r.samples[q], r.values[q],
-                         r.values[q] - p.rbf.features(r.samples[q]) @ r.a_hat[q][0])
+            rule.measure(Sample.at(p.rbf, r.samples[q], r.values[q],
+                                   r.values[q] - p.rbf.features(r.samples[q]) @ r.a_hat[q][0]))
         mu = rule.density(floor.rbf.evaluate(r.a_hat[k]).mean(axis=0)[None])[0]
         return mu / mu.max()
 

@@ -20,7 +20,7 @@ def golden_frame():
                                              "video.height": 64, "video.texture": 32})
     p = Problem(s)
     res = simulate(p, "adaptive")
-    r = Renderer(s)
+    r = Renderer(Problem(s))
     try:
         return frame_at(r, [Floor(p, res, "model")], s.duration, True)
     finally:
@@ -71,7 +71,7 @@ def test_short_cli_run_writes_a_complete_run_folder(tmp_path):
 def test_replacing_the_base_level_renders_as_a_full_texture_upload():
     """Where the floor is magnified, only the base level is sampled: the quick upload is exact."""
     s = scenario("static", **{"video.width": 320, "video.height": 240, "video.texture": 64})
-    r = Renderer(s)
+    r = Renderer(Problem(s))
     try:
         assert r._sub is not None
         rng = np.random.default_rng(0)
@@ -90,7 +90,7 @@ def test_replacing_the_base_level_renders_as_a_full_texture_upload():
 @needs_egl
 def test_a_minified_floor_uploads_every_level():
     s = scenario("static", **{"video.width": 96, "video.height": 64, "video.texture": 256})
-    r = Renderer(s)
+    r = Renderer(Problem(s))
     try:
         assert r._sub is None
     finally:

@@ -6,7 +6,8 @@ import pytest
 
 from mtg_mujoco import simulate
 from mtg_mujoco.core.methods import Uniform
-from mtg_mujoco.core.safety import CBF, MARGIN, pair_distances
+from mtg_mujoco.core.safety import CBF, MARGIN, FilterContext, pair_distances
+from mtg_mujoco.problem import Problem
 from mtg_mujoco.registry import METHODS
 from mtg_mujoco.scenario import ScenarioError
 
@@ -22,6 +23,11 @@ def closed_form(x, u_nom, d, gamma):
     return (u + max(0.0, b - a @ u) * a / (a @ a)).reshape(2, 2)
 
 
+def cbf(N: int, d: float = 0.6, gamma: float = 5.0) -> CBF:
+    """The filter of N robots at up to 1 m/s on a 20 m square, d apart."""
+    return CBF(FilterContext(N, 1.0, 0.1, (20.0, 20.0), d, 0.25), CBF.Config(gamma=gamma))
+
+
 @pytest.mark.parametrize("x, u_nom", [
     ([[9.0, 10.0], [10.0, 10.05]], [[1.0, 0.0], [-1.0, 0.0]]),   # head-on, slightly offset
     ([[5.0, 5.0], [5.5, 5.8]], [[0.3, 0.6], [-0.2, -0.1]]),       # converging, slow
@@ -29,12 +35,12 @@ def closed_form(x, u_nom, d, gamma):
 ])
 def test_the_qp_equals_the_closed_form_two_robot_solution(x, u_nom):
     x, u_nom = np.array(x), np.array(u_nom)
-    f = CBF(2, 1.0, 0.6, 5.0, (20.0, 20.0))
+    f = cbf(2)
     np.testing.assert_allclose(f.filter(x, u_nom), closed_form(x, u_nom, 0.6, 5.0), atol=1e-11)
 
 
 def test_walls_and_the_speed_limit_hold():
-    f = CBF(3, 1.0, 0.6, 5.0, (20.0, 20.0))
+    f = cbf(3)
     x = np.array([[0.05, 10.0], [19.95, 19.99], [10.0, 10.0]])
     u = f.filter(x, np.array([[-1.0, 0.0], [0.7, 0.7], [2.0, 0.0]]))
     assert u[0, 0] >= -5.0 * 0.05 - 1e-9 and u[1, 0] <= 5.0 * 0.05 + 1e-9
@@ -46,7 +52,7 @@ def crowd(ticks=30, N=16, seed=0):
     """Positions and commands of a crowd of N robots 0.75 m apart that the filter keeps apart."""
     rng = np.random.default_rng(seed)
     x = 8.0 + 0.75 * np.stack(np.meshgrid(np.arange(4), np.arange(N // 4)), -1).reshape(-1, 2)
-    f = CBF(N, 1.0, 0.6, 5.0, (20.0, 20.0))
+    f = cbf(N)
     for _ in range(ticks):
         u_nom = rng.normal(size=(N, 2))
         u_nom /= np.linalg.norm(u_nom, axis=1, keepdims=True)  # at u_max, as SMC commands
@@ -55,20 +61,20 @@ def crowd(ticks=30, N=16, seed=0):
 
 
 def test_a_warm_start_from_the_last_ticks_active_set_gives_the_cold_answer():
-    warm = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0))
+    warm = cbf(16)
     used = 0
     for x, u_nom in crowd():
         used += len(warm._active) > 0
-        cold = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0))  # nothing active before
+        cold = cbf(16)  # nothing active before
         np.testing.assert_allclose(warm.filter(x, u_nom), cold.filter(x, u_nom), atol=1e-10)
     assert used > 20 and warm.stats.failures == 0
 
 
 def test_a_warm_set_that_does_not_fit_still_gives_the_cold_answer(monkeypatch):
     x, u_nom = list(crowd(ticks=10))[-1]
-    cold = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0)).filter(x, u_nom)
+    cold = cbf(16).filter(x, u_nom)
     every = np.arange(16 * 16 + 4 * 16 + 16 * 16)  # every constraint active: overdetermined
-    f = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0))
+    f = cbf(16)
     f._active = every
     np.testing.assert_allclose(f.filter(x, u_nom), cold, atol=1e-10)
     # and a solver that refuses a working set is asked again from a cold start
@@ -78,7 +84,7 @@ def test_a_warm_set_that_does_not_fit_still_gives_the_cold_answer(monkeypatch):
     monkeypatch.setattr(daqp, "solve", lambda H, f_, A, bu, bl, sense, **kw:
                         (None, None, -6, {}) if sense.any() else solve(H, f_, A, bu, bl, sense,
                                                                        **kw))
-    f = CBF(16, 1.0, 0.6, 5.0, (20.0, 20.0))
+    f = cbf(16)
     f._active = every
     np.testing.assert_allclose(f.filter(x, u_nom), cold, atol=1e-10)
     assert f.stats.failures == 0 and f.stats.qps == 4  # two passes, each warm then cold
@@ -111,7 +117,7 @@ def test_robots_driven_head_on_keep_their_distance(head_on, backend):
                "dynamics.backend": backend}
     free = simulate(scenario("static", **changes), "head_on")
     safe = simulate(scenario("static", **changes, **{"safety.kind": "cbf"}), "head_on")
-    d = safe.scenario.safe_distance
+    d = Problem(safe.scenario).safe_distance
     if backend == "ideal":
         assert free.tracking["min_distance"] < 0.1  # they would pass through each other
         assert safe.tracking["min_distance"] >= d and safe.tracking["below_time"] == 0
@@ -149,11 +155,11 @@ def test_a_team_of_64_starts_apart_and_the_filter_keeps_it_apart(backend):
     s = scenario("moving", **{"duration": 10.0, "team.n_robots": 64, "safety.kind": "cbf",
                               "dynamics.backend": backend})
     x0 = Problem(s).initial_positions()
-    assert pair_distances(x0[None])[0] >= 1.05 * s.safe_distance
+    assert pair_distances(x0[None])[0] >= 1.05 * Problem(s).safe_distance
     r = simulate(s, "adaptive")
     assert r.positions.shape == (101, 64, 2) and r.warnings == []
     assert r.tracking["contact"] == 0 and r.tracking["qp_failures"] == 0
     if backend == "ideal":
-        assert r.tracking["min_distance"] >= s.safe_distance
+        assert r.tracking["min_distance"] >= Problem(s).safe_distance
     colors = {tuple(np.round(robot_color(i), 3)) for i in range(64)}
     assert len(colors) == 64

@@ -1,7 +1,7 @@
 import numpy as np
 
 from mtg_mujoco import simulate
-from mtg_mujoco.problem import initial_positions
+from mtg_mujoco.problem import Problem
 
 from .conftest import scenario
 
@@ -44,8 +44,8 @@ def test_same_seed_gives_identical_trajectories():
 def test_initial_positions_are_seeded_and_avoid_symmetry_lines():
     for seed in range(20):
         s = scenario("static", seed=seed)
-        x = initial_positions(s)
-        np.testing.assert_array_equal(x, initial_positions(s))
+        x = Problem(s).initial_positions()
+        np.testing.assert_array_equal(x, Problem(s).initial_positions())
         u = x / 20.0
         gap = s.team.clearance
         assert np.all((u > 0) & (u < 1))

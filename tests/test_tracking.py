@@ -5,6 +5,7 @@ import pytest
 
 from mtg_mujoco import simulate
 from mtg_mujoco.core.metrics import lag_time
+from mtg_mujoco.problem import Problem
 from mtg_mujoco.robots import MujocoTeam
 
 from .conftest import scenario
@@ -16,7 +17,7 @@ U = (0.18, -0.24)  # |u| = 0.3 m/s: 20 s of ramp stay well inside A, robots 6 m 
 def ramp(seconds=2.0, u=U, **changes):
     """Hold one command from rest; returns positions and velocities at the ticks, commands."""
     s = scenario("static", **changes)
-    team = MujocoTeam(s, record_steps=True)
+    team = MujocoTeam(Problem(s), record_steps=True)
     team.reset(START)
     n = round(seconds / s.rates.control_dt)
     U = np.tile(np.asarray(u), (n, 4, 1))
@@ -70,7 +71,7 @@ def test_force_limit_bounds_the_acceleration_at_every_step():
 @pytest.mark.parametrize("contact", [True, False])
 def test_contacts_are_counted(contact):
     s = scenario("static", **{"dynamics.contact": contact})
-    team = MujocoTeam(s)
+    team = MujocoTeam(Problem(s))
     team.reset(np.array([[8.0, 10.0], [12.0, 10.0], [3.0, 3.0], [17.0, 17.0]]))
     u = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
     for _ in range(30):  # they meet after ~1.75 s and keep pushing

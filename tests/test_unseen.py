@@ -9,6 +9,7 @@ from mtg_mujoco import simulate
 from mtg_mujoco.cli import experiments_main
 from mtg_mujoco.core.ergodic import SMC
 from mtg_mujoco.core.model import EnvModel, innovations
+from mtg_mujoco.core.sensor import Sample
 from mtg_mujoco.problem import Problem
 from mtg_mujoco.scenario import ScenarioError
 from mtg_mujoco.studies import benchmark as bm
@@ -29,7 +30,7 @@ def test_the_reduction_uncertainty_equals_its_definition_at_every_cell():
     g = p.method("gaps")
     rng = np.random.default_rng(0)
     for _ in range(3):
-        g.measure(rng.uniform(0, 20, (4, 2)), np.zeros(4), np.zeros(4))
+        g.measure(Sample.at(p.rbf, rng.uniform(0, 20, (4, 2)), np.zeros(4)))
     K = grid_features(p)
     S = K.T @ K / len(K)  # the mean of K K^T over A
     P = np.linalg.inv(g.info[0] / 0.7 + np.eye(p.rbf.m))
@@ -50,8 +51,8 @@ def test_an_informed_trust_weighs_phi_hat_by_the_share_of_a_known():
     rng = np.random.default_rng(4)
     for _ in range(6):
         x = rng.uniform(0, 20, (4, 2))
-        g.measure(x, np.zeros(4), np.zeros(4))
-        plain.measure(x, np.zeros(4), np.zeros(4))
+        g.measure(Sample.at(p.rbf, x, np.zeros(4), np.zeros(4)))
+        plain.measure(Sample.at(p.rbf, x, np.zeros(4), np.zeros(4)))
     u = g.uncertainty()
     known = 1 - u.mean()
     assert 0 < known < 1
@@ -70,7 +71,7 @@ def test_a_uniform_start_hands_over_once_the_features_variance_left_is_until():
     left = []
     while not g.started:
         np.testing.assert_array_equal(g.density(phi_hat), uniform)
-        g.measure(rng.uniform(0, 20, (4, 2)), np.zeros(4), np.zeros(4))
+        g.measure(Sample.at(p.rbf, rng.uniform(0, 20, (4, 2)), np.zeros(4)))
         P = np.linalg.inv(g.info[0] / g.delta + np.eye(p.rbf.m))
         left.append(np.diag(P) @ g._mass)
     assert len(left) > 1 and left[-1] <= 0.8 < left[-2]
@@ -86,18 +87,19 @@ def test_residual_forgetting_fades_certainty_only_along_a_refuting_sample():
     g = p.method("gaps")
     rng = np.random.default_rng(1)
     for _ in range(5):
-        g.measure(rng.uniform(0, 20, (4, 2)), np.zeros(4), np.zeros(4))
+        g.measure(Sample.at(p.rbf, rng.uniform(0, 20, (4, 2)), np.zeros(4)))
     before = g.info.copy()
     x = np.array([[5.0, 5.0]])
     k = p.rbf.features(x)[0]
     g2 = p.method("gaps")
     g2.info, g2.owner = before.copy(), np.zeros(1, int)
     one = np.ones(1)  # the largest sample yet: 1, the innovations' scale
-    g2.measure(x, one, np.zeros(1))  # agrees: only the new sample's information is added
+    g2.measure(Sample.at(p.rbf, x, one, np.zeros(1)))  # agrees: only its information is added
     assert g2.peak == 1.0
     np.testing.assert_allclose(g2.info[0], before[0] + g.dts * np.outer(k, k), atol=1e-12)
     g2.info = before.copy()
-    g2.measure(x, one, np.array([10.0]))  # refutes it (100 scales): all of it along K(x) goes
+    g2.measure(Sample.at(p.rbf, x, one, np.array([10.0])))  # refutes it (100 scales): all
+    # of it along K(x) goes
     info = before[0]
     gone = info - np.outer(info @ k, info @ k) / (k @ info @ k)
     np.testing.assert_allclose(g2.info[0], gone + g.dts * np.outer(k, k), atol=1e-10)

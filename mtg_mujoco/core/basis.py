@@ -35,6 +35,21 @@ class Grid:
         """Midpoint-rule integral of a (G, G) array [ix, iy] over A."""
         return float(values.sum() * self.dA)
 
+    @property
+    def h(self) -> np.ndarray:
+        """The cell size per axis [m], (2,)."""
+        return np.array([self.Lx / self.G, self.Ly / self.G])
+
+    def cells(self, x: np.ndarray) -> np.ndarray:
+        """The (ix, iy) cell of each position x (N, 2) -> (N, 2) ints, clamped to the grid."""
+        return np.clip((np.asarray(x) / self.h).astype(int), 0, self.G - 1)
+
+
+def bins(values: np.ndarray, length: float, n: int) -> np.ndarray:
+    """The bin of each value in [0, length] among n equal bins (the last one closed): where a
+    finer or coarser grid's cell centres fall on this one's, or on a map's pixels."""
+    return np.minimum((values / length * n).astype(int), n - 1)
+
 
 class CosineBasis:
     """f_k(x) = cos(k1 pi x1 / Lx) cos(k2 pi x2 / Ly) / h_k, k in {0..K-1}^2.

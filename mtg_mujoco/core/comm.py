@@ -32,12 +32,18 @@ a_hat_i), then the robot's own law: a first-order splitting, exact where they ag
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .basis import RBFBasis
-from .model import backward_euler_step, exact_step
+from .model import backward_euler_step, exact_step, forgetting
+
+
+def disk(x: np.ndarray, radius: float) -> np.ndarray:
+    """Who hears whom among robots at x (N, 2) within `radius`: [i, j] for i receiving from j
+    (N, N) bools, never itself."""
+    d2 = ((x[:, None] - x[None]) ** 2).sum(-1)
+    near = d2 <= radius * abs(radius)  # a negative radius: no one
+    return near & ~np.eye(len(x), dtype=bool)
 
 
 class Network:
@@ -52,7 +58,7 @@ class Network:
         self.rbf, self.alpha, self.dts, self.N = rbf, alpha, dts, n_robots
         self.kind, self.radius, self.drop = kind, radius, drop
         self.period, self.delay = period, delay  # in sample periods
-        self.rho = 1.0 if math.isinf(tau_forget) else math.exp(-dts / tau_forget)
+        self.rho = forgetting(dts, tau_forget)
         self._step = exact_step if integrator == "exact" else backward_euler_step
         m, N = rbf.m, n_robots
         self.Gamma = np.zeros((N, m, m))
@@ -99,11 +105,7 @@ class Network:
         range; one snapshot per sender, shared by its messages."""
         if self.kind == "none":
             return
-        if self.kind == "all":
-            links = ~np.eye(self.N, dtype=bool)
-        else:
-            d2 = ((x[:, None] - x[None]) ** 2).sum(-1)
-            links = (d2 <= self.radius**2) & ~np.eye(self.N, dtype=bool)  # [i receives from j]
+        links = ~np.eye(self.N, dtype=bool) if self.kind == "all" else disk(x, self.radius)
         i, j = np.nonzero(links)
         if self.drop > 0:
             kept = self.rng.random(len(i)) >= self.drop
@@ -115,8 +117,10 @@ class Network:
                 for b in set(j.tolist())}
         self._queue += [(self.k + self.delay, a, b, snap[b]) for a, b in zip(i, j)]
 
-    def measure(self, x: np.ndarray, phi: np.ndarray, own: np.ndarray | None = None) -> None:
-        """Sample instant k: own samples (and own coverage (N, K, K) if exchanged), messages
+    def measure(self, x: np.ndarray, phi: np.ndarray, own: np.ndarray | None = None, *,
+                K: np.ndarray | None = None, r: np.ndarray | None = None) -> None:
+        """Sample instant k: own samples (and own coverage (N, K, K) if exchanged; `K`: their
+        features, if computed already; `r`, their innovations, is not needed here), messages
         sent and delivered, models updated."""
         self.k += 1
         k = self.k
@@ -124,7 +128,7 @@ class Network:
             idx = np.arange(self.N)
             self.cov_est[idx, idx] = own
             self.cov_stamp[idx, idx] = k
-        self._K.append(self.rbf.features(x))
+        self._K.append(self.rbf.features(x) if K is None else K)
         self._phi.append(np.asarray(phi, float))
         new = self.known.copy()
         new[np.arange(self.N), np.arange(self.N)] = k

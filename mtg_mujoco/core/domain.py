@@ -25,7 +25,7 @@ class Domain:
         if free.shape != (grid.G, grid.G):
             raise ValueError(f"free: expected a ({grid.G}, {grid.G}) mask, got {free.shape}")
         self.grid, self.free = grid, free
-        self.h = np.array([grid.Lx / grid.G, grid.Ly / grid.G])  # cell size per axis
+        self.h = grid.h  # cell size per axis
 
     @property
     def empty(self) -> bool:
@@ -43,7 +43,7 @@ class Domain:
 
     def cells(self, x: np.ndarray) -> np.ndarray:
         """The (ix, iy) cell of each position x (N, 2) -> (N, 2) ints, clamped to the grid."""
-        return np.clip((np.asarray(x) / self.h).astype(int), 0, self.grid.G - 1)
+        return self.grid.cells(x)
 
     def is_free(self, x: np.ndarray) -> np.ndarray:
         """Is each position (N, 2) inside A and in a free cell? -> (N,) bools."""
@@ -283,3 +283,11 @@ class Interpolant:
             s = 2.0 * table[1][home[rows, 0], home[rows, 1], :, axes]
             g[rows, :, axes] += r[rows, axes][:, None] * s  # the mirrored part is flat
         return g
+
+
+def nearest_on_boxes(x: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """The point of each box (R, 4) [x0, x1, y0, y1] nearest each position x (N, 2) -> (N, R, 2)
+    (the position itself if it is inside)."""
+    b = np.asarray(boxes, float)
+    return np.stack([np.clip(x[:, None, 0], b[:, 0], b[:, 1]),
+                     np.clip(x[:, None, 1], b[:, 2], b[:, 3])], axis=-1)

@@ -14,15 +14,16 @@ from typing import Protocol
 import numpy as np
 from scipy.integrate import quad
 
+from ..config import ConfigError
 from .basis import Grid
 
 
-class FieldError(ValueError):
-    """A field that cannot be built: `key` of the field section, what was expected, what was got."""
+class FieldError(ConfigError):
+    """A field that cannot be built: `key` of the field section, what was expected, what was got
+    (None: nothing to show)."""
 
     def __init__(self, key: str, expected: str, got: object = None):
-        self.key, self.expected, self.got = key, expected, got
-        super().__init__(f"field.{key}: expected {expected}")
+        super().__init__(f"field.{key}", expected, got)
 
 
 class PhiField(Protocol):

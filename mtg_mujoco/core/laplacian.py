@@ -16,17 +16,11 @@ SMC holds for both.
 
 from __future__ import annotations
 
-import hashlib
-import os
-from pathlib import Path
-
 import numpy as np
 from scipy.sparse import coo_matrix, diags
 from scipy.sparse.linalg import eigsh
 
 from .domain import Domain
-
-VERSION = 1  # of the cached eigenfunctions' layout and solver; bump when either changes
 
 
 def laplacian(domain: Domain):
@@ -82,43 +76,16 @@ def eigenpairs(domain: Domain, n: int) -> tuple[np.ndarray, np.ndarray]:
     return lam, f
 
 
-def cache_folder() -> Path:
-    root = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(root) / "mtg_mujoco"
-
-
-def cached_eigenpairs(domain: Domain, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """`eigenpairs`, kept in the user's cache folder by the hash of the domain's mask and grid
-    (an unwritable cache is only slower)."""
-    g = domain.grid
-    key = hashlib.sha256(np.packbits(domain.free).tobytes() +
-                         repr((g.Lx, g.Ly, g.G, n, VERSION)).encode()).hexdigest()[:24]
-    path = cache_folder() / f"laplacian-{key}.npz"
-    try:
-        with np.load(path) as z:
-            lam, f = z["lam"], z["f"]
-        if f.shape[1:] == (g.G, g.G):
-            return lam, f
-    except (OSError, ValueError, KeyError):
-        pass
-    lam, f = eigenpairs(domain, n)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.stem}.{os.getpid()}.part.npz")
-        np.savez(tmp, lam=lam, f=f)
-        os.replace(tmp, path)
-    except OSError:
-        pass
-    return lam, f
-
-
 class LaplacianBasis:
     """f_k, the Neumann eigenfunctions of the free space, with CosineBasis's interface; between
     cell centres they are read through the domain's wall-respecting `Interpolant`."""
 
-    def __init__(self, domain: Domain, n: int, cache: bool = True):
+    def __init__(self, domain: Domain, n: int,
+                 pairs: tuple[np.ndarray, np.ndarray] | None = None):
+        """The first n eigenfunctions of `domain`; `pairs`: `eigenpairs(domain, n)` computed
+        already (or read from a cache), else computed here."""
         self.domain, self.grid = domain, domain.grid
-        lam, f = (cached_eigenpairs if cache else eigenpairs)(domain, n)
+        lam, f = eigenpairs(domain, n) if pairs is None else pairs
         self.n = len(lam)
         self.shape = (1, self.n)
         self.lam = lam

@@ -9,9 +9,9 @@ C_k and the metrics, so runs compare one to one; a method says only
 
 - `density(phi_hat)`: the density mu (M, G, G) it covers, from the model on the grid
   (M, G, G): the ergodic controller's target, and what videos show as the target floor;
-- `measure(x, phi, r)`: where the team just sampled, what it measured, and each sample's
-  innovation r_i (phi_i less the model's prediction there), for methods that keep their own
-  information;
+- `measure(sample)`: a `core.sensor.Sample`, where the team just sampled (`x`), what it
+  measured (`phi`), the RBF features there (`K`) and each sample's innovation (`r`: phi_i less
+  the model's prediction there), for methods that keep their own information;
 - `command(x, mu, mu_k, smc, owner)`: the velocities u (N, 2), |u_i| <= u_max.
 
 `adaptive` says whether `density` follows the model (it is then re-evaluated at every sample).
@@ -30,7 +30,8 @@ from ..config import TAU_FORGET, between, option, optional
 from .basis import Grid, RBFBasis
 from .domain import Domain
 from .ergodic import SMC
-from .model import fold
+from .model import fold, forgetting, owners, refutation
+from .sensor import Sample
 from .target import target_density, uniform_density
 
 
@@ -66,7 +67,7 @@ class Method(Protocol):
     # Config: type | None, the class of its settings; section: str, their key in a scenario
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray: ...
-    def measure(self, x: np.ndarray, phi: np.ndarray, r: np.ndarray) -> None: ...
+    def measure(self, sample: Sample) -> None: ...
     def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc: SMC,
                 owner: np.ndarray) -> np.ndarray: ...
 
@@ -77,7 +78,7 @@ class Base:
     adaptive = True
     Config = None
 
-    def measure(self, x: np.ndarray, phi: np.ndarray, r: np.ndarray) -> None:
+    def measure(self, sample: Sample) -> None:
         pass
 
 
@@ -177,11 +178,11 @@ class Gaps(Ergodic):
         self.beta, self.delta, self.cfg = cfg.beta, cfg.prior, cfg
         tau = ctx.tau_forget if cfg.tau is None else cfg.tau
         self.dts = ctx.dts
-        self.rho = 1.0 if math.isinf(tau) else math.exp(-self.dts / tau)
+        self.rho = forgetting(self.dts, tau)
         # Whose samples inform whose uncertainty: the team's when the model is pooled, else
         # each robot's own (over a disk graph that is conservative: heard samples not counted).
         M = 1 if ctx.pooled else ctx.n_robots
-        self.owner = np.zeros(ctx.n_robots, int) if M == 1 else np.arange(ctx.n_robots)
+        self.owner = owners(ctx.n_robots, M)
         self.info = np.zeros((M, rbf.m, rbf.m))
         self.peak = 0.0  # the largest |phi_i| sampled: the innovations' scale
         self.rng = np.random.default_rng([ctx.seed, 7]) if cfg.noise > 0 else None
@@ -204,14 +205,11 @@ class Gaps(Ergodic):
             self.S = S.reshape(n, n, n, n).transpose(0, 2, 1, 3).reshape(n * n, n * n)
             self._r0 = self._quad(self.S[None])[0] / (1.0 + self._norm)  # before any sample
 
-    def measure(self, x: np.ndarray, phi: np.ndarray, r: np.ndarray) -> None:
-        Kx = self.rbf.features(x)
+    def measure(self, sample: Sample) -> None:
+        Kx = sample.K
         if self.cfg.forget == "residual":  # fade certainty along features the sample refutes
-            self.peak = max(self.peak, float(np.abs(phi).max()))
-            scale = self.cfg.scale * self.peak  # 0 while every sample was 0
-            with np.errstate(over="ignore"):  # a huge ratio fades all: exp(-inf) = 0
-                fade = -np.expm1(-np.square(r / scale)) if scale > 0 else \
-                    (r != 0).astype(float)
+            self.peak = max(self.peak, float(np.abs(sample.phi).max()))
+            fade = -np.expm1(-refutation(sample.r, self.cfg.scale, self.peak))
             for i, f in enumerate(fade):
                 info = self.info[self.owner[i]]  # a view: changed in place
                 v = info @ Kx[i]
@@ -383,8 +381,8 @@ class SweepGaps(Base):
         self.gaps = Gaps(ctx, cfg)
         self.swept = np.zeros(ctx.n_robots, bool)  # who has finished its pass
 
-    def measure(self, x: np.ndarray, phi: np.ndarray, r: np.ndarray) -> None:
-        self.gaps.measure(x, phi, r)
+    def measure(self, sample: Sample) -> None:
+        self.gaps.measure(sample)
 
     def density(self, phi_hat: np.ndarray) -> np.ndarray:
         return self.gaps.density(phi_hat)
@@ -490,7 +488,7 @@ class Voronoi(Base):
         self.u_max, self.gain = ctx.u_max, cfg.gain
         X, Y = np.meshgrid(grid.xs, grid.ys, indexing="ij")
         self.cells = np.stack([X.ravel(), Y.ravel()], axis=1)  # (G * G, 2), [ix, iy] order
-        # with walls: cells by geodesic distance, goals along shortest free paths (geodesic.py)
+        # with walls: cells by geodesic distance, goals along shortest free paths
         self.walls = None if ctx.free is None else GeodesicCells(
             Domain(grid, ctx.free), round(ctx.dts / ctx.dt), ctx.u_max * ctx.dts, ctx.radius)
 

@@ -36,7 +36,7 @@ class Totals:
     channels: int = 2  # limited channels per robot: axes, wheels, or 1 (a quadrotor)
     contact_time: float = 0.0  # seconds with at least one robot-robot contact
     contact_onsets: int = 0  # contacts begun
-    wall_time: float = 0.0  # seconds with at least one robot-wall contact
+    wall_contact_time: float = 0.0  # seconds with at least one robot-wall contact
     wall_depth: float = 0.0  # the deepest a robot went into a wall's contact margin [m]
 
 # Per-sample columns of metrics.csv, with what each means.
@@ -125,7 +125,7 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
         "saturation": float(totals.saturated_time / (totals.channels * N * T)),
         "contact": float(totals.contact_time / T),
         "contacts_per_min": float(totals.contact_onsets / (T / 60.0)),
-        "wall_contact": float(totals.wall_time / T),
+        "wall_contact": float(totals.wall_contact_time / T),
         "wall_depth": float(totals.wall_depth),
         "path_length": float(np.linalg.norm(np.diff(x, axis=0), axis=-1).sum() / N),
         "effort": float((commands**2).sum() * dt / N),
@@ -185,7 +185,7 @@ def spread(positions: np.ndarray, velocities: np.ndarray, u_max: float, grid: Gr
     near, _ = cKDTree(x).query(centres, distance_upper_bound=REACH * (1 + 1e-9))  # <= REACH
     covered = float(np.mean(np.isfinite(near))) if len(centres) else 0.0
     speed = np.linalg.norm(velocities[1:], axis=-1)
-    cells = np.clip((x / [grid.Lx / grid.G, grid.Ly / grid.G]).astype(int), 0, grid.G - 1)
+    cells = grid.cells(x)
     share = np.bincount(blocks(grid)[cells[:, 0], cells[:, 1]], minlength=BLOCKS**2) / len(x)
     return {"coverage_1m": covered, "stuck_time": float(np.mean(speed < STUCK * u_max)),
             "block_tv": float(0.5 * np.abs(share - mass).sum())}

@@ -59,10 +59,35 @@ def fold(info: np.ndarray, Kx: np.ndarray, rho: float, dts: float) -> None:
 
 
 def innovations(rbf: RBFBasis, a_hat: np.ndarray, owner: np.ndarray, x: np.ndarray,
-                values: np.ndarray) -> np.ndarray:
+                values: np.ndarray, K: np.ndarray | None = None) -> np.ndarray:
     """r_i = phi_i - K(x_i)^T a_hat[owner[i]]: how far each new sample (N,) is from what its
-    robot's model predicted there, before the sample is folded in."""
-    return values - np.einsum("im,im->i", rbf.features(x), a_hat[owner])
+    robot's model predicted there, before the sample is folded in (`K`: the features K(x_i)
+    (N, m), if computed already)."""
+    K = rbf.features(x) if K is None else K
+    return values - np.einsum("im,im->i", K, a_hat[owner])
+
+
+def forgetting(dts: float, tau: float) -> float:
+    """rho = exp(-dts / tau_f): the weight a sample period leaves to what came before (1 for
+    tau_f = inf, no forgetting)."""
+    return 1.0 if math.isinf(tau) else math.exp(-dts / tau)
+
+
+def owners(n_robots: int, M: int) -> np.ndarray:
+    """owner[i], the model robot i reads: the team's one (M = 1), or its own (M = N)."""
+    return np.zeros(n_robots, int) if M == 1 else np.arange(n_robots)
+
+
+def refutation(r: np.ndarray, scale: float, peak: float) -> np.ndarray:
+    """z_i = (r_i / (scale peak))^2, how strongly each sample's innovation r_i refutes what was
+    known where it was taken (residual forgetting: exp(-z_i) of it is kept, 1 - exp(-z_i)
+    forgotten), `peak` the largest |phi| sampled; with no scale yet (every sample 0), z_i is
+    inf where r_i != 0 (all forgotten) and 0 elsewhere."""
+    s = scale * peak
+    if s <= 0:
+        return np.where(r != 0, np.inf, 0.0)
+    with np.errstate(over="ignore"):  # a huge ratio refutes all: exp(-inf) = 0
+        return np.square(r / s)
 
 
 class EnvModel:
@@ -74,8 +99,8 @@ class EnvModel:
         self.rbf, self.alpha, self.dts = rbf, alpha, dts
         self.M = 1 if sharing == "pooled" else n_robots
         self.M_max = self.M  # the number of models a run record keeps
-        self.owner = np.zeros(n_robots, int) if self.M == 1 else np.arange(n_robots)
-        self.rho = 1.0 if math.isinf(tau_forget) else math.exp(-dts / tau_forget)
+        self.owner = owners(n_robots, self.M)
+        self.rho = forgetting(dts, tau_forget)
         self._step = exact_step if integrator == "exact" else backward_euler_step
         m = rbf.m
         self.Gamma = np.zeros((self.M, m, m))
@@ -95,11 +120,13 @@ class EnvModel:
             self.size = np.array([rbf.grid.Lx, rbf.grid.Ly])
             self.peak = 0.0  # the largest |phi_i| sampled: the innovations' scale
 
-    def measure(self, x: np.ndarray, phi: np.ndarray) -> None:
-        """Fold the samples phi_i = phi(x_i) (N,) at positions x (N, 2) into Gamma and lambda."""
-        Kx = self.rbf.features(x)  # (N, m)
+    def measure(self, x: np.ndarray, phi: np.ndarray, *, K: np.ndarray | None = None,
+                r: np.ndarray | None = None) -> None:
+        """Fold the samples phi_i = phi(x_i) (N,) at positions x (N, 2) into Gamma and lambda
+        (`K`, `r`: their features and innovations, if computed already)."""
+        Kx = self.rbf.features(x) if K is None else K  # (N, m)
         if self.cells is not None:
-            self._measure_cells(x, phi, Kx)
+            self._measure_cells(x, phi, Kx, r)
             return
         fold(self.Gamma, Kx, self.rho, self.dts)
         self.lam *= self.rho
@@ -108,7 +135,8 @@ class EnvModel:
         else:
             self.lam += self.dts * Kx * phi[:, None]
 
-    def _measure_cells(self, x: np.ndarray, phi: np.ndarray, Kx: np.ndarray) -> None:
+    def _measure_cells(self, x: np.ndarray, phi: np.ndarray, Kx: np.ndarray,
+                       r: np.ndarray | None) -> None:
         C = self.cells
         ij = np.clip((x / self.size * C).astype(int), 0, C - 1)
         cell = ij[:, 0] * C + ij[:, 1]
@@ -116,11 +144,10 @@ class EnvModel:
             self.Gc *= self.rho
             self.lc *= self.rho
         if self.forget == "residual":  # a cell whose new sample refutes the model forgets
-            r = innovations(self.rbf, self.a_hat, self.owner, x, phi)
+            if r is None:
+                r = innovations(self.rbf, self.a_hat, self.owner, x, phi, Kx)
             self.peak = max(self.peak, float(np.abs(phi).max()))
-            scale = self.scale * self.peak
-            with np.errstate(over="ignore"):  # a huge ratio forgets all: exp(-inf) = 0
-                keep = np.exp(-np.square(r / scale)) if scale > 0 else (r == 0) * 1.0
+            keep = np.exp(-refutation(r, self.scale, self.peak))
             for i, c in enumerate(cell):
                 o = self.owner[i]
                 self.Gc[o, c] *= keep[i]

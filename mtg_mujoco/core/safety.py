@@ -14,6 +14,10 @@ over the whole team) that keeps every barrier from falling faster than -gamma h:
            constraint (their right-hand sides are <= 0 where h >= 0).
 
 This is the barrier certificate of Wang, Ames and Egerstedt (2017), as the Robotarium runs it.
+A filter is a plug-in (`mtg_mujoco.registry.FILTERS`): built per run as `Filter(ctx, cfg)` from
+a `FilterContext` and its own settings (the `safety` section's keys of its kind), it has
+`filter(x, u) -> u`, and may have `check(cfg, ctx)` (raising ConfigError before anything
+runs), `summary()` (what it adds to a run's tracking) and `warnings()`.
 The QP separates over the groups of robots that near pairs connect (pairs and walls that no
 command within u_max can make active are left out), and only a group whose commands break a
 barrier is solved. Each group's QP is small and dense, so it goes to DAQP (Arnstrom, Bemporad
@@ -36,7 +40,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from ..config import between, option, optional
+from ..config import ConfigError, between, option, optional
+from .domain import nearest_on_boxes
 
 SIDES = 16  # the speed polygon: |u| <= u_max to within cos(pi / 16) = 0.981
 MARGIN = 1e-9  # added to every barrier's lower bound (units of h_dot): round-off
@@ -63,12 +68,26 @@ class FilterStats:
 
 
 @dataclass(frozen=True)
+class FilterContext:
+    """What a safety filter may know of the problem and the team, as plain parameters."""
+
+    n_robots: int
+    u_max: float  # m/s
+    dt: float  # control period [s]: a command is held that long
+    size: tuple[float, float]  # [Lx, Ly] of A [m]
+    distance: float  # the closest distance between the points the methods read [m]
+    radius: float  # of the disc about the point a method reads that stays off walls [m]
+    boxes: np.ndarray | None = None  # the walls as boxes (R, 4) [x0, x1, y0, y1] (None: none)
+
+
+@dataclass(frozen=True)
 class CBFConfig:
     """The `safety` section's keys with `kind: cbf`."""
 
     distance: float | None = option(None, optional(between(1e-3, 100, "a number of metres")),
-                                    "d: the closest centre-to-centre distance allowed [m] "
-                                    "(null: 2 dynamics.radius + 0.1)")
+                                    "d: the closest distance allowed between the points the "
+                                    "methods read [m] (null: 2 (dynamics.radius + l) + 0.1, l "
+                                    "the lead of that point ahead of a unicycle's axle)")
     gamma: float = option(5.0, between(1e-3, 1e3, "a number"), "barrier rate: h_dot >= "
                           "-gamma h [1/s], at most 1 / rates.control_dt")
     walls: bool = option(True, None, "the domain's walls are barriers too (centres stay in A, "
@@ -80,15 +99,24 @@ class CBF:
 
     Config = CBFConfig
 
-    def __init__(self, n_robots: int, u_max: float, distance: float, gamma: float,
-                 size: tuple[float, float], walls: bool = True,
-                 boxes: np.ndarray | None = None, radius: float = 0.0):
-        self.N, self.u_max, self.d, self.gamma = n_robots, u_max, distance, gamma
-        self.size = np.array(size, float)
-        self.walls = walls
+    @staticmethod
+    def check(cfg: CBFConfig, ctx: FilterContext) -> None:
+        if cfg.gamma * ctx.dt > 1 + 1e-9:
+            raise ConfigError("safety.gamma", "at most 1 / rates.control_dt = "
+                              f"{1 / ctx.dt:g} (a barrier never crosses zero between ticks)",
+                              cfg.gamma)
+
+    def __init__(self, ctx: FilterContext, cfg: CBFConfig | None = None):
+        cfg = cfg or CBFConfig()
+        self.N, self.u_max, self.gamma = ctx.n_robots, ctx.u_max, cfg.gamma
+        self.d = ctx.distance if cfg.distance is None else cfg.distance
+        self.size = np.array(ctx.size, float)
+        self.walls = cfg.walls  # A's edges, and the domain's obstacles
         # obstacles (R, 4) [x0, x1, y0, y1] in m that the robots' discs (radius) keep out of
+        boxes = ctx.boxes if cfg.walls else None
         self.boxes = np.empty((0, 4)) if boxes is None else np.asarray(boxes, float)
-        self.radius = radius
+        self.radius = ctx.radius
+        n_robots, u_max, gamma, distance = self.N, self.u_max, self.gamma, self.d
         k = np.arange(SIDES) * 2 * np.pi / SIDES
         self.normals = np.stack([np.cos(k), np.sin(k)], axis=1)  # (K, 2)
         # A pair can be active only if 4 u_max |x_ij| > gamma (|x_ij|^2 - d^2).
@@ -128,9 +156,7 @@ class CBF:
     def _boxes(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """The box barriers that can bind at x (N, 2), as (robot, n, low, key)."""
         b = self.boxes
-        q = np.stack([np.clip(x[:, None, 0], b[:, 0], b[:, 1]),
-                      np.clip(x[:, None, 1], b[:, 2], b[:, 3])], axis=-1)  # (N, R, 2)
-        v = x[:, None] - q
+        v = x[:, None] - nearest_on_boxes(x, b)  # (N, R, 2)
         d = np.sqrt(np.einsum("nrk,nrk->nr", v, v))
         h = d - self.radius
         r, k = np.nonzero((h < self.wall_reach) & (d > 0))  # d = 0: inside, no direction
@@ -245,6 +271,16 @@ class CBF:
         st.solve_time_max = max(st.solve_time_max, elapsed)
         st.du_sum += du
         st.robot_ticks += self.N
+
+    def summary(self) -> dict[str, float]:
+        """What it adds to a run's tracking (FilterStats.summary)."""
+        return self.stats.summary()
+
+    def warnings(self) -> list[str]:
+        if not self.stats.failures:
+            return []
+        return [f"safety filter: {self.stats.failures} QPs without a solution; those robots "
+                "stopped for the tick (at rest every barrier holds)"]
 
 
 def pair_distances(positions: np.ndarray, chunk: int = 256) -> np.ndarray:

@@ -196,7 +196,7 @@ class Frames:
         from ..outputs.video import Renderer, _colormap
 
         self.p = p
-        self.renderer = Renderer(p.scenario)
+        self.renderer = Renderer(p)
         self.texels, self.rbf = p.texels(p.scenario.video.texture)
         self.lut = _colormap()
 

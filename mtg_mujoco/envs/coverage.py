@@ -20,7 +20,7 @@ from gymnasium import spaces
 
 from ..episode import Episode, numerics
 from ..problem import Problem
-from ..scenario import Scenario
+from ..schema import Scenario
 from .common import (
     REWARDS,
     Renders,
@@ -73,7 +73,7 @@ class CoverageEnv(Renders, gym.Env):
 
     def _obs(self) -> dict[str, np.ndarray]:
         ep, v = self.episode, self.views
-        return clipped({"positions": ep.x, "velocities": ep.body.velocities, "time": [ep.t],
+        return clipped({"positions": ep.x, "velocities": ep.team.velocities, "time": [ep.t],
                         "phi_hat": v.team_phi_hat(ep), "deficit": v.deficit(ep)}, self._limits)
 
     def _info(self) -> dict[str, float]:

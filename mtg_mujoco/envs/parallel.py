@@ -21,6 +21,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from ..core.comm import disk
 from ..episode import Episode, numerics
 from ..problem import Problem
 from ..scenario import Scenario, ScenarioError
@@ -98,7 +99,8 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         self.agents: list[str] = []
         self._rewards = [Reward(self.views, reward) for _ in range(N if share == "own" else 1)]
         c = s.team.comm
-        self._radius = {None: np.inf, "all": np.inf, "none": -1.0}.get(c.kind, c.radius)
+        # who hears whom: everyone (no message model, or all), no one (none), or a disk
+        self._radius = {None: np.inf, "all": np.inf, "none": -np.inf}.get(c.kind, c.radius)
         u, b = s.team.u_max, bounds(s, self.p.basis)
         self._action = spaces.Box(-u, u, (2,), np.float32)
         wide = (min(b["offset"][0], b["time"][0]), b["offset"][1])  # positions, values, ages
@@ -123,11 +125,11 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         ep = self.episode
-        x, v = ep.x, np.asarray(ep.body.velocities)
+        x, v = ep.x, np.asarray(ep.team.velocities)
         phi = self.views.phi_hat(ep)  # (M, n, n)
         owner = ep.model.owner
         d = x[None] - x[:, None]  # [i, j] = x_j - x_i
-        hears = (d**2).sum(-1) <= self._radius**2
+        hears = disk(x, self._radius)
         out = {}
         for i, a in enumerate(self.agents):
             others = [j for j in range(ep.N) if j != i]

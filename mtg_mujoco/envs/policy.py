@@ -41,7 +41,7 @@ class MethodPolicy:
             self._seen = (key[0], -1)
             self._mu = self._mu_k = None
         if self._seen[1] != ep.k:  # a new sample: the method sees it and retargets
-            self._method.measure(ep.x, ep.values, ep.innovations)
+            self._method.measure(ep.sample)
             if self._method.adaptive or self._mu is None:
                 self._mu = self._method.density(ep.phi_hat)
                 self._mu_k = ep.p.basis.project(self._mu)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..problem import Problem
-from ..sim import Result
+from ..result import Result
 from . import style
 
 PHI = "phi [field units]"

@@ -18,8 +18,8 @@ import yaml
 
 from ..core import metrics
 from ..record import atomic, portable
-from ..scenario import Scenario, plain
-from ..sim import Result
+from ..result import Result
+from ..schema import Scenario, plain
 from ..version import __version__
 
 

@@ -20,10 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from ..colors import SAMPLE, robot_color
-from ..core.model import innovations
+from ..core.model import innovations, owners
+from ..core.sensor import Sample
 from ..problem import Problem
 from ..record import atomic
-from ..sim import Result
+from ..result import Result
 
 EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
 EGL_HINT = (f"off-screen rendering needs EGL (MUJOCO_GL=egl): install the Debian packages "
@@ -69,9 +70,10 @@ def _colormap(name: str = "viridis") -> np.ndarray:
 
 
 class Renderer:
-    """Top-down frames of the scene; the floor texture is set per frame with `floor`."""
+    """Top-down frames of the problem's scene, its robots drawn by their body; the floor texture
+    is set per frame with `floor`."""
 
-    def __init__(self, s):
+    def __init__(self, p: Problem):
         import os
 
         from .. import scene
@@ -81,16 +83,18 @@ class Renderer:
 
         if os.environ.get("MUJOCO_GL", "egl") == "egl" and (why := probe()) is not None:
             raise RenderError(f"{EGL_HINT} ({why})")
-        self.mj, self.s = mujoco, s
-        self.model = scene.build_model(s)
+        s = p.scenario
+        self.mj, self.p, self.s = mujoco, p, s
+        self.model = scene.build_model(p)
         self.data = mujoco.MjData(self.model)
-        self.body = scene.body(s, self.model)
+        self.driver = p.body.driver(self.model)
         w, h = s.video.width, s.video.height
         self.ctx = mujoco.GLContext(w, h)
         self.ctx.make_current()
         self.con = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
-        self.scn = mujoco.MjvScene(self.model, maxgeom=100 + 10 * s.team.n_robots)
+        # every geom of the scene (walls, each robot's parts) and the overlays' own
+        self.scn = mujoco.MjvScene(self.model, maxgeom=self.model.ngeom + 100 + 10 * p.n_robots)
         self.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = s.video.shadows
         self.scn.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
         self.cam = mujoco.MjvCamera()
@@ -107,7 +111,7 @@ class Renderer:
         # Pinhole looking straight down: floor point (x, y) -> pixel (col, row), row 0 on top.
         self.px_per_m = 0.5 * h / math.tan(math.radians(self.model.cam_fovy[cam] / 2))
         self.cam_pos = self.model.cam_pos[cam].copy()  # a child of the world body
-        self.radius_px = self.px_per_m * s.dynamics.radius / (self.cam_pos[2] - s.dynamics.radius)
+        self.radius_px = self.px_per_m * p.radius / (self.cam_pos[2] - p.radius)
         self._sub = self._base_level()
         self.discs = Discs(self.radius_px)
 
@@ -138,7 +142,7 @@ class Renderer:
         """A function that replaces the texture's base level, or None where that is not exact
         (a minified floor samples the mipmaps) or not possible (no PyOpenGL)."""
         n = self.s.video.texture
-        floor_px = self.px_per_m / self.cam_pos[2] * min(self.s.domain.size)
+        floor_px = self.px_per_m / self.cam_pos[2] * min(self.p.size)
         if n > floor_px:
             return None
         try:
@@ -156,7 +160,7 @@ class Renderer:
 
     def _render(self, x: np.ndarray) -> None:
         mj = self.mj
-        self.body.place(self.data, x)
+        self.driver.place(self.data, x)
         mj.mj_kinematics(self.model, self.data)
         mj.mj_camlight(self.model, self.data)  # the fixed camera's pose
         mj.mjv_updateScene(self.model, self.data, self.opt, None, self.cam,
@@ -218,12 +222,13 @@ class Floor:
             return phi_hat / self.p.phi_max
         if k < self._measured:  # back in time: a fresh rule sees the samples again
             self.rule, self._measured = self.p.method(self.r.method, (self.texels, self.rbf)), -1
-        r = self.r
-        owner = np.zeros(len(r.samples[0]), int) if r.a_hat.shape[1] == 1 else \
-            np.arange(len(r.samples[0]))
+        r, rbf = self.r, self.p.rbf
+        owner = owners(len(r.samples[0]), r.a_hat.shape[1])
         for q in range(self._measured + 1, k + 1):
-            self.rule.measure(r.samples[q], r.values[q], innovations(
-                self.p.rbf, r.a_hat[q], owner, r.samples[q], r.values[q]))
+            x, phi = r.samples[q], r.values[q]
+            K = rbf.features(x)
+            self.rule.measure(Sample(r.t_s[q], x, phi, K,
+                                     innovations(rbf, r.a_hat[q], owner, x, phi, K)))
         self._measured = k
         mu = self.rule.density(phi_hat[None])[0]
         return mu / mu.max()
@@ -366,7 +371,7 @@ def write_video(p: Problem, results: Sequence[Result], path: Path, floor: str | 
     s = p.scenario
     floors = [Floor(p, r, floor or s.video.floor) for r in results]
     times = frame_times(s)
-    r = Renderer(s)
+    r = Renderer(p)
     try:
         with atomic(Path(path)) as tmp:
             enc = Encoder(tmp, s.video.fps)

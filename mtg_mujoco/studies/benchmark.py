@@ -19,9 +19,10 @@ from ..core.metrics import BLOCKS, HIGH, REACH, STUCK, SUPPORT, WINDOW
 from ..core.safety import pair_distances
 from ..outputs import style
 from ..outputs.files import versions, write_csv
+from ..problem import Problem
 from ..registry import METHODS
+from ..result import Result
 from ..scenario import resolve
-from ..sim import Result
 from .experiments import PAPER, Plan, Run, fmt, value_at
 
 SCENARIOS = PAPER  # the methods are benchmarked on the paper's fields (and random ones)
@@ -519,7 +520,10 @@ def filtered(plan: Plan, values: dict, done: dict[Run, Result]) -> list[dict]:
     or the variant with the same other changes): closest approach, contact, and the ratio of
     the coverage metrics' means (filtered / unfiltered)."""
     rows = []
-    d = {run.label: r.scenario.safe_distance for run, r in done.items()}
+    d = {}  # a filter's distance (the same for every run of a label)
+    for run, r in done.items():
+        if run.label not in d:
+            d[run.label] = Problem(r.scenario).safe_distance
     for v, changes in plan.variants.items():
         if changes.get("safety.kind") != "cbf":
             continue
@@ -600,22 +604,26 @@ def wall_runs(done: dict[Run, Result]) -> dict[tuple, tuple[int, float, float]]:
     MuJoCo the depth is into the contact margin, over every physics step (a hull that stays
     within the margin never reaches the wall); on the ideal backend, which keeps centres out,
     how far a disc overlaps a wall at the control ticks."""
-    from ..domains import team_region
+    from ..core.domain import nearest_on_boxes
     from ..scene import contact_margin
 
     out: dict[tuple, tuple[int, float, float]] = {}
+    problems: dict[str, Problem] = {}  # one per field (the free space is the same for all)
     for run, r in done.items():
         s = r.scenario
         if not s.walls:
             continue
-        region = team_region(s)[0]
+        if run.scenario not in problems:
+            problems[run.scenario] = Problem(s)
+        p = problems[run.scenario]
+        region = p.domain
         x = r.positions.reshape(-1, 2)
         if s.dynamics.backend == "mujoco":
-            depth, margin = r.tracking.get("wall_depth", math.nan), contact_margin(s)
+            depth = r.tracking.get("wall_depth", math.nan)
+            margin = contact_margin(p.u_max, p.radius)
         else:
             b = region.boxes
-            q = np.stack([np.clip(x[:, None, 0], b[:, 0], b[:, 1]),
-                          np.clip(x[:, None, 1], b[:, 2], b[:, 3])], axis=-1)
+            q = nearest_on_boxes(x, b) if len(b) else None
             gap = float(np.linalg.norm(x[:, None] - q, axis=-1).min()) if len(b) else math.inf
             depth, margin = s.dynamics.radius - gap, 0.0
         key = (group(run.scenario), run.backend, run.label)

@@ -16,8 +16,8 @@ import numpy as np
 
 from ..core.metrics import HIGH, SUPPORT, WINDOW, window
 from ..problem import Problem
+from ..result import Result
 from ..scenario import Scenario, load_scenario, replace
-from ..sim import Result
 from . import figures
 from .jobs import Failure, run_jobs, simulate_job
 from .store import Store

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..outputs import style
 from ..problem import Problem
-from ..sim import Result
+from ..result import Result
 
 TRACKING = (("tracking_ratio", "RMS |u - v| / u_max [-]"),
             ("position_lag", "position lag u_max (tau + d) [m]"),

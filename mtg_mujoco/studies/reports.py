@@ -90,7 +90,7 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
 
 def shown(path: str | Path) -> str:
     """A packaged file as scenarios/NAME, anything else as given."""
-    from ..scenario import PACKAGED
+    from ..loading import PACKAGED
 
     p = Path(path).resolve()
     return f"scenarios/{p.name}" if p.parent == PACKAGED.resolve() else str(path)

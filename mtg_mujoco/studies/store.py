@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 from ..record import RecordError, keep, load, save
-from ..scenario import Scenario
-from ..sim import Result
+from ..result import Result
+from ..schema import Scenario
 
 
 class Store:

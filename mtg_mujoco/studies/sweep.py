@@ -29,11 +29,12 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .. import loading
 from .. import scenario as sc
 from ..config import REQUIRED, option
 from ..core.metrics import WINDOW
+from ..result import Result
 from ..scenario import Scenario, ScenarioError
-from ..sim import Result
 from .jobs import Failure, run_jobs, simulate_job
 from .store import Store
 
@@ -128,7 +129,7 @@ class Sweep:
 def is_sweep(path: str | Path) -> bool:
     """True for a YAML file whose top level has a `study` key."""
     try:
-        data = sc.parse_yaml(sc.read_text(sc.resolve(path)), str(path))
+        data = loading.parse_yaml(loading.read_text(loading.resolve_path(path)), str(path))
     except ScenarioError:
         return False  # not readable as YAML: loading it as a scenario says why
     return isinstance(data, dict) and "study" in data
@@ -145,12 +146,12 @@ def _label(value: Any) -> str:
 def load_sweep(path: str | Path, overrides: list[tuple[str, Any]] | None = None,
                seed: int | None = None) -> Sweep:
     """Read and validate a sweep file; every setting's scenario is built (and checked) here."""
-    path = sc.resolve(path)
+    path = loading.resolve_path(path)
     src = str(path)
-    f: SweepFile = sc.build(SweepFile, sc.read_yaml(path), "", src)
+    f: SweepFile = loading.build_section(SweepFile, loading.read_yaml(path), "", src)
     base_path = (path.parent / f.base)
     if not base_path.is_file():
-        base_path = sc.resolve(f.base)
+        base_path = loading.resolve_path(f.base)
     if not base_path.is_file():
         raise ScenarioError(src, "base", "an existing scenario file", f.base)
     seeds = (seed,) if seed is not None else f.seeds  # --seed runs the study for one seed

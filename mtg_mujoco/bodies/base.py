@@ -1,0 +1,193 @@
+"""What a robot body is: its settings, its MJCF, the mapping from a method's velocity command u
+to its actuators, its ideal twin, its pose and the measures it adds to a run's tracking.
+
+A body is built once per Problem as `Body(ctx, cfg)`: `ctx` (a `BodyContext`: the team, the
+rates, the MuJoCo backend's settings, the free space) and `cfg`, an instance of its `Config`
+(its keys go under `dynamics.<section>`, the section its `section` attribute or its registered
+name) or None. The scene attaches `spec()` once per robot; the MuJoCo backend drives the
+compiled team through `driver(model)`; the ideal backend runs `ideal()`. It is registered in
+`mtg_mujoco.registry.BODIES` (or named as "package.module:Class" in `dynamics.robot`).
+
+Every body's MJCF has a geom named `hull`: the disc (sphere) of radius `dynamics.radius` that
+touches the other robots and the walls, and that the safety filter keeps apart. Nothing here
+imports MuJoCo; a body's MuJoCo parts import it where they run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..checks import whole
+from ..config import ConfigError
+from ..core.domain import Domain, slide
+from ..core.metrics import Totals
+from ..dynamics import MujocoConfig
+
+MODELS = Path(str(resources.files("mtg_mujoco") / "models"))
+
+
+@dataclass(frozen=True)
+class BodyContext:
+    """What a body may know of the problem and the team, as plain parameters."""
+
+    n_robots: int
+    radius: float  # of the hull [m]
+    u_max: float  # m/s
+    physics_dt: float  # h [s]
+    control_dt: float  # the hold of u [s]
+    backend: str  # the backend it runs on: "mujoco", "ideal", or one of the user's
+    size: tuple[float, float] = (20.0, 20.0)  # [Lx, Ly] of A [m]
+    mujoco: MujocoConfig = field(default_factory=MujocoConfig)  # the MuJoCo backend's keys
+    region: Domain | None = None  # the free space the team covers, with walls (None: all of A)
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return round(self.control_dt / self.physics_dt)
+
+
+class Body:
+    """A robot body (see the module's docstring); subclasses set what differs."""
+
+    Config: type | None = None
+    section: str | None = None  # the key its settings go under, beside dynamics' own
+    file = "robot.xml"  # its MJCF: a name in the package's models/, or a path
+    painted: tuple[str, ...] = ("hull",)  # geoms drawn in each robot's colour
+    gravity = False  # stands on the floor or flies: gravity on, the floor and contact sensors
+    pose: tuple[str, ...] = ("x", "y")  # the columns of its pose (a run keeps wider ones)
+
+    def __init__(self, ctx: BodyContext, cfg: Any = None):
+        self.ctx, self.cfg = ctx, cfg
+
+    @property
+    def lead(self) -> float:
+        """How far ahead of its centre the point a method reads and commands is [m]."""
+        return 0.0
+
+    @property
+    def height(self) -> float:
+        """How high above the floor it goes [m] (the walls are built that much taller)."""
+        return 0.0
+
+    def spec(self):
+        """One robot's MjSpec with the scenario's values set on it (`configure`)."""
+        from ..gl import mujoco
+
+        path = Path(self.file)
+        spec = mujoco().MjSpec.from_file(str(path if path.is_absolute() else MODELS / path))
+        self.configure(spec)
+        return spec
+
+    def configure(self, spec) -> None:
+        """Set the scenario's values on one robot's MjSpec (the hull's size, contacts and the
+        actuators' delay are the scene's)."""
+
+    def driver(self, model):
+        """The body's team in a compiled scene (robots prefixed r0_, r1_, ...): its coordinates,
+        its own controller from u to its actuators, its pose; see `PointDriver`."""
+        raise NotImplementedError(f"{type(self).__name__} has no MuJoCo model")
+
+    def ideal(self, record_steps: bool = False):
+        """Its ideal twin (the ideal backend): x_dot = u unless the body says otherwise."""
+        return IdealPoint(self.ctx, record_steps)
+
+    def measures(self, poses: np.ndarray, dt: float) -> dict[str, float]:
+        """What its poses (n + 1, N, P) at the control ticks add to a run's tracking."""
+        return {}
+
+
+def check_rate(rate: float, key: str, ctx: BodyContext) -> None:
+    """A controller rate whose period is a whole number of physics steps and divides the
+    control period (so that it keeps its rate across the ticks); refused, not rounded."""
+    h, dt = ctx.physics_dt, ctx.control_dt
+    n = round(dt / h)  # physics steps a control period
+    if not (whole(1.0 / rate, h) and n % round(1.0 / (rate * h)) == 0):
+        rates = ", ".join(f"{1 / (j * h):g}" for j in range(1, n + 1) if n % j == 0)
+        raise ConfigError(key, "a rate whose period is a whole number of physics steps "
+                          f"(rates.physics_dt = {h:g} s) and divides rates.control_dt = "
+                          f"{dt:g} s: one of {rates} Hz", rate)
+
+
+class FreeDriver:
+    """Robots on free joints (prefix r{i}_, joint `root`): their pose (x, y, z, quaternion)."""
+
+    def __init__(self, model, n: int, actuators: tuple[str, ...]):
+        from ..gl import mujoco as load
+
+        mj = load()
+
+        def jid(i):
+            return mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, f"r{i}_root")
+
+        self.qadr = np.array([model.jnt_qposadr[jid(i)] for i in range(n)])[:, None] + \
+            np.arange(7)  # (N, 7): x, y, z, qw, qx, qy, qz
+        self.vadr = np.array([model.jnt_dofadr[jid(i)] for i in range(n)])[:, None] + \
+            np.arange(6)  # (N, 6): world linear velocity, body angular velocity
+        self.act = np.array([[mj.mj_name2id(model, mj.mjtObj.mjOBJ_ACTUATOR, f"r{i}_{a}")
+                              for a in actuators] for i in range(n)])
+        # the robots' coordinates lie in order (as attached), so (N, per robot) views of them
+        # serve the controllers, which read and write them at hundreds of Hz
+        nq, nv, nu = model.nq // n, model.nv // n, model.nu // n
+        assert model.nq == n * nq and model.nv == n * nv and model.nu == n * nu \
+            and np.array_equal(self.qadr[:, 0], nq * np.arange(n)) \
+            and np.array_equal(self.vadr[:, 0], nv * np.arange(n)) \
+            and np.array_equal(self.act, nu * np.arange(n)[:, None] + np.arange(nu)), \
+            "unexpected coordinate order"
+        self.shapes = (n, nq), (n, nv), (n, nu)
+
+    def views(self, data) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Views of each robot's free-joint pose (N, 7), velocity (N, 6) and actuator commands
+        (N, actuators) in `data`, made once per MjData: the controllers use them at hundreds
+        of Hz, where making them (data.qpos is a new array each time) costs as much as using
+        them."""
+        if data is not getattr(self, "_data", None):
+            self._data = data
+            self._views = (data.qpos.reshape(self.shapes[0])[:, :7],
+                           data.qvel.reshape(self.shapes[1])[:, :6],
+                           data.ctrl.reshape(self.shapes[2]))
+        return self._views
+
+    def quats(self, data) -> np.ndarray:
+        return data.qpos[self.qadr[:, 3:]]
+
+
+class IdealPoint:
+    """x_dot = u integrated exactly over the hold: the paper's integrator assumption (and a
+    quadrotor's ideal: its horizontal position). With walls, a move into one keeps its part
+    along it (the robots' centres never enter)."""
+
+    headings = None
+
+    def __init__(self, ctx: BodyContext, record_steps: bool = False):
+        self.n, self.dt, self.substeps = ctx.n_robots, ctx.control_dt, ctx.substeps
+        self.record = record_steps
+        self.domain = ctx.region
+
+    @property
+    def poses(self) -> np.ndarray:
+        return self.positions
+
+    def reset(self, x0: np.ndarray) -> None:
+        self.positions = np.array(x0, dtype=float)
+        self.velocities = np.zeros_like(self.positions)
+        self.totals = Totals()
+        self.steps = [] if self.record else None
+
+    def step(self, u: np.ndarray) -> None:
+        if self.domain is None:
+            self.positions = self.positions + self.dt * u
+            self.velocities = np.array(u, dtype=float)
+        else:
+            new = slide(self.domain, self.positions, self.dt * np.asarray(u, float))
+            self.velocities = (new - self.positions) / self.dt
+            self.positions = new
+        if self.steps is not None:
+            self.steps.append(np.repeat(self.velocities[None], self.substeps, axis=0))
+
+    def warnings(self) -> list[str]:
+        return []

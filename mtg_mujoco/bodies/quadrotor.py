@@ -1,0 +1,156 @@
+"""A quadrotor (models/quadrotor.xml; the defaults are a Crazyflie 2's) flown at a fixed
+altitude by the cascade of core.bodies: horizontal velocity -> acceleration -> attitude -> body
+moments. The method reads its horizontal position; its ideal twin is x_dot = u.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import ConfigError, between, option
+from ..core import bodies
+from ..core.bodies import G
+from ..core.metrics import flight
+from .base import Body, BodyContext, FreeDriver, check_rate, whole
+
+MASS = 0.027  # kg, the Crazyflie 2 of quadrotor.xml (its inertia scales with the mass)
+
+
+@dataclass(frozen=True)
+class QuadrotorConfig:
+    """`dynamics.quadrotor`: the cascade's altitude, gains, limits and rates."""
+
+    altitude: float = option(1.0, between(0.05, 100, "a number of metres"), "flight height [m]")
+    velocity_tau: float = option(0.25, between(0.01, 10, "a number of seconds"),
+                                 "time constant of the velocity loop, 1 / k_v [s]")
+    attitude_bandwidth: float = option(30.0, between(0.5, 1000, "a number"),
+                                       "natural frequency of the attitude loop [rad/s]")
+    altitude_bandwidth: float = option(4.0, between(0.1, 100, "a number"),
+                                       "natural frequency of the altitude loop [rad/s]")
+    tilt: float = option(35.0, between(1.0, 80.0, "a number of degrees"),
+                         "largest commanded tilt [deg]")
+    rate: float = option(250.0, between(1.0, 10000, "a number of Hz"),
+                         "rate of the attitude loop [Hz]; its period a whole number of physics "
+                         "steps that divides the control period")
+    velocity_rate: float = option(50.0, between(1.0, 10000, "a number of Hz"),
+                                  "rate of the velocity and altitude loops [Hz], at most the "
+                                  "attitude loop's, its period a whole number of the latter's")
+    mass: float = option(MASS, between(1e-3, 100, "a number of kg"), "[kg]")
+    thrust_to_weight: float = option(2.25, between(1.05, 20, "a number"),
+                                     "largest total thrust over m g")
+
+
+class Quadrotor(Body):
+    """Its pose is (x, y, z, qw, qx, qy, qz); the method reads its horizontal position."""
+
+    Config = QuadrotorConfig
+    file = "quadrotor.xml"
+    painted = ("frame", "rotor1", "rotor2", "rotor3", "rotor4")
+    gravity = True
+    pose = ("x", "y", "z", "qw", "qx", "qy", "qz")
+
+    def __init__(self, ctx: BodyContext, cfg: QuadrotorConfig):
+        super().__init__(ctx, cfg)
+        if ctx.backend != "ideal":  # the ideal twin runs no loop at a rate
+            check_rate(cfg.rate, "dynamics.quadrotor.rate", ctx)
+            if not whole(1.0 / cfg.velocity_rate, 1.0 / cfg.rate):
+                raise ConfigError("dynamics.quadrotor.velocity_rate", "at most the attitude "
+                                  f"loop's rate {cfg.rate:g} Hz, with a period that is a whole "
+                                  "number of its periods", cfg.velocity_rate)
+
+    @property
+    def height(self) -> float:
+        return self.cfg.altitude
+
+    def configure(self, spec) -> None:
+        c, r = self.cfg, self.ctx.radius
+        body = spec.body("robot")
+        body.pos = [0.0, 0.0, c.altitude]
+        body.mass = c.mass
+        body.inertia = [v * c.mass / MASS for v in body.inertia]
+        scale = r / 0.25  # the drawing, at the size of the safety disc
+        for g in body.geoms:
+            if g.name != "hull":
+                g.size = [v * scale for v in g.size]
+                g.pos = [v * scale for v in g.pos]
+        ratio = c.mass / MASS
+        T = c.thrust_to_weight * c.mass * G
+        spec.actuator("thrust").ctrlrange = [0.0, T]
+        for name, m in (("mx", 0.01), ("my", 0.01), ("mz", 0.002)):
+            spec.actuator(name).ctrlrange = [-m * ratio, m * ratio]
+
+    def driver(self, model) -> QuadrotorDriver:
+        return QuadrotorDriver(model, self.ctx, self.cfg)
+
+    def measures(self, poses: np.ndarray, dt: float) -> dict[str, float]:
+        return flight(poses, self.cfg.altitude)
+
+
+class QuadrotorDriver(FreeDriver):
+    """The quadrotors of a built scene, flown by the cascade: the attitude loop every `every`
+    physics steps, the velocity and altitude loops every `outer` attitude updates."""
+
+    channels = 1  # the robot: its thrust, a moment or its tilt at a limit
+
+    def __init__(self, model, ctx: BodyContext, c: QuadrotorConfig):
+        from ..gl import mujoco as load
+
+        mj = load()
+        super().__init__(model, ctx.n_robots, ("thrust", "mx", "my", "mz"))
+        rng = model.actuator_ctrlrange[self.act]  # (N, 4, 2)
+        self._top = np.where(rng[..., 1] > 0, rng[..., 1], -rng[..., 0]) * (1 - 1e-9)
+        self.z_ref = c.altitude
+        self.every = max(1, round(1.0 / (c.rate * ctx.physics_dt)))
+        self.outer = max(1, round(c.rate / c.velocity_rate))  # attitude updates per outer one
+        body = mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, "r0_robot")
+        T = c.thrust_to_weight * c.mass * G
+        self.cascade = bodies.Cascade(c.mass, model.body_inertia[body].copy(), c.altitude,
+                                      c.velocity_tau, c.attitude_bandwidth,
+                                      c.altitude_bandwidth, math.radians(c.tilt), T)
+
+    def place(self, data, poses: np.ndarray) -> None:
+        """At poses (N, 2) level at the flight altitude, or (N, 7) as recorded."""
+        if poses.shape[1] >= 7:
+            data.qpos[self.qadr] = poses[:, :7]
+            return
+        q = np.zeros((len(poses), 7))
+        q[:, :2], q[:, 2], q[:, 3] = poses[:, :2], self.z_ref, 1.0
+        data.qpos[self.qadr] = q
+
+    def poses(self, data) -> np.ndarray:
+        return data.qpos[self.qadr]
+
+    def headings(self, data) -> np.ndarray:
+        return bodies.yaw(self.quats(data))
+
+    def positions(self, data) -> np.ndarray:
+        return data.qpos[self.qadr[:, :2]]
+
+    def velocities(self, data) -> np.ndarray:
+        return data.qvel[self.vadr[:, :2]]
+
+    def read_velocities(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return v[..., :2]
+
+    def reset(self) -> None:
+        self.flags = np.zeros((len(self.act), 1), bool)
+        self.updates = 0
+
+    def limits(self, force: np.ndarray, flags: np.ndarray) -> np.ndarray:
+        """Which robots had their thrust or a moment at its bound (the motors' forces
+        (steps, nu) are their clamped commands), or the commanded acceleration cut to the
+        tilt limit (flags (steps, N, 1)), at each step."""
+        return (np.abs(force[:, self.act]) >= self._top).any(axis=2, keepdims=True) | flags
+
+    def command(self, data, u: np.ndarray) -> None:
+        q, v, ctrl = self.views(data)
+        c = self.cascade
+        if self.updates % self.outer == 0:  # the velocity and altitude loops
+            c.outer(q[:, :3], v[:, :3], q[:, 3:], u)
+            self.flags = c.tilted[:, None]
+            ctrl[:, 0] = c.thrust
+        self.updates += 1
+        c.inner(q[:, 3:], v[:, 3:], out=ctrl[:, 1:])
