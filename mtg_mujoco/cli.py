@@ -22,7 +22,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .outputs.style import FORMATS
-from .record import RecordError, RunFolderError, load_run, run_folder
+from .problem import Problem
+from .record import RecordError, RunFolderError, load_run, record_name, run_folder
 from .scenario import Scenario, ScenarioError, load_scenario, packaged, replace, resolve
 
 EXIT_FAILED, EXIT_INPUT, EXIT_NO_RENDER = 1, 2, 3
@@ -306,10 +307,12 @@ def replay_main(argv: list[str] | None = None) -> int:
         rerun = rerun_target(args.rerun)
         if rerun is not None and "://" in rerun:
             raise ScenarioError("--rerun", "", "a new .rrd file (replay writes one)", rerun)
+        rs = list(results.values())
+        # the records are data; drawing them again needs what they name (a field's function)
+        problem = Problem(rs[0].scenario, str(args.folder / record_name(rs[0].method)))
     except (RecordError, ScenarioError) as e:
         return _error(str(e), EXIT_INPUT)
-    rs = list(results.values())
-    s = rs[0].scenario
+    s = problem.scenario
     both = not args.figures and args.video is None and rerun is None
     layout = args.video or (s.video.layout if both else None)
     if layout and (why := _no_render()):
@@ -326,7 +329,7 @@ def replay_main(argv: list[str] | None = None) -> int:
         out.mkdir(parents=True, exist_ok=True)
         for line in replay(args.folder, results, out, figures=args.figures or both,
                            layout=layout, rerun=rerun, fmt=args.format, floor=args.floor,
-                           jobs=args.jobs, progress=Progress(list(results))):
+                           jobs=args.jobs, progress=Progress(list(results)), p=problem):
             print(line)
         return 0
 

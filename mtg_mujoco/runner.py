@@ -132,13 +132,13 @@ def video_job(record: Path, out: Path, floor: str | None) -> str:
 
 def replay(folder: Path, results: dict, out: Path, *, figures: bool, layout: str | None,
            rerun: str | None, fmt: str, floor: str | None, jobs: int | None,
-           progress: Progress | None = None) -> list[str]:
+           progress: Progress | None = None, p=None) -> list[str]:
     """Figures, videos and a Rerun recording of a run folder again, from its records; returns
-    what was written, a line each."""
+    what was written, a line each. `p`: the records' Problem, if built already."""
     from .problem import Problem
 
     rs = list(results.values())
-    p = Problem(rs[0].scenario)
+    p = p or Problem(rs[0].scenario)
     said = []
     if figures:
         from .outputs.figures import figures as draw

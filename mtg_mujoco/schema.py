@@ -36,16 +36,18 @@ _opt, _f = optional, option
 
 class Names:
     """The check of a key that names plug-ins of `registry` (one, or a list with `many`): a
-    registered name or an importable "package.module:Class". `ok(v, resolve=False)` checks the
-    names' form alone, importing nothing (what a stored record is read with)."""
+    registered name or an importable "package.module:Class". `ok(v, resolve=False)` only asks
+    for names, importing nothing (what a stored record is read with: whether what it names can
+    still be had is said when it is run again)."""
 
     def __init__(self, registry: Registry, many: bool = False, also: tuple[str, ...] = ()):
         self.registry, self.many, self.also = registry, many, also
 
     def ok(self, v: Any, resolve: bool = True) -> bool:
         names = v if self.many else [v]
-        reg = self.registry
-        return all(n in self.also or (reg.known(n) and (not resolve or n in reg)) for n in names)
+        if not resolve:  # a record names what it ran with; a Problem says if it is gone
+            return all(isinstance(n, str) and n for n in names)
+        return all(n in self.also or n in self.registry for n in names)
 
     def text(self, v: Any) -> str:
         names = v if self.many else [v]

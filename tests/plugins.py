@@ -123,3 +123,44 @@ class Pointing(IdealPoint):
         super().step(u)
         moving = np.linalg.norm(u, axis=1) > 0
         self.headings = np.where(moving, np.arctan2(u[:, 1], u[:, 0]), self.headings)
+
+
+@dataclass(frozen=True)
+class GeofenceConfig:
+    margin: float = option(1.0, between(0.01, 100, "a number of metres"),
+                           "the band along A's edge in which u's outward part is scaled [m]")
+
+
+class Geofence:
+    """A user's safety filter with a key of its own (`safety.margin`): within `margin` of A's
+    edge, the part of u_i that points out of A is scaled by the distance left over the margin,
+    so a robot slows to a stop at the edge instead of crossing it."""
+
+    Config = GeofenceConfig
+
+    @staticmethod
+    def check(cfg, ctx):
+        from mtg_mujoco.config import ConfigError
+
+        if 2 * cfg.margin >= min(ctx.size):
+            raise ConfigError("safety.margin", f"less than half of A's side ({min(ctx.size):g} "
+                              "m): a band that leaves room inside", cfg.margin)
+
+    def __init__(self, ctx, cfg):
+        self.size, self.margin = np.array(ctx.size, float), cfg.margin
+        self.ticks = self.scaled = 0
+
+    def filter(self, x, u):
+        u = np.array(u, float)
+        low = np.clip(x / self.margin, 0.0, 1.0)  # distance to x = 0, y = 0, over the margin
+        high = np.clip((self.size - x) / self.margin, 0.0, 1.0)
+        out = np.where(u < 0, low, high)  # the edge each component heads for
+        self.ticks += 1
+        self.scaled += int(np.count_nonzero(out < 1))
+        return u * out
+
+    def summary(self):
+        return {"geofence_scaled": self.scaled / max(self.ticks, 1)}
+
+    def warnings(self):
+        return []

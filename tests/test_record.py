@@ -111,3 +111,48 @@ def test_the_store_keeps_a_run_when_a_study_adds_methods(tmp_path):
     store.put("a", simulate(s, "uniform"))
     more = replace(s, methods=["uniform", "adaptive", "hedac"])
     assert store.get("a", more, "uniform") is not None
+
+
+GONE = '''import numpy as np
+
+
+def phi(x, t):
+    return np.exp(-0.5 * ((x - 10.0) ** 2).sum(axis=1) / 9.0)
+'''
+
+
+def test_a_record_is_data_read_without_mujoco_or_user_code(tmp_path):
+    """A run with a python field and a user's method, read back in a fresh process: no MuJoCo
+    imported and no user module run. The field's module then goes away: the record still
+    loads, and running it again (or replaying it) says what is missing."""
+    import subprocess
+    import sys
+
+    from mtg_mujoco import Problem
+    from mtg_mujoco.scenario import ScenarioError
+
+    from .conftest import ROOT
+
+    (tmp_path / "gone_field.py").write_text(GONE)
+    f = tmp_path / "s.yaml"
+    f.write_text("duration: 5.0\nmethods: ['tests.plugins:Orbit', uniform]\n"
+                 "orbit: {radius: 4.0}\nvideo: {enabled: false}\n"
+                 "field: {kind: python, callable: 'gone_field:phi', moving: false}\n")
+    out = tmp_path / "run"
+    run = subprocess.run([sys.executable, "-m", "mtg_mujoco.run", str(f), "--out", str(out)],
+                         cwd=ROOT, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    code = ("import sys; from mtg_mujoco import load_run; r = load_run(sys.argv[1]); "
+            "print(sorted(r), r['uniform'].scenario.orbit.radius, 'mujoco' in sys.modules, "
+            "[m for m in sys.modules if m.startswith(('gone_field', 'tests'))])")
+    read = subprocess.run([sys.executable, "-c", code, str(out)], cwd=tmp_path,
+                          capture_output=True, text=True, check=True)
+    assert read.stdout.split("\n")[0] == "['tests.plugins:Orbit', 'uniform'] 4.0 False []"
+    (tmp_path / "gone_field.py").unlink()
+    runs = load_run(out)  # still whole, still data
+    assert runs["uniform"].scenario.field.callable == "gone_field:phi"
+    sys.modules.pop("gone_field", None)
+    with pytest.raises(ScenarioError, match=r"field\.callable: expected an importable function "
+                                            r"\(ModuleNotFoundError"):
+        Problem(runs["uniform"].scenario)
+    assert replay_main([str(out), "--figures"]) == 2
