@@ -3,7 +3,7 @@
     python -m mtg_mujoco.run SCENARIO [--out DIR] [--seed N] [--no-video] [--set key=value ...]
                                       [--jobs J] [--setting NAME] [--format png|pdf|svg]
     python -m mtg_mujoco.replay DIR [--figures] [--video [separate|side_by_side]]
-                                    [--floor model|target|truth] [--format png|pdf|svg] [--out D]
+                                    [--heatmap model|target|truth] [--format png|pdf|svg] [--out D]
     python -m mtg_mujoco.experiments paper|methods [--seeds N] [--scenarios a,b] [--resume]
                                      [--backends ideal,mujoco] [--scheduler tcp://host:port] ...
 
@@ -288,7 +288,8 @@ def replay_parser() -> argparse.ArgumentParser:
     p.add_argument("--figures", action="store_true", help="re-draw the figures")
     p.add_argument("--video", nargs="?", const="separate", choices=("separate", "side_by_side"),
                    help="re-render the videos: one per method (default) or side by side")
-    p.add_argument("--floor", choices=("model", "target", "truth"), help="what the floor shows")
+    p.add_argument("--heatmap", choices=("model", "target", "truth"),
+                   help="what the heat-map on the ground shows")
     p.add_argument("--format", choices=FORMATS, default="png", help="figure format")
     p.add_argument("--out", type=Path, help="where to write (default: the run folder itself)")
     p.add_argument("--jobs", type=positive_int, default=None,
@@ -328,7 +329,7 @@ def replay_main(argv: list[str] | None = None) -> int:
 
         out.mkdir(parents=True, exist_ok=True)
         for line in replay(args.folder, results, out, figures=args.figures or both,
-                           layout=layout, rerun=rerun, fmt=args.format, floor=args.floor,
+                           layout=layout, rerun=rerun, fmt=args.format, heatmap=args.heatmap,
                            jobs=args.jobs, progress=Progress(list(results)), p=problem):
             print(line)
         return 0

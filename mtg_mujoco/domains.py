@@ -127,15 +127,15 @@ def occupancy(cfg, grid: Grid) -> Domain:
 polygon.Config, occupancy.Config = PolygonConfig, MapConfig
 
 
-def build_domain(d: Section) -> Domain:
-    """The free space of the `domain` section (a core.domain.Domain), built once per process
-    for the same settings and file."""
-    return _domain(d, stamp(getattr(d, "file", None)))
+def build_domain(d: Section, grid: Grid) -> Domain:
+    """The free space of the `domain` section on the problem's `grid` (a core.domain.Domain),
+    built once per process for the same settings and file."""
+    return _domain(d, grid, stamp(getattr(d, "file", None)))
 
 
 @functools.lru_cache(maxsize=8)
-def _domain(d, stamp) -> Domain:
-    return DOMAINS.get(d.kind)(d, Grid(*d.size, d.grid))
+def _domain(d: Section, grid: Grid, stamp) -> Domain:
+    return DOMAINS.get(d.kind)(d, grid)
 
 
 def team_region(dom: Domain, starts: tuple | None) -> tuple[Domain, float]:

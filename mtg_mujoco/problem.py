@@ -71,7 +71,7 @@ class Problem:
             self._build(s, source)
 
     def _build(self, s: Scenario, source: str) -> None:
-        full = build_domain(s.domain)
+        full = build_domain(s.domain, self.grid)
         if not full.free.any():
             key = {"map": "file", "polygon": "outline"}.get(s.domain.kind, "kind")
             raise ConfigError(f"domain.{key}", f"a free space with at least one free cell of the "

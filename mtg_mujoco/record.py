@@ -32,7 +32,7 @@ from .result import Result
 from .schema import Scenario
 from .version import __version__
 
-FORMAT = 1  # bump when the layout below changes
+FORMAT = 2  # bump when the layout below changes (and say in `_upgrade` how an older one reads)
 ARRAYS = ("t", "positions", "velocities", "commands", "t_s", "samples", "values", "a_hat")
 OPTIONAL = ("step_velocities", "headings", "poses")  # kept when a run has them
 
@@ -126,9 +126,9 @@ def load(path: Path) -> Result:
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
-            if meta.get("format") != FORMAT:
+            if meta.get("format") not in (1, FORMAT):
                 raise RecordError(f"{path}: record format {meta.get('format')}, "
-                                  f"expected {FORMAT}")
+                                  f"expected {FORMAT} (or 1)")
             arrays = {k: z[k] for k in ARRAYS}
             metrics = {k: z[f"metric_{k}"] for k in meta["metrics"]}
             extra = {k: z[k] for k in OPTIONAL if k in z.files}
@@ -146,6 +146,7 @@ def load(path: Path) -> Result:
     data = yaml.safe_load(meta["scenario"])
     if not isinstance(data, dict) or not data:
         raise RecordError(f"{path}: not a whole run record (its scenario is empty)")
+    _upgrade(data, meta["format"])
     _check_files(path, data, meta.get("files", {}))
     try:
         s = build(data, str(path), resolve=False)  # data: no plug-in's code, no user code
@@ -154,6 +155,13 @@ def load(path: Path) -> Result:
     _check_shapes(path, s, arrays, metrics)
     return Result(meta["method"], s, metrics=metrics, tracking=meta["tracking"],
                   warnings=meta["warnings"], wall_time=meta["wall_time"], **extra, **arrays)
+
+
+def _upgrade(data: dict, format: int) -> None:
+    """An older record's scenario in today's keys: format 1 called `video.heatmap` `floor`."""
+    video = data.get("video")
+    if format == 1 and isinstance(video, dict) and "floor" in video:
+        video["heatmap"] = video.pop("floor")
 
 
 def _check_files(path: Path, data: dict, files: dict) -> None:

@@ -54,7 +54,7 @@ class MujocoTeam:
     `driver.every` physics steps within the hold. `positions` and `velocities` are those of the
     point the method reads; the tracking error is that point's velocity against u, at every
     step. Robot-robot and robot-wall contacts come from MuJoCo's contacts, or, for a body on
-    the floor (`body.gravity`: it always touches it), from its hull's contact sensors.
+    the ground (`body.gravity`: it always touches it), from its hull's contact sensors.
     """
 
     def __init__(self, p: Problem, model: mujoco.MjModel | None = None,
@@ -147,7 +147,7 @@ class MujocoTeam:
     def _step_controlled(self, u: np.ndarray) -> None:
         """A body with its own controller (run every `driver.every` steps of the hold); its
         hull's contacts from its contact sensors, or from MuJoCo's contacts for a body off the
-        floor."""
+        ground."""
         m, d, driver, every = self.model, self.data, self.driver, self.driver.every
         qvel, qpos, frc, sens = d.qvel, d.qpos, d.actuator_force, d.sensordata
         vel, pos, force, touch, flags = self._vel, self._pos, self._force, self._touch, \

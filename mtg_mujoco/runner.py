@@ -119,19 +119,19 @@ def run_study(sw, out: Path, jobs: int | None, progress: Progress | None = None,
     return table(sw, rows)
 
 
-def video_job(record: Path, out: Path, floor: str | None) -> str:
+def video_job(record: Path, out: Path, heatmap: str | None) -> str:
     """One run record's video, as a job."""
     from .outputs.video import write_video
     from .problem import Problem
 
     r = load(record)
     path = out / f"video_{r.method}.mp4"
-    write_video(Problem(r.scenario), [r], path, floor, progress=report)
+    write_video(Problem(r.scenario), [r], path, heatmap, progress=report)
     return path.name
 
 
 def replay(folder: Path, results: dict, out: Path, *, figures: bool, layout: str | None,
-           rerun: str | None, fmt: str, floor: str | None, jobs: int | None,
+           rerun: str | None, fmt: str, heatmap: str | None, jobs: int | None,
            progress: Progress | None = None, p=None) -> list[str]:
     """Figures, videos and a Rerun recording of a run folder again, from its records; returns
     what was written, a line each. `p`: the records' Problem, if built already."""
@@ -147,10 +147,10 @@ def replay(folder: Path, results: dict, out: Path, *, figures: bool, layout: str
     if layout == "side_by_side":
         from .outputs.video import write_video
 
-        n = write_video(p, rs, out / "video_side_by_side.mp4", floor)
+        n = write_video(p, rs, out / "video_side_by_side.mp4", heatmap)
         said.append(f"video: video_side_by_side.mp4 ({n} frames)")
     elif layout == "separate":
-        todo = [(folder / record_name(m), out, floor) for m in results]
+        todo = [(folder / record_name(m), out, heatmap) for m in results]
         said.append("videos: " + ", ".join(run_jobs(video_job, todo, jobs, progress)))
     if rerun is not None:
         write_rerun(Path(rerun), p, rs)

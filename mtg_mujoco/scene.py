@@ -48,9 +48,9 @@ def build_spec(p: Problem) -> mujoco.MjSpec:
     spec.visual.global_.offheight = video.height
     tex = spec.texture("heatmap")
     tex.width = tex.height = video.texture
-    floor = spec.geom("floor")
-    floor.pos = [Lx / 2, Ly / 2, 0.0]
-    floor.size = [Lx / 2, Ly / 2, 0.1]
+    ground = spec.geom("ground")
+    ground.pos = [Lx / 2, Ly / 2, 0.0]
+    ground.size = [Lx / 2, Ly / 2, 0.1]
     # Top-down camera that frames A with a 14% margin (room for the text), at any aspect ratio.
     cam = spec.camera("top")
     aspect = video.width / video.height
@@ -61,9 +61,9 @@ def build_spec(p: Problem) -> mujoco.MjSpec:
     spec.light("sun").pos = [Lx / 2, Ly / 2, 2 * max(Lx, Ly)]
 
     body = p.body
-    if body.gravity:  # a body that stands on the floor, or flies: gravity on, floor contact
+    if body.gravity:  # a body that stands on the ground, or flies: gravity, ground contact
         spec.option.gravity = [0.0, 0.0, -G]
-        floor.conaffinity = 4
+        ground.conaffinity = 4
     _walls(spec, p)
     robot = _robot_spec(p)
     for i in range(p.n_robots):
@@ -130,7 +130,7 @@ def build_model(p: Problem) -> mujoco.MjModel:
 
 
 def to_xml(p: Problem) -> str:
-    """The problem's whole scene (floor, camera, N robots) as one self-contained MJCF text."""
+    """The problem's whole scene (ground, camera, N robots) as one self-contained MJCF text."""
     spec = build_spec(p)
     spec.compile()
     return spec.to_xml()

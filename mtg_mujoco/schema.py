@@ -349,7 +349,8 @@ class Video:
     fps: float = _f(15.0, between(0.01, 240, "a number"), "video frames per second")
     speed: float = _f(15.0, POSITIVE, "simulated seconds per video second")
     shadows: bool = _f(False, None, "shadows (slow on a CPU)")
-    floor: Literal["model", "target", "truth"] = _f("model", None, "what the floor shows")
+    heatmap: Literal["model", "target", "truth"] = _f("model", None, "what the heat-map on "
+                                                      "the ground shows")
     trail: float = _f(30.0, NONNEG, "trail and sample-marker length in s (at most 240 / N s "
                       "for teams of more than 8 robots, to stay readable)")
     texture: int = _f(128, between(2, 2048), "heat-map texture size in texels")

@@ -105,25 +105,25 @@ def test_every_method_runs_on_both_backends_without_warnings(method, backend):
     {"gaps.forget": "residual", "model.cells": 3, "model.forget": "residual"},
     {"gaps.uncertainty": "reduction", "gaps.noise": 0.3},
     {"gaps.start": "uniform", "gaps.until": 0.9, "gaps.trust": "informed"}])
-def test_the_videos_target_floor_of_gaps_replays_its_information_in_any_order(changes):
-    from mtg_mujoco.outputs.video import Floor
+def test_the_videos_target_heatmap_of_gaps_replays_its_information_in_any_order(changes):
+    from mtg_mujoco.outputs.video import Heatmap
 
     s = scenario("static", **{"duration": 10.0, "dynamics.backend": "ideal",
                               "video.texture": 32, **changes})
     p = Problem(s)
     r = simulate(p, "gaps")
-    floor = Floor(p, r, "target")
+    heat = Heatmap(p, r, "target")
 
     def fresh(k):
-        rule = p.method("gaps", (floor.texels, floor.rbf))
+        rule = p.method("gaps", (heat.texels, heat.rbf))
         for q in range(k + 1):
             rule.measure(Sample.at(p.rbf, r.samples[q], r.values[q],
                                    r.values[q] - p.rbf.features(r.samples[q]) @ r.a_hat[q][0]))
-        mu = rule.density(floor.rbf.evaluate(r.a_hat[k]).mean(axis=0)[None])[0]
+        mu = rule.density(heat.rbf.evaluate(r.a_hat[k]).mean(axis=0)[None])[0]
         return mu / mu.max()
 
     for k in (5, 12, 3):  # forward, then back in time
-        np.testing.assert_allclose(floor.heat(k, r.t_s[k]), fresh(k), rtol=1e-12)
+        np.testing.assert_allclose(heat.heat(k, r.t_s[k]), fresh(k), rtol=1e-12)
 
 
 def test_sweepgaps_sweeps_each_route_once_then_covers_the_gaps_target():

@@ -77,12 +77,12 @@ def test_replay_redraws_and_rerenders_without_simulating(tmp_path, monkeypatch):
     monkeypatch.setattr(sim.Episode, "step", no)
     again = tmp_path / "again"
     assert replay_main([str(out), "--out", str(again), "--format", "pdf", "--jobs", "1",
-                        "--floor", "truth"]) == 0
+                        "--heatmap", "truth"]) == 0
     for name in ("field", "models", "trajectories", "metrics"):
         assert (again / f"{name}.pdf").read_bytes().startswith(b"%PDF")
     frames = iio.imread(again / "video_adaptive.mp4")
     assert frames.shape == first.shape  # same frame count and size
-    assert not np.array_equal(frames, first)  # the floor now shows the truth
+    assert not np.array_equal(frames, first)  # the heat-map now shows the truth
     assert replay_main([str(out), "--out", str(again), "--video", "side_by_side"]) == 0
     both = iio.imread(again / "video_side_by_side.mp4")
     assert both.shape == (first.shape[0], first.shape[1], 2 * first.shape[2], 3)
@@ -156,3 +156,22 @@ def test_a_record_is_data_read_without_mujoco_or_user_code(tmp_path):
                                             r"\(ModuleNotFoundError"):
         Problem(runs["uniform"].scenario)
     assert replay_main([str(out), "--figures"]) == 2
+
+
+def test_a_record_of_format_1_reads_with_todays_keys(tmp_path):
+    """Format 1 named the video's heat-map `video.floor` (a second meaning of floor)."""
+    import json
+
+    import yaml
+
+    r = simulate(scenario("static", duration=2.0), "uniform")
+    save(tmp_path / "r.npz", r)
+    with np.load(tmp_path / "r.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    data = yaml.safe_load(meta["scenario"])
+    data["video"]["floor"] = data["video"].pop("heatmap")
+    meta.update(format=1, scenario=yaml.safe_dump(data, sort_keys=False))
+    np.savez_compressed(tmp_path / "old.npz", meta=np.array(json.dumps(meta)), **arrays)
+    old = load(tmp_path / "old.npz")
+    assert old.scenario == r.scenario and old.scenario.video.heatmap == "model"

@@ -6,7 +6,7 @@ import imageio.v3 as iio
 import numpy as np
 
 from mtg_mujoco import Problem, simulate
-from mtg_mujoco.outputs.video import Floor, Renderer, frame_at
+from mtg_mujoco.outputs.video import Heatmap, Renderer, frame_at
 from mtg_mujoco.run import main
 
 from .conftest import SCENARIOS, needs_egl, scenario
@@ -15,14 +15,15 @@ GOLDEN = Path(__file__).parent / "golden" / "frame.png"
 
 
 def golden_frame():
-    """A fixed small frame: a 10 s adaptive run on ideal robots, model floor, trails, samples."""
+    """A fixed small frame: a 10 s adaptive run on ideal robots, the model's heat-map, trails,
+    samples."""
     s = scenario("static", duration=10.0, **{"dynamics.backend": "ideal", "video.width": 96,
                                              "video.height": 64, "video.texture": 32})
     p = Problem(s)
     res = simulate(p, "adaptive")
     r = Renderer(Problem(s))
     try:
-        return frame_at(r, [Floor(p, res, "model")], s.duration, True)
+        return frame_at(r, [Heatmap(p, res, "model")], s.duration, True)
     finally:
         r.close()
 
@@ -69,16 +70,17 @@ def test_short_cli_run_writes_a_complete_run_folder(tmp_path):
 
 @needs_egl
 def test_replacing_the_base_level_renders_as_a_full_texture_upload():
-    """Where the floor is magnified, only the base level is sampled: the quick upload is exact."""
+    """Where the ground is magnified, only the base level is sampled: the quick upload is
+    exact."""
     s = scenario("static", **{"video.width": 320, "video.height": 240, "video.texture": 64})
     r = Renderer(Problem(s))
     try:
         assert r._sub is not None
         rng = np.random.default_rng(0)
         x = np.array([[4.0, 4.0], [15.0, 5.0], [5.0, 15.0], [14.0, 16.0]])
-        r.floor(rng.integers(0, 255, (64, 64, 3), dtype=np.uint8))
+        r.ground(rng.integers(0, 255, (64, 64, 3), dtype=np.uint8))
         rgb = rng.integers(0, 255, (64, 64, 3), dtype=np.uint8)
-        r.floor(rgb)  # base level only
+        r.ground(rgb)  # base level only
         quick = r.bare(x).copy()
         r.tex[:] = rgb
         r.mj.mjr_uploadTexture(r.model, r.con, r.texid)  # every level
@@ -88,7 +90,7 @@ def test_replacing_the_base_level_renders_as_a_full_texture_upload():
 
 
 @needs_egl
-def test_a_minified_floor_uploads_every_level():
+def test_a_minified_ground_uploads_every_level():
     s = scenario("static", **{"video.width": 96, "video.height": 64, "video.texture": 256})
     r = Renderer(Problem(s))
     try:

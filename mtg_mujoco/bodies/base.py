@@ -58,7 +58,7 @@ class Body:
     section: str | None = None  # the key its settings go under, beside dynamics' own
     file = "robot.xml"  # its MJCF: a name in the package's models/, or a path
     painted: tuple[str, ...] = ("hull",)  # geoms drawn in each robot's colour
-    gravity = False  # stands on the floor or flies: gravity on, the floor and contact sensors
+    gravity = False  # stands on the ground or flies: gravity, ground contact, contact sensors
     pose: tuple[str, ...] = ("x", "y")  # the columns of its pose (a run keeps wider ones)
 
     def __init__(self, ctx: BodyContext, cfg: Any = None):
@@ -71,7 +71,7 @@ class Body:
 
     @property
     def height(self) -> float:
-        """How high above the floor it goes [m] (the walls are built that much taller)."""
+        """How high above the ground it goes [m] (the walls are built that much taller)."""
         return 0.0
 
     def spec(self):

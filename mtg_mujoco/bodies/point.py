@@ -29,7 +29,7 @@ class Point(Body):
 
         mj = load()
         c, d = self.ctx, self.ctx.mujoco
-        spec.body("robot").pos = [0.0, 0.0, c.radius]  # resting on the floor plane
+        spec.body("robot").pos = [0.0, 0.0, c.radius]  # resting on the ground plane
         spec.geom("hull").mass = d.mass
         for name, L in (("x", c.size[0]), ("y", c.size[1])):
             spec.joint(name).range = [-d.wall_margin, L + d.wall_margin]

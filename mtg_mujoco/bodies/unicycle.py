@@ -43,7 +43,7 @@ class UnicycleConfig:
                                 "wheel speed limit [rad/s]")
     torque: float = option(1.5, between(1e-3, 1000, "a number"), "wheel torque limit [N m]")
     friction: float = option(1.0, between(0.0, 10.0, "a number"),
-                             "tyre-floor friction coefficient (the casters roll freely)")
+                             "tyre-ground friction coefficient (the casters roll freely)")
 
 
 class Unicycle(Body):
@@ -134,7 +134,7 @@ class UnicycleDriver(FreeDriver):
         return (np.abs(force[:, self.act]) >= self.c.torque * (1 - 1e-9)) | flags
 
     def place(self, data, poses: np.ndarray) -> None:
-        """Axle centres at poses (N, 2) facing +x, or (N, 3) with headings; on the floor."""
+        """Axle centres at poses (N, 2) facing +x, or (N, 3) with headings; on the ground."""
         th = poses[:, 2] if poses.shape[1] > 2 else np.zeros(len(poses))
         q = np.zeros((len(poses), 7))
         q[:, :2] = poses[:, :2]

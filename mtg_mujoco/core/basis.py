@@ -65,7 +65,8 @@ class CosineBasis:
         self.wy = k * np.pi / grid.Ly
         hx = np.where(k == 0, grid.Lx, grid.Lx / 2)
         hy = np.where(k == 0, grid.Ly, grid.Ly / 2)
-        self.h_k = np.sqrt(np.outer(hx, hy))  # (K, K)
+        self.norm2 = np.outer(hx, hy)  # (K, K): h_k^2 = <cos cos, cos cos> over A
+        self.h_k = np.sqrt(self.norm2)
         # Lambda_k = (1 + |k|^2)^(-(n+1)/2), n = 2 (Sobolev weight of eq. sobolev_metric).
         self.Lambda_k = (1.0 + k[:, None] ** 2 + k[None, :] ** 2) ** -1.5
         # Cosine tables on the grid, for projecting densities: (G, K) per axis.

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from .basis import RBFBasis
-from .model import backward_euler_step, exact_step, forgetting
+from .model import backward_euler_step, exact_step, forgetting, owners
 
 
 def disk(x: np.ndarray, radius: float) -> np.ndarray:
@@ -94,7 +94,7 @@ class Network:
 
     @property
     def owner(self) -> np.ndarray:
-        return np.zeros(self.N, int) if self._shared else np.arange(self.N)
+        return owners(self.N, self.M)
 
     @property
     def a_hat(self) -> np.ndarray:

@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 
-from ..core.basis import Grid, RBFBasis
 from ..core.methods import relative_uncertainty
 from ..core.metrics import nrmse
 from ..episode import Episode
@@ -19,24 +18,20 @@ REWARDS = ("ergodic", "nrmse", "information")
 BIG = 1e6  # the bound of what has none of its own (a model's values, in units of phi's peak)
 
 
-def bounds(s: Scenario, basis=None) -> dict[str, tuple[float, float]]:
+def bounds(p: Problem) -> dict[str, tuple[float, float]]:
     """Finite bounds of the observed quantities. A robot starts in A and moves at most u_max:
     it stays within u_max T of A; its velocity within 4 u_max (only a collision exceeds
-    u_max: velocities are clipped to it, as model values to BIG). `basis`: the problem's
-    ergodic basis (needed for the deficit's bound on the Laplacian one)."""
-    Lx, Ly = s.domain.size
-    reach = s.team.u_max * s.duration
+    u_max: velocities are clipped to it, as model values to BIG)."""
+    Lx, Ly = p.size
+    reach = p.u_max * p.duration
     far = max(Lx, Ly) + reach
     # |mu_k|, |c_k| and |f_k| are at most max |f_k| (1 / h_k for the cosine basis; the largest
     # cell value for the Laplacian one, whose interpolant mixes cell values): the deficit's bound
-    if hasattr(basis, "f"):
-        peak2 = np.abs(basis.f).max(axis=(1, 2)) ** 2
-    else:
-        k = np.arange(s.ergodic.n_coeffs)
-        peak2 = 1.0 / np.outer(np.where(k == 0, Lx, Lx / 2), np.where(k == 0, Ly, Ly / 2))
+    basis = p.basis
+    peak2 = np.abs(basis.f).max(axis=(1, 2)) ** 2 if hasattr(basis, "f") else 1.0 / basis.norm2
     owed = float(Lx * Ly * (2.0 * peak2).sum())
-    return {"position": (-reach, far), "velocity": (-4 * s.team.u_max, 4 * s.team.u_max),
-            "offset": (-far - reach, far + reach), "time": (-1.0, s.duration),
+    return {"position": (-reach, far), "velocity": (-4 * p.u_max, 4 * p.u_max),
+            "offset": (-far - reach, far + reach), "time": (-1.0, p.duration),
             "value": (-BIG, BIG), "deficit": (-owed, owed)}
 
 
@@ -100,8 +95,7 @@ class Views:
     def __init__(self, p: Problem, n: int):
         s = p.scenario
         self.p, self.n = p, n
-        self.grid = Grid(*s.domain.size, n)
-        self.rbf = RBFBasis(self.grid, s.model.n_basis, s.model.width)
+        self.grid, self.rbf = p.texels(n)  # a coarse grid over A, the model's RBFs on it
         X, Y = np.meshgrid(self.grid.xs, self.grid.ys, indexing="ij")
         self.points = np.stack([X.ravel(), Y.ravel()], axis=1)  # (n * n, 2), [ix, iy]
         self.f = p.basis.values(self.points)  # (n * n, K, K)
@@ -203,7 +197,7 @@ class Frames:
     def __call__(self, ep: Episode) -> np.ndarray:
         heat = self.rbf.evaluate(ep.model.a_hat).mean(axis=0) / self.p.phi_max
         idx = np.clip(heat * 255, 0, 255).astype(np.uint8)
-        self.renderer.floor(np.take(self.lut, idx.T[::-1], axis=0))
+        self.renderer.ground(np.take(self.lut, idx.T[::-1], axis=0))
         return self.renderer.frame(ep.x, f"t = {ep.t:.1f} s")
 
     def close(self) -> None:

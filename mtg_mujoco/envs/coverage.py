@@ -61,7 +61,7 @@ class CoverageEnv(Renders, gym.Env):
         self.metadata = {**self.metadata, "render_fps": 1.0 / (ticks * s.rates.control_dt)}
         N, u = s.team.n_robots, s.team.u_max
         self.action_space = spaces.Box(-u, u, (N, 2), np.float32)
-        b = bounds(s, self.p.basis)
+        b = bounds(self.p)
         self.observation_space = spaces.Dict({
             "positions": box(b["position"], (N, 2)),
             "velocities": box(b["velocity"], (N, 2)),

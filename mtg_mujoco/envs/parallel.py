@@ -101,7 +101,7 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         c = s.team.comm
         # who hears whom: everyone (no message model, or all), no one (none), or a disk
         self._radius = {None: np.inf, "all": np.inf, "none": -np.inf}.get(c.kind, c.radius)
-        u, b = s.team.u_max, bounds(s, self.p.basis)
+        u, b = s.team.u_max, bounds(self.p)
         self._action = spaces.Box(-u, u, (2,), np.float32)
         wide = (min(b["offset"][0], b["time"][0]), b["offset"][1])  # positions, values, ages
         self._obs_space = spaces.Dict({

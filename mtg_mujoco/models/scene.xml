@@ -22,8 +22,8 @@
   <worldbody>
     <light name="sun" pos="10 10 40" dir="0 0 -1" directional="true" castshadow="false"
            diffuse="0.4 0.4 0.4"/>
-    <!-- No floor contact: contype = conaffinity = 0. -->
-    <geom name="floor" type="plane" pos="10 10 0" size="10 10 0.1" material="heatmap"
+    <!-- No ground contact: contype = conaffinity = 0 (bodies under gravity get conaffinity 4). -->
+    <geom name="ground" type="plane" pos="10 10 0" size="10 10 0.1" material="heatmap"
           contype="0" conaffinity="0"/>
     <camera name="top" pos="10 10 30" xyaxes="1 0 0 0 1 0" fovy="40"/>
   </worldbody>

@@ -92,7 +92,7 @@ def summary(s: Scenario, results: Sequence[Result], wall_time: float,
         "seed": s.seed,
         "target_floor": s.target.floor,
         "methods": methods,
-        "oracle_floor": {"final": first["final"]["oracle"],
+        "oracle": {"final": first["final"]["oracle"],
                          "window_mean": first["window_mean"]["oracle"]},
         "metrics": metrics.COLUMNS,
         "config": s.to_dict() if folder is None else portable(s, folder),
@@ -113,7 +113,7 @@ def run_table(summary: dict) -> str:
                      _g(f["efficiency"], ".3f"), _g(tr["tracking_rms"], ".3f"),
                      _g(tr["contact"], ".3f"), _g(tr.get("min_distance"), ".2f"),
                      _g(m["wall_time_s"], ".1f")))
-    oracle = summary["oracle_floor"]["final"]
+    oracle = summary["oracle"]["final"]
     title = (f"scenario {summary['scenario']}  seed {summary['seed']}  target floor "
              f"{summary['target_floor']}  oracle nrmse {_g(oracle, '.4f')}")
     lo, hi = metrics.WINDOW

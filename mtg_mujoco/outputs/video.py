@@ -1,9 +1,9 @@
 """Off-screen video of finished runs: EGL frames at the video rate, H.264 mp4, streamed.
 
-Robot positions go into a visual copy of the scene and the floor texture shows the heat-map
+Robot positions go into a visual copy of the scene and the ground's texture shows the heat-map
 (model, target or truth at that instant); the texture is uploaded only when its colours change
 visibly. Samples and trails are painted onto the rendered pixels with numpy (the top camera maps
-the floor affinely onto the image, and the robots' discs are left unpainted), so a frame costs
+the ground affinely onto the image, and the robots' discs are left unpainted), so a frame costs
 one scene update, one render and one read-back, and the encoder runs in its own thread (ffmpeg
 in its own process) while the next frame renders. Several results render side by side on one
 clock.
@@ -70,8 +70,8 @@ def _colormap(name: str = "viridis") -> np.ndarray:
 
 
 class Renderer:
-    """Top-down frames of the problem's scene, its robots drawn by their body; the floor texture
-    is set per frame with `floor`."""
+    """Top-down frames of the problem's scene, its robots drawn by their body; the ground's
+    texture is set per frame with `ground`."""
 
     def __init__(self, p: Problem):
         import os
@@ -108,7 +108,7 @@ class Renderer:
         adr = self.model.tex_adr[self.texid]
         self.tex = self.model.tex_data[adr: adr + n * n * 3].reshape(n, n, 3)
         cam = self.cam.fixedcamid
-        # Pinhole looking straight down: floor point (x, y) -> pixel (col, row), row 0 on top.
+        # Pinhole looking straight down: ground point (x, y) -> pixel (col, row), row 0 on top.
         self.px_per_m = 0.5 * h / math.tan(math.radians(self.model.cam_fovy[cam] / 2))
         self.cam_pos = self.model.cam_pos[cam].copy()  # a child of the world body
         self.radius_px = self.px_per_m * p.radius / (self.cam_pos[2] - p.radius)
@@ -116,16 +116,16 @@ class Renderer:
         self.discs = Discs(self.radius_px)
 
     def project(self, points: np.ndarray) -> np.ndarray:
-        """Pixel (col, row) of floor points (P, 2) in m -> (P, 2) float."""
+        """Pixel (col, row) of ground points (P, 2) in m -> (P, 2) float."""
         f = self.px_per_m / self.cam_pos[2]
         w, h = self.rect.width, self.rect.height
         return np.c_[0.5 * w + f * (points[:, 0] - self.cam_pos[0]) - 0.5,
                      0.5 * h - f * (points[:, 1] - self.cam_pos[1]) - 0.5]
 
-    def floor(self, rgb: np.ndarray) -> None:
-        """Upload the floor texture (n, n, 3) uint8; row 0 is the far edge y = Ly.
+    def ground(self, rgb: np.ndarray) -> None:
+        """Upload the ground's texture (n, n, 3) uint8; row 0 is the far edge y = Ly.
 
-        Where the floor is magnified (fewer texels than pixels across it, as at the default
+        Where the ground is magnified (fewer texels than pixels across it, as at the default
         sizes) GL samples only the base level, so that level alone is replaced
         (glTexSubImage2D, ~30 us, against ~0.8 ms for mjr_uploadTexture, which re-sends it all).
         """
@@ -140,10 +140,10 @@ class Renderer:
 
     def _base_level(self):
         """A function that replaces the texture's base level, or None where that is not exact
-        (a minified floor samples the mipmaps) or not possible (no PyOpenGL)."""
+        (a minified ground samples the mipmaps) or not possible (no PyOpenGL)."""
         n = self.s.video.texture
-        floor_px = self.px_per_m / self.cam_pos[2] * min(self.p.size)
-        if n > floor_px:
+        ground_px = self.px_per_m / self.cam_pos[2] * min(self.p.size)
+        if n > ground_px:
             return None
         try:
             from OpenGL import GL
@@ -192,17 +192,18 @@ class Renderer:
 
 def trail_length(s) -> float:
     """`video.trail`, but at most 240 / N s for teams of more than 8: 64 robots' 30 s trails
-    cover the floor."""
+    cover the ground."""
     N = s.team.n_robots
     return s.video.trail if N <= 8 else min(s.video.trail, 240.0 / N)
 
 
-class Floor:
-    """What one result shows on the ground over time: the heat-map, its samples and trails."""
+class Heatmap:
+    """What one result shows on the ground over time: the heat-map (of `kind`: model, target or
+    truth), its samples and trails."""
 
-    def __init__(self, p: Problem, r: Result, floor: str):
+    def __init__(self, p: Problem, r: Result, kind: str):
         s = p.scenario
-        self.p, self.r, self.kind = p, r, floor
+        self.p, self.r, self.kind = p, r, kind
         self.texels, self.rbf = p.texels(s.video.texture)
         self.free = p.free_on(self.texels)  # walls shown dark (None: no walls)
         self.rule = p.method(r.method, (self.texels, self.rbf))
@@ -234,7 +235,7 @@ class Floor:
         return mu / mu.max()
 
     def texture(self, k: int, t: float, force: bool = False) -> np.ndarray | None:
-        """The floor texture (n, n, 3) uint8 (row 0 the far edge y = Ly) if it changed visibly
+        """The ground's texture (n, n, 3) uint8 (row 0 the far edge y = Ly) if it changed visibly
         since the last one returned (or `force`), else None."""
         still = self.kind != "truth" or not self.p.truth.moving  # changes with k alone
         if not force and still and k == self._k:
@@ -364,12 +365,12 @@ def frame_times(s) -> np.ndarray:
     return np.arange(0.0, s.duration + 1e-9, s.video.speed / s.video.fps)
 
 
-def write_video(p: Problem, results: Sequence[Result], path: Path, floor: str | None = None,
+def write_video(p: Problem, results: Sequence[Result], path: Path, heatmap: str | None = None,
                 progress: Callable[[float], None] | None = None) -> int:
     """Render one result, or several side by side on one clock, to an H.264 mp4 at `path`;
-    returns the frame count. `floor` overrides the scenario's `video.floor`."""
+    returns the frame count. `heatmap` overrides the scenario's `video.heatmap`."""
     s = p.scenario
-    floors = [Floor(p, r, floor or s.video.floor) for r in results]
+    maps = [Heatmap(p, r, heatmap or s.video.heatmap) for r in results]
     times = frame_times(s)
     r = Renderer(p)
     try:
@@ -377,7 +378,7 @@ def write_video(p: Problem, results: Sequence[Result], path: Path, floor: str | 
             enc = Encoder(tmp, s.video.fps)
             try:
                 for f, t in enumerate(times):
-                    enc.put(frame_at(r, floors, t, len(floors) > 1))
+                    enc.put(frame_at(r, maps, t, len(maps) > 1))
                     if progress is not None:
                         progress((f + 1) / len(times))
             finally:
@@ -387,16 +388,16 @@ def write_video(p: Problem, results: Sequence[Result], path: Path, floor: str | 
     return len(times)
 
 
-def frame_at(r: Renderer, floors: list[Floor], t: float, each: bool) -> np.ndarray:
-    """One video frame at time t: a panel per floor, side by side."""
+def frame_at(r: Renderer, maps: list[Heatmap], t: float, each: bool) -> np.ndarray:
+    """One video frame at time t: a panel per result's heat-map, side by side."""
     s = r.s
     j = min(round(t / s.rates.control_dt), s.n_ticks)
     k = j // s.ticks_per_sample
     panels = []
-    for fl in floors:
+    for fl in maps:
         tex = fl.texture(k, t, force=each)  # one texture serves all panels: upload each time
         if tex is not None:
-            r.floor(tex)
+            r.ground(tex)
         pose = fl.r.positions[j] if fl.r.poses is None else fl.r.poses[j]  # with headings
         img = r.frame(pose, f"{fl.r.method}   t = {t:5.1f} s   NRMSE = "
                             f"{fl.r.metrics['nrmse'][k]:.3f}")

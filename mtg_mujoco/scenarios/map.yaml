@@ -15,4 +15,4 @@ dynamics:
   backend: mujoco
 
 video:
-  floor: model             # model (phi_hat) | target (mu) | truth (phi)
+  heatmap: model           # model (phi_hat) | target (mu) | truth (phi)

@@ -60,6 +60,6 @@ video:
   fps: 15                  # video frame rate [1/s], <= 240; at most 100000 frames in all
   speed: 15.0              # simulated seconds per video second: 300 s -> 20 s of video
   shadows: false           # shadows are slow on a CPU renderer
-  floor: model             # the floor heat-map: model (phi_hat) | target (mu) | truth (phi)
+  heatmap: model           # on the ground: model (phi_hat) | target (mu) | truth (phi)
   trail: 30.0              # trail and sample-marker length [s] (at most 240 / N s beyond 8 robots)
   texture: 128             # heat-map texture size [texels], 2..2048 (smooth fields need few)

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..core.metrics import BLOCKS, HIGH, REACH, STUCK, SUPPORT, WINDOW
+from ..core.metrics import BLOCKS, HIGH, REACH, STUCK, SUPPORT, WINDOW, window
 from ..core.safety import pair_distances
 from ..outputs import style
 from ..outputs.files import versions, write_csv
@@ -336,7 +336,7 @@ def unseen_why(plan: Plan, done: dict[Run, Result]) -> list[str]:
         T, t, n = r.scenario.duration, r.t_s, r.metrics["nrmse"]
         early = n[(t >= lo * T) & (t <= SPLIT * T)].mean()
         late = n[(t >= SPLIT * T) & (t <= hi * T)].mean()
-        whole = n[(t >= lo * T) & (t <= hi * T)].mean()
+        whole = n[window(t, T)].mean()
         parts.setdefault((run.backend, run.label), {})[(run.scenario, run.seed)] = (
             whole, early, late, n[-1])
     lines = []

@@ -62,6 +62,7 @@ class Plan:
     only: dict[str, tuple[str, ...]] = field(default_factory=dict)  # variant -> its methods
     seeds_of: dict[str, int] = field(default_factory=dict)  # name -> its seeds (else `seeds`)
     base: dict[str, Scenario] = field(init=False)  # the scenario of each source, read once
+    _moving: dict[str, bool] = field(init=False, default_factory=dict)
 
     def __post_init__(self):
         self.base = {}
@@ -71,6 +72,12 @@ class Plan:
                 changes["methods"] = list(self.methods)
             s = load_scenario(p)
             self.base[n] = replace(s, **changes) if changes else s
+
+    def moving(self, name: str) -> bool:
+        """Does the field of scenario `name` move?"""
+        if name not in self._moving:
+            self._moving[name] = Problem(self.base[name]).truth.moving
+        return self._moving[name]
 
     def scenario(self, run: Run) -> Scenario:
         changes = {"dynamics.backend": run.backend, "video.enabled": False, "seed": run.seed}
@@ -275,7 +282,7 @@ def claims(rows: list[dict], oracle: dict[str, float] | None = None
 
     A comparative claim is supported when the method it favours has the better mean and wins
     at least 70% of the paired seeds, contradicted when the other method does, else
-    inconclusive. `oracle` is the static field's RBF floor per backend, for the evidence.
+    inconclusive. `oracle` is the static field's RBF oracle per backend, for the evidence.
     """
     out = []
     for backend in sorted({r["backend"] for r in rows}):
@@ -313,7 +320,7 @@ def experiment_figures(out: Path, plan: Plan, done: dict[Run, Result], fmt_: str
     return names
 
 
-def oracle_floors(done: dict[Run, Result]) -> dict[str, float]:
+def oracles(done: dict[Run, Result]) -> dict[str, float]:
     """The static field's oracle NRMSE per backend (the same on every run of one field)."""
     return {r.backend: float(x.metrics["oracle"][-1]) for r, x in done.items()
             if r.scenario == "static"}
@@ -335,7 +342,7 @@ def results_md(cmd: str, plan: Plan, done: dict[Run, Result], table_md: str, ver
         descr.append(f"`{name}` (T = {s.duration:g} s, N = {s.team.n_robots}, u_max = "
                      f"{s.team.u_max:g} m/s, f_s = {s.rates.sample_rate:g} Hz, target floor eps "
                      f"= {s.target.floor:g}, tau_f = {s.model.tau_forget:g} s"
-                     + (f", gamma = {s.field.gamma:g}" if Problem(s).truth.moving else "") + ")")
+                     + (f", gamma = {s.field.gamma:g}" if plan.moving(name) else "") + ")")
     lines = ["# Results: the paper's experiments across seeds", "",
              f"Made by `{cmd}` on {time.strftime('%Y-%m-%d')} {took} "
              f"(mtg_mujoco {v['mtg_mujoco']}, MuJoCo {v['mujoco']}, numpy {v['numpy']}, "

@@ -17,7 +17,7 @@ def paper_report(plan, done, out: Path, args, sw, cmd: str, start: float, reused
     rows = ex.aggregate(ex.collect(done))
     table_md = ex.write_table(out, rows, list(plan.base))
     fig_names = ex.experiment_figures(out, plan, done, args.format)
-    verdicts = ex.claims(rows, ex.oracle_floors(done))
+    verdicts = ex.claims(rows, ex.oracles(done))
     sens = ""
     if sw is not None:
         from .sweep import run_sweep, write_outputs
