@@ -123,8 +123,8 @@ def physics(p: Problem, steps: int = 20000) -> float:
 
 
 def bodies(s, repeat: int) -> None:
-    """A whole run of each robot body on MuJoCo, as a ratio to the point mass's (goal:
-    unicycle <= 2, quadrotor <= 3), and how much of it MuJoCo's steps alone take."""
+    """A whole run of each robot body on MuJoCo, as a ratio to the point mass's, and how much
+    of it MuJoCo's steps alone take."""
     runs = {robot: Problem(replace(s, **{"dynamics.robot": robot, "dynamics.backend": "mujoco"}))
             for robot in ("point", "unicycle", "quadrotor")}
     times = {robot: [] for robot in runs}

@@ -553,8 +553,8 @@ def experiments_main(argv: list[str] | None = None) -> int:
         for line in methods_report(plan, done, out, args, cmd, wall, reused):
             print(line)
     else:
-        for c, v, why in paper_report(plan, done, out, args, sw, cmd, wall, reused,
-                                      Progress([])):
-            print(f"{v:>14}  {c}: {why}")
+        for claim, measured in paper_report(plan, done, out, args, sw, cmd, wall, reused,
+                                            Progress([])):
+            print(f"{claim}: {measured}")
     print(f"results folder: {out}")
     return EXIT_FAILED if failed else 0

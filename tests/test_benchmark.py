@@ -48,9 +48,10 @@ def test_a_small_benchmark_writes_the_ranking_figures_and_report(tmp_path):
     assert len(rows) == 2 * n_methods * len(bm.METRICS)  # (static, random) x methods x metrics
     assert {r["n"] for r in rows if r["group"] == "random"} == {"4"}  # 2 fields x 2 seeds
     md = (docs / "METHODS.md").read_text()
-    for part in ("## Verdicts", "## Ranking", "lowest window NRMSE", "Pareto set",
-                 "](methods/pareto_ideal.png)", "## The goal for `gaps`"):
+    for part in ("## Who does best where", "## Ranking", "lowest window NRMSE", "Pareto set",
+                 "](methods/pareto_ideal.png)", "## `gaps` against uniform"):
         assert part in md
+    assert "goal" not in md.lower() and "not met" not in md
     for name in ("pareto_ideal.png", "nrmse_ideal.png"):
         assert (out / name).stat().st_size > 10_000 and (docs / "methods" / name).exists()
     assert len(list((out / "runs").rglob("*.npz"))) == 3 * n_methods * 2
@@ -86,10 +87,10 @@ def test_a_safety_variant_is_reported_against_its_unfiltered_twin(tmp_path):
     assert methods == {"adaptive", "adaptive+n6", "adaptive+n6cbf"}
 
 
-def test_the_walls_goal_is_read_from_the_runs(tmp_path):
+def test_the_walls_report_is_read_from_the_runs(tmp_path):
     """On a domain with walls the report counts covered seeds, holds each method against the
     cosine basis (a method without a basis against the best cosine run) and counts centres in
-    walls; the verdict follows from those counts."""
+    walls; the best-covering method per field is named with those counts."""
     out = tmp_path / "w"
     assert experiments_main(["methods", "--scenarios", "office", "--fields", "0", "--seeds", "1",
                              "--duration", "20", "--backends", "ideal", "--methods",
@@ -105,24 +106,23 @@ def test_the_walls_goal_is_read_from_the_runs(tmp_path):
     covered = {r[2]: int(r[3].split(" of ")[0]) for r in rows}
     assert covered["uniform"] == 0  # 20 s cannot cover a 20 m office
     assert "- office, ideal, uniform target: uniform covers in 0 of 1" in walls
-    assert "not met" in walls
+    assert "goal" not in walls.lower() and "met." not in walls
 
 
-def test_the_walls_goal_holds_mujoco_discs_to_the_contact_margin():
-    """On MuJoCo the goal also needs every disc within the walls' contact margin; a record
-    without the depth (made before it was kept) is not counted as met."""
+def test_the_best_covering_method_is_said_with_its_depth_into_the_walls():
+    """On MuJoCo the depth into the walls' contact margin is given beside the margin, on the
+    ideal backend the centres found in walls; a record without the depth says so."""
     def case(deep, backend="mujoco", inside=0):
         return {("lake", backend, "uniform"): [bm.Claim(10, 0.99, "uniform", 10, 10, 10, inside,
                                                         deep, 0.01, 0.03, 0.06)]}
 
-    def verdict(best):
-        return bm.walls_goal(best)[-1]
+    def line(best):
+        return bm.walls_best(best)[-1]
 
-    assert verdict(case(0.0078)).endswith("below the cosine basis's in 10 of 10 (means 0.030 "
-                                          "against 0.060), 7.8 mm deep into the 10 mm contact "
-                                          "margin: met.")
-    assert verdict(case(0.0101)).endswith("not met.")
-    assert verdict(case(math.nan)).endswith("not met.")
-    assert verdict(case(0.25, "ideal")).endswith("0 centres in walls: met.")
-    assert verdict(case(0.25, "ideal", inside=3)).endswith("not met.")
-    assert bm.walls_goal({}) == []
+    assert line(case(0.0078)) == ("- lake, mujoco, uniform target: uniform covers in 10 of 10 "
+                                  "seeds, block_tv below the cosine basis's in 10 of 10 (means "
+                                  "0.030 against 0.060), 7.8 mm deep into the 10 mm contact "
+                                  "margin.")
+    assert line(case(math.nan)).endswith("depth into the walls not recorded.")
+    assert line(case(0.25, "ideal", inside=3)).endswith(", 3 centres in walls.")
+    assert bm.walls_best({}) == []

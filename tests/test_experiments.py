@@ -48,12 +48,6 @@ def test_values_are_read_at_the_last_sample_before_a_time_and_over_the_window():
     assert ex.whens(100.0) == [30.0, 60.0, "T", "window"]
 
 
-def test_verdicts():
-    assert ex.verdict(8, 2, 10, True) == "supported"
-    assert ex.verdict(6, 4, 10, True) == "inconclusive"
-    assert ex.verdict(1, 9, 10, False) == "contradicted"
-
-
 def args(out, *extra):
     return ["paper", "--seeds", "2", "--duration", "10", "--out", str(out), *extra]
 
@@ -83,9 +77,10 @@ def test_small_experiment_writes_every_figure_and_table(small):
     assert len(rows) == 3 * 2 * 2 * 4 * 2
     assert {r["n"] for r in rows} == {"2"}
     md = (out / "results.md").read_text()
-    for part in ("## Claims", "## Figures", "## Table", "## Sensitivity", "floor=0.2",
-                 "mujoco 4.0.1".lower()):
+    for part in ("## The paper's claims, and what was measured", "## Figures", "## Table",
+                 "## Sensitivity", "floor=0.2", "mujoco 4.0.1".lower()):
         assert part.lower() in md.lower()
+    assert "supported" not in md and "contradicted" not in md  # measured, not graded
     assert (docs / "RESULTS.md").read_text().count("](results/fig") == 10
     assert len(list((out / "runs").rglob("*.npz"))) == 24
     assert (out / "sensitivity" / "sweep.csv").exists()

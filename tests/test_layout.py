@@ -156,3 +156,25 @@ def test_no_text_points_outside_the_repository():
                 if pattern.search(line):
                     hits.append(f"{rel}:{i}: {line.strip()[:80]}")
     assert hits == []
+
+
+def test_no_report_or_doc_grades_against_a_goal_of_ours():
+    """The package measures and compares; it has no goals: no "goal met", no verdict of a
+    threshold of its own, in its code, its scenarios or its docs (a robot's goal point, as
+    Voronoi's, is no such thing)."""
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if files.returncode != 0:
+        pytest.skip("not a git checkout")
+    pattern = re.compile(r"\bnot met\b|\*\*met\*\*|: met\b|\bgoals? (is |are )?met\b|goal \(|"
+                         r"\bgoal:|\bgoal (set|for)\b|goal [<>]=|\bthe goal\b|\bcontradicted\b|"
+                         r"\binconclusive\b|\*\*supported\*\*", re.IGNORECASE)
+    hits = []
+    for rel in files.stdout.split():
+        if rel.startswith(("mtg_mujoco/", "docs/", "scripts/", "benchmarks/")) or \
+                rel == "README.md":
+            p = ROOT / rel
+            if p.suffix in (".py", ".md", ".yaml") and p.is_file():
+                for i, line in enumerate(p.read_text(errors="ignore").splitlines(), 1):
+                    if pattern.search(line):
+                        hits.append(f"{rel}:{i}: {line.strip()[:80]}")
+    assert hits == []

@@ -2,6 +2,8 @@
 over A, residual-driven forgetting of certainty, perturbed directions), the model's balanced
 cells with residual forgetting, and the report that judges them."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -228,9 +230,13 @@ def test_the_unseen_report_counts_paired_wins_and_the_share(tmp_path):
     assert {r.label for r in plan.runs()} == {"uniform", "lawnmower", "gaps", "gaps+x"}
     text = "\n".join(bm.unseen_md(plan, vals))
     assert bm.UNSEEN_HEADING in text
-    row = "30 of 30 (100%) | 30 of 30 (100%) | 0.250 (2.50x) | **met**"
+    row = "30 of 30 (100%) | 30 of 30 (100%) | 0.250 (2.50x) |"
     assert "| gaps | 0.9" in text and row in text
-    assert "| gaps+x |" in text and "0 of 30 (0%)" in text and "the goal is met by gaps." in text
+    assert "| gaps+x |" in text and "0 of 30 (0%)" in text
+    assert ("On ideal: most often below uniform, gaps (100% of the runs); most often below the "
+            "lawnmower, gaps (100% of the runs); the highest share where phi is high, gaps+x "
+            "(5.00x uniform's).") in text
+    assert not re.search(r"\bgoal\b|\bmet\b", text)
     page = "# T\n\n## Verdicts\n\n- a\n\n## Figures\n\n![f](f.png)\n"
     once = bm.splice(page, bm.UNSEEN_HEADING, ["", bm.UNSEEN_HEADING, "", "body"])
     assert once.index(bm.UNSEEN_HEADING) < once.index("## Figures")

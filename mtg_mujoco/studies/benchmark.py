@@ -191,8 +191,8 @@ def _mean(rows, g, b, m, metric) -> float:
                 if (r["group"], r["backend"], r["method"], r["metric"]) == (g, b, m, metric))
 
 
-def verdicts(rows: list[dict], order: list[str]) -> list[str]:
-    """Plain sentences from the data: who is best where, the Pareto set, the gaps goal."""
+def findings(rows: list[dict], order: list[str]) -> list[str]:
+    """Plain sentences from the data: who is best where, and the Pareto set."""
     out = []
     for g, b in blocks(rows, order):
         rank = ranking(rows, g, b)
@@ -209,7 +209,7 @@ def verdicts(rows: list[dict], order: list[str]) -> list[str]:
     return out
 
 
-def gaps_goal(values: dict, backend: str) -> list[str]:
+def gaps_against_uniform(values: dict, backend: str) -> list[str]:
     """gaps against uniform on static and moving: paired NRMSE wins and the efficiency ratio."""
     out = []
     for g in ("static", "moving"):
@@ -222,14 +222,13 @@ def gaps_goal(values: dict, backend: str) -> list[str]:
         pairs = [k for k in gp if k in up]
         below = sum(gp[k] < up[k] for k in pairs)
         ratio = np.mean(list(ge.values())) / np.mean(list(ue.values()))
-        met = below >= 0.8 * len(pairs) and ratio >= 3.0
         out.append(f"{g}, {backend}: gaps' window NRMSE below uniform's in {below} of "
                    f"{len(pairs)} seeds, sampling where phi >= {HIGH:g} max phi {ratio:.2f}x as "
-                   f"often as uniform: goal (8 of 10 and 3x) {'met' if met else 'not met'}.")
+                   "often as uniform.")
     return out
 
 
-UNSEEN = {"against": (("uniform", 0.7), ("lawnmower", 0.6)), "share": 2.0, "paper": 8}
+RIVALS = ("uniform", "lawnmower")  # what every candidate on unseen fields is held against
 UNSEEN_HEADING = "## On fields it has never seen"
 
 
@@ -240,49 +239,50 @@ def _below(a: dict, b: dict) -> tuple[int, int]:
 
 
 def _unseen_row(values: dict, g: str, b: str, m: str, paper: list[str]
-                ) -> tuple[list[str], list[str]]:
-    """One candidate's cells in the unseen-fields table, and the parts of the goal it misses."""
-    u = UNSEEN["against"][0][0]
+                ) -> tuple[list[str], dict[str, float]]:
+    """One candidate's cells in the unseen-fields table, and its shares: below each rival and
+    at high phi against uniform's."""
+    u = RIVALS[0]
     n = np.array(list(values[(g, b, m, "nrmse")].values()))
     share = np.mean(list(values[(g, b, m, "efficiency")].values()))
     ratio = share / np.mean(list(values[(g, b, u, "efficiency")].values()))
     cells = [f"{fmt(n.mean())} ± {fmt(n.std(ddof=1) if len(n) > 1 else 0.0)}"]
-    short = [] if ratio >= UNSEEN["share"] else [f"the share ({ratio:.2f}x)"]
-    for rival, need in UNSEEN["against"]:
+    shares = {"share": ratio}
+    for rival in RIVALS:
         if m == rival:
             cells.append("")
             continue
         k, t = _below(values[(g, b, m, "nrmse")], values[(g, b, rival, "nrmse")])
-        short += [] if k >= need * t else [f"below {rival} ({k / t:.0%})"]
+        shares[rival] = k / t
         cells.append(f"{k} of {t} ({k / t:.0%})")
     cells.append(f"{fmt(share)} ({ratio:.2f}x)")
     for f in paper:
         k, t = _below(values[(f, b, m, "nrmse")], values[(f, b, u, "nrmse")]) \
             if m != u else (0, 0)
-        short += [] if k >= UNSEEN["paper"] / 10 * t else [f"{f} ({k} of {t})"]
         cells.append(f"{k} of {t}" if m != u else "")
-    return cells, short
+    return cells, shares
 
 
 def unseen_md(plan: Plan, values: dict) -> list[str]:
-    """The unseen-fields goal for every candidate (each method and variant but the baselines)
-    on a family's fields, per backend: window NRMSE, paired (field, seed) wins against uniform
-    and the lawnmower, the share of samples where phi >= HIGH max against uniform's, and, where
-    the plan ran them, the candidate against uniform on the paper's static and moving fields."""
+    """Every candidate (each method and variant but the rivals) on a family's fields, per
+    backend: window NRMSE, paired (field, seed) wins against uniform and the lawnmower, the
+    share of samples where phi >= HIGH max against uniform's, and, where the plan ran them, the
+    candidate against uniform on the paper's static and moving fields."""
     fam = [g for g in ("test", "train") if any(group(n) == g for n in plan.base)]
     if not fam:
         return []
     g = fam[0]
-    base = [m for m, _ in UNSEEN["against"]]
+    base = list(RIVALS)
     head = UNSEEN_HEADING if g == "test" else "## On the training fields"
-    (u, pu), (lm, pl) = UNSEEN["against"]
+    u, lm = RIVALS
     lines = ["", head, "",
-             f"The goal: on the `{g}` family, window NRMSE below {u}'s in >= {pu:.0%} and "
-             f"below the {lm}'s in >= {pl:.0%} of the paired (field, seed) runs, sampling where "
-             f"phi >= {HIGH:g} max at >= {UNSEEN['share']:g}x {u}'s share; and below {u} in "
-             f">= {UNSEEN['paper']} of 10 seeds on the paper's static and moving fields, on "
-             "each backend. Each row is one candidate (a method, or a method with the settings "
-             "after its +); the trade-off curve is the Pareto figure's family panel.", ""]
+             f"On the `{g}` family, each candidate against {u} and the {lm}: its window NRMSE "
+             "(mean ± std over the paired (field, seed) runs), the runs in which it is below "
+             f"each, its share of samples where phi >= {HIGH:g} max (and that against {u}'s), "
+             f"and, where they were run, the seeds in which it is below {u} on the paper's "
+             "static and moving fields, on each backend. Each row is one candidate (a method, "
+             "or a method with the settings after its +); the trade-off curve is the Pareto "
+             "figure's family panel.", ""]
     for b in plan.backends:
         labels = sorted({m for (g2, b2, m, k) in values if (g2, b2, k) == (g, b, "nrmse")},
                         key=lambda m: np.mean(list(values[(g, b, m, "nrmse")].values())))
@@ -293,22 +293,27 @@ def unseen_md(plan: Plan, values: dict) -> list[str]:
                  and (f, b, u, "nrmse") in values]
         lines += [f"#### {g}, {b}", "",
                   "| candidate | window NRMSE | below uniform | below lawnmower | share at "
-                  f"phi >= {HIGH:g} max (x uniform) | "
-                  + "".join(f"{f}: below uniform | " for f in paper) + "goal |",
-                  "| --- " * (6 + len(paper)) + "|"]
+                  f"phi >= {HIGH:g} max (x uniform) |"
+                  + "".join(f" {f}: below uniform |" for f in paper),
+                  "| --- " * (5 + len(paper)) + "|"]
         rows = [(m, *_unseen_row(values, g, b, m, paper)) for m in labels]
-        lines += [f"| {m} | " + " | ".join(cells + ["baseline" if m in base else
-                                                     "not met" if short else "**met**"])
-                  + " |" for m, cells, short in rows]
-        hits = [m for m, _, short in rows if not short and m not in base]
-        near = min((r for r in rows if r[0] not in base), key=lambda r: len(r[2]),
-                   default=None)
-        verdict = f"the goal is met by {', '.join(hits)}." if hits else \
-            "no candidate meets the goal" + (f"; the nearest, {near[0]}, misses only "
-                                             f"{', '.join(near[2])}." if near else ".")
-        lines += ["", f"On {b}: {verdict}" + ("" if paper else " (The paper's fields were "
-                                                 "not run here.)"), ""]
+        lines += [f"| {m} | " + " | ".join(cells) + " |" for m, cells, _ in rows]
+        lines += ["", f"On {b}: " + _leaders([(m, s) for m, _, s in rows if m not in base])
+                  + ("" if paper else " (The paper's fields were not run here.)"), ""]
     return lines[:-1]
+
+
+def _leaders(rows: list[tuple[str, dict[str, float]]]) -> str:
+    """Which candidate is below each rival most often, and samples most where phi is high."""
+    if not rows:
+        return "no candidate beside the rivals."
+    parts = []
+    for key, what in ((RIVALS[0], f"below {RIVALS[0]}"), (RIVALS[1], f"below the {RIVALS[1]}")):
+        m, s = max(rows, key=lambda r: r[1].get(key, -1.0))
+        parts.append(f"most often {what}, {m} ({s[key]:.0%} of the runs)")
+    m, s = max(rows, key=lambda r: r[1]["share"])
+    parts.append(f"the highest share where phi is high, {m} ({s['share']:.2f}x uniform's)")
+    return "; ".join(parts) + "."
 
 
 SPLIT = 0.3  # early [WINDOW[0] T, SPLIT T] against late [SPLIT T, WINDOW[1] T]
@@ -432,7 +437,7 @@ def pareto_figure(out: Path, rows: list[dict], values: dict, backend: str, order
                ylabel=METRICS["nrmse"][0] + " [-]", yscale="log")
         style.plain_log(ax.yaxis)
     style.legend(axes[0, -1])
-    fig.suptitle(f"{backend}: lower left is worse sampling, lower right the goal "
+    fig.suptitle(f"{backend}: lower left is worse sampling, lower right better on both "
                  "(a good model from samples where phi is high)")
     return style.save(fig, out, f"pareto_{backend}", fmt_)
 
@@ -501,11 +506,11 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
              + "".join(f" (the fields' 0..{k - 1})" for k in set(plan.seeds_of.values()))
              + f"; backends {', '.join(plan.backends)}. Window means "
              f"are over [{lo:g} T, {hi:g} T]; a paired win is a (field, seed) on which the method "
-             "is strictly better than every other.", "", "## Verdicts", ""]
-    lines += [f"- {s}" for s in verdicts(rows, order)]
-    goal = [s for b in plan.backends for s in gaps_goal(values, b)]
-    if goal and not plan.variants:  # the goal is of the methods as they are
-        lines += ["", "## The goal for `gaps`", ""] + [f"- {s}" for s in goal]
+             "is strictly better than every other.", "", "## Who does best where", ""]
+    lines += [f"- {s}" for s in findings(rows, order)]
+    against = [s for b in plan.backends for s in gaps_against_uniform(values, b)]
+    if against and not plan.variants:  # of the methods as they are
+        lines += ["", "## `gaps` against uniform", ""] + [f"- {s}" for s in against]
     lines += filtered_md(plan, values, done)
     lines += walls_md(plan, values, done)
     lines += unseen_md(plan, values)
@@ -560,30 +565,25 @@ def filtered_md(plan: Plan, values: dict, done) -> list[str]:
     out = ["", "## The safety filter", "",
            "Filtered runs against the same runs without the filter: the closest approach of any "
            "two centres over every run (d the filter's distance), the largest share of time in "
-           "contact, and the ratios of the means (filtered / unfiltered). Goal: never closer than "
-           "d on the ideal backend, no contact on MuJoCo, NRMSE and ergodic metric at most 1.1x "
-           "and efficiency at least 0.9x.", "",
+           "contact, and the ratios of the means (filtered / unfiltered).", "",
            "| group | backend | method | closest / d | contact | NRMSE ratio | efficiency ratio "
-           "| ergodic metric ratio | goal |", "| --- " * 9 + "|"]
+           "| ergodic metric ratio |", "| --- " * 8 + "|"]
     for r in rows:
-        met = (r["closest"] >= r["d"] - 1e-9 if r["backend"] == "ideal" else
-               r["contact_max"] == 0) and r["nrmse_ratio"] <= 1.1 and \
-            r["erg_true_ratio"] <= 1.1 and r["efficiency_ratio"] >= 0.9
         out.append(f"| {r['group']} | {r['backend']} | {r['method']} vs {r['reference']} | "
                    f"{r['closest']:.3f} / {r['d']:.2f} m | {r['contact_max']:.3f} | "
                    f"{r['nrmse_ratio']:.3f} | {r['efficiency_ratio']:.3f} | "
-                   f"{r['erg_true_ratio']:.3f} | {'met' if met else 'not met'} |")
+                   f"{r['erg_true_ratio']:.3f} |")
     out += ["", f"{len(ok)} of {len(rows)} rows keep the distance (ideal) or avoid all contact "
             "(MuJoCo)."]
     return out
 
 
-COVERED = 0.95  # the walls goal: coverage_1m at T in every seed
+COVERED = 0.95  # a seed "covers" when its coverage_1m at T is at least this
 
 
 class Claim(NamedTuple):
-    """A wall-aware method's standing on the walls goal in one (field, backend, target);
-    the best is the greatest (most seeds covered, then coverage)."""
+    """A wall-aware method's runs in one (field, backend, target); the best is the greatest
+    (most seeds covered, then coverage)."""
 
     covered: int  # seeds with coverage_1m >= COVERED
     coverage: float  # coverage_1m, mean over seeds
@@ -657,8 +657,8 @@ def _cosine_reference(values: dict, g: str, b: str, m: str, cosine: list[str]):
 def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
     """Domains with walls: per method, the seeds whose paths came within 1 m of at least
     COVERED of the free cells, block_tv against the same method on the cosine basis (a variant
-    that sets ergodic.basis = cosine), centres in walls and the deepest penetration; the goal
-    per field (`walls_goal`)."""
+    that sets ergodic.basis = cosine), centres in walls and the deepest penetration; the
+    best-covering method per field (`walls_best`)."""
     walled = wall_runs(done)
     if not walled:
         return []
@@ -692,30 +692,26 @@ def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
         out.append(f"| {g} | {b} | {m} | {n_cov} of {len(cov)} | "
                    f"{fmt(np.mean(list(cov.values())))} | {fmt(np.mean(list(tv.values())))} | "
                    f"{vs} | {inside} | {depth} |")
-    return out + walls_goal(best)
+    return out + walls_best(best)
 
 
-def walls_goal(best: dict[tuple, list[Claim]]) -> list[str]:
-    """Per field, backend and kind of target: does the best wall-aware method (most seeds
-    covered, then coverage) cover in every seed, with block_tv below the cosine basis's in
-    every seed, no centre in a wall on the ideal backend and, on MuJoCo, no disc beyond the
-    walls' contact margin? The means of block_tv are given beside the seeds."""
+def walls_best(best: dict[tuple, list[Claim]]) -> list[str]:
+    """Per field, backend and kind of target, the wall-aware method that covers most (most
+    seeds covered, then coverage): in how many seeds it covers, in how many its block_tv is
+    below the cosine basis's (and both means), and how close it came to the walls."""
     if not best:
         return []
-    out = ["", "Goal (per field, backend and kind of target, uniform or the model's: the best "
-           "wall-aware method covers in every seed, with block_tv below the cosine basis's in "
-           "every seed, no centre in a wall on the ideal backend, no disc beyond the walls' "
-           "contact margin on MuJoCo):", ""]
+    out = ["", f"The best-covering wall-aware method per field, backend and kind of target "
+           f"(uniform or the model's; covers: coverage_1m >= {COVERED:g} at T):", ""]
     for (g, b, target), cands in sorted(best.items()):
         c = max(cands)
         if b == "ideal":
-            walls, ok = f"{c.inside} centres in walls", c.inside == 0
-        else:
+            walls = f"{c.inside} centres in walls"
+        elif np.isfinite(c.deep):
             walls = f"{1e3 * c.deep:.1f} mm deep into the {1e3 * c.margin:g} mm contact margin"
-            ok = bool(c.deep <= c.margin)  # NaN (a record without the depth) is not met
-        met = c.covered == c.seeds and c.lower == c.pairs and ok
+        else:
+            walls = "depth into the walls not recorded"
         out.append(f"- {g}, {b}, {target} target: {c.method} covers in {c.covered} of "
                    f"{c.seeds} seeds, block_tv below the cosine basis's in {c.lower} of "
-                   f"{c.pairs} (means {fmt(c.tv)} against {fmt(c.tv_cosine)}), {walls}: "
-                   f"{'met' if met else 'not met'}.")
+                   f"{c.pairs} (means {fmt(c.tv)} against {fmt(c.tv_cosine)}), {walls}.")
     return out

@@ -3,7 +3,7 @@
 Every scenario runs for each method it lists, each backend and each seed, on the local cores or a
 Dask cluster. Each run is stored (a run record) as soon as it finishes, so an interrupted
 experiment keeps what it finished and `resume` reuses it. Then: table.csv, table.md, figures,
-results.md with a verdict on each of the paper's claims that the scenarios can test.
+results.md with what was measured of each of the paper's claims that the scenarios can test.
 """
 
 from __future__ import annotations
@@ -215,16 +215,6 @@ def fmt(x: float) -> str:
 # --- claims ------------------------------------------------------------------------------
 
 
-def verdict(expected_wins: int, other_wins: int, n: int, expected_better: bool,
-            share: float = 0.7) -> str:
-    """supported / contradicted / inconclusive, from paired wins and the means."""
-    if expected_better and expected_wins >= share * n:
-        return "supported"
-    if not expected_better and other_wins >= share * n:
-        return "contradicted"
-    return "inconclusive"
-
-
 def _get(rows, scen, backend, method, metric, when):
     return next((r for r in rows if (r["scenario"], r["backend"], r["method"], r["metric"],
                                      r["when"]) == (scen, backend, method, metric, when)), None)
@@ -236,12 +226,10 @@ def _converges(rows, backend: str, oracle: float | None):
                  None)
     if not (a and first):
         return None
-    ok = a["mean"] < 0.15 and a["mean"] < first["mean"]
-    floor = f" (RBF oracle {fmt(oracle)})" if oracle is not None else ""
+    best = f" (the RBF oracle's {fmt(oracle)})" if oracle is not None else ""
     return (f"[{backend}] static: the adaptive model converges to the field",
-            "supported" if ok else "contradicted",
             f"adaptive NRMSE {fmt(first['mean'])} at t = {first['when']:g} s, "
-            f"{fmt(a['mean'])} ± {fmt(a['std'])} at T{floor}")
+            f"{fmt(a['mean'])} ± {fmt(a['std'])} at T{best}")
 
 
 def _samples_more(rows, backend: str, scen: str):
@@ -250,7 +238,6 @@ def _samples_more(rows, backend: str, scen: str):
     if not (e and u):
         return None
     return (f"[{backend}] {scen}: the adaptive team samples more where phi is high",
-            verdict(e["wins"], u["wins"], e["n"], e["mean"] > u["mean"]),
             f"share of samples at phi >= {HIGH:g} max phi: {fmt(e['mean'])} adaptive vs "
             f"{fmt(u['mean'])} uniform; higher in {e['wins']} / {u['wins']} of {e['n']} seeds")
 
@@ -270,7 +257,6 @@ def _moving(rows, backend: str, scen: str, label: str, favours: str):
     fav, other = (a, u) if favours == "adaptive" else (u, a)
     lo, hi = WINDOW
     return (f"[{backend}] {label}",
-            verdict(fav["wins"], other["wins"], a["n"], fav["mean"] <= other["mean"]),
             f"NRMSE over [{lo:g} T, {hi:g} T]: {fmt(a['mean'])} ± {fmt(a['std'])} adaptive vs "
             f"{fmt(u['mean'])} ± {fmt(u['std'])} uniform; lower in {a['wins']} / {u['wins']} "
             f"of {a['n']} seeds")
@@ -278,11 +264,10 @@ def _moving(rows, backend: str, scen: str, label: str, favours: str):
 
 def claims(rows: list[dict], oracle: dict[str, float] | None = None
            ) -> list[tuple[str, str, str]]:
-    """The paper's claims that the paper's scenarios (by name) test: (claim, verdict, why).
-
-    A comparative claim is supported when the method it favours has the better mean and wins
-    at least 70% of the paired seeds, contradicted when the other method does, else
-    inconclusive. `oracle` is the static field's RBF oracle per backend, for the evidence.
+    """The paper's claims that the paper's scenarios (by name) test, each with what was
+    measured of it: (claim, measured), the means and the paired wins of both methods (no
+    threshold of ours decides; the reader weighs them). `oracle`: the static field's RBF oracle
+    per backend, what no method's model can beat.
     """
     out = []
     for backend in sorted({r["backend"] for r in rows}):
@@ -326,7 +311,7 @@ def oracles(done: dict[Run, Result]) -> dict[str, float]:
             if r.scenario == "static"}
 
 
-def results_md(cmd: str, plan: Plan, done: dict[Run, Result], table_md: str, verdicts: list,
+def results_md(cmd: str, plan: Plan, done: dict[Run, Result], table_md: str, measured: list,
                fig_names: list[str], img_prefix: str, sens_text: str, wall: float,
                reused: int) -> str:
     from ..outputs.files import versions
@@ -350,8 +335,9 @@ def results_md(cmd: str, plan: Plan, done: dict[Run, Result], table_md: str, ver
              "Scenarios " + "; ".join(descr) + f"; seeds 0..{plan.seeds - 1}; dynamics: "
              f"{', '.join(plan.backends)}. `ideal` is the paper's x_dot = u; `mujoco` the "
              "velocity-servo robots with contacts.",
-             "", "## Claims", "", "| claim | verdict | evidence |", "| --- | --- | --- |"]
-    lines += [f"| {c} | **{v_}** | {why} |" for c, v_, why in verdicts]
+             "", "## The paper's claims, and what was measured", "",
+             "| the paper's claim | measured here |", "| --- | --- |"]
+    lines += [f"| {c} | {why} |" for c, why in measured]
     lines += ["", "## Figures", ""]
     lines += [f"![{n}]({img_prefix}{n})" for n in fig_names]
     lo, hi = WINDOW

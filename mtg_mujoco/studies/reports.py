@@ -1,5 +1,5 @@
-"""The experiments' reports: from the finished runs to tables, figures, verdicts and the
-markdown pages (and their copies beside the repository's docs)."""
+"""The experiments' reports: from the finished runs to tables, figures, what was measured and
+compared, and the markdown pages (and their copies beside the repository's docs)."""
 
 from __future__ import annotations
 
@@ -12,12 +12,12 @@ from . import experiments as ex
 def paper_report(plan, done, out: Path, args, sw, cmd: str, start: float, reused: int,
                  progress=None) -> list:
     """`experiments paper`: tables, figures, the sensitivity study and results.md (and the docs
-    copy); returns the claims' verdicts. `args`: the command's options (format, jobs,
-    scheduler, docs)."""
+    copy); returns the paper's claims with what was measured of each. `args`: the command's
+    options (format, jobs, scheduler, docs)."""
     rows = ex.aggregate(ex.collect(done))
     table_md = ex.write_table(out, rows, list(plan.base))
     fig_names = ex.experiment_figures(out, plan, done, args.format)
-    verdicts = ex.claims(rows, ex.oracles(done))
+    measured = ex.claims(rows, ex.oracles(done))
     sens = ""
     if sw is not None:
         from .sweep import run_sweep, write_outputs
@@ -29,7 +29,7 @@ def paper_report(plan, done, out: Path, args, sw, cmd: str, start: float, reused
         write_outputs(out / "sensitivity", sw, srows, traces, failures, 0.0, args.format)
         sens = ex.sensitivity_text(srows, sw, shown(sw.source))
     wall = time.perf_counter() - start  # runs, sensitivity study and figures
-    (out / "results.md").write_text(ex.results_md(cmd, plan, done, table_md, verdicts, fig_names,
+    (out / "results.md").write_text(ex.results_md(cmd, plan, done, table_md, measured, fig_names,
                                                   "", sens, wall, reused))
     if args.docs is not None:  # the same figures beside the repository's RESULTS.md
         img = args.docs / "results"
@@ -39,14 +39,15 @@ def paper_report(plan, done, out: Path, args, sw, cmd: str, start: float, reused
         with resolution(100):  # lighter copies for the repository
             ex.experiment_figures(img, plan, done, args.format)
         (args.docs / "RESULTS.md").write_text(ex.results_md(
-            cmd, plan, done, table_md, verdicts, fig_names, "results/", sens, wall, reused))
-    return verdicts
+            cmd, plan, done, table_md, measured, fig_names, "results/", sens, wall, reused))
+    return measured
 
 
 def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: int
                    ) -> list[str]:
     """`experiments methods`: ranking.csv / .md, Pareto and NRMSE(t) figures, METHODS.md (and the
-    docs copy); returns the verdicts. `args`: the command's options (format, report, docs)."""
+    docs copy); returns its comparisons, a line each. `args`: the command's options (format,
+    report, docs)."""
     from . import benchmark as bm
 
     values = bm.collect(done)
@@ -74,7 +75,7 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
         unseen = bm.unseen_md(plan, values)
         unseen += bm.unseen_why(plan, done) if unseen else []
         if unseen and unseen[1] == bm.UNSEEN_HEADING and page != methods and methods.exists():
-            # the test family's verdicts also stand in METHODS.md, with this page's name
+            # the test family's comparisons also stand in METHODS.md, with this page's name
             cite = [f"From `{cmd}` ({args.report}.md has its ranking and figures)."]
             curves = [""] + [f"![{n}]({folder}/{n})" for n in names if n.startswith("pareto")]
             methods.write_text(bm.splice(methods.read_text(), bm.UNSEEN_HEADING,
@@ -84,8 +85,8 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
             if kept:
                 text = bm.splice(text, bm.UNSEEN_HEADING, kept)
         page.write_text(text)
-    return [s.replace("**", "") for s in bm.verdicts(rows, order)] + \
-        [s for b in plan.backends for s in bm.gaps_goal(values, b)]
+    return [s.replace("**", "") for s in bm.findings(rows, order)] + \
+        [s for b in plan.backends for s in bm.gaps_against_uniform(values, b)]
 
 
 def shown(path: str | Path) -> str:
