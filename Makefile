@@ -9,11 +9,15 @@ SCENARIO ?= scenarios/moving.yaml
 .PHONY: setup run test bench clean
 
 $(STAMP): pyproject.toml
-	bash scripts/sysdeps.sh
-	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test]'
-	touch $@
+	@echo "setup 1/3: Mesa's EGL for off-screen video (Debian: libegl1 libegl-mesa0 libgl1-mesa-dri), if missing"
+	@bash scripts/sysdeps.sh
+	@echo "setup 2/3: a virtual environment in $(VENV)"
+	@$(PYTHON) -m venv $(VENV)
+	@$(BIN)/python -m pip install -q --upgrade pip
+	@echo "setup 3/3: mtg_mujoco and what it needs (MuJoCo, numpy, scipy, matplotlib, imageio, gymnasium, pettingzoo, ...) and its tests' tools (pytest, ruff, hypothesis, rerun-sdk): about 1-2 min"
+	@$(BIN)/python -m pip install -q -e '.[test]'
+	@touch $@
+	@echo "setup done: $(VENV)"
 
 setup: $(STAMP)
 

@@ -18,53 +18,18 @@ import argparse
 import shlex
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
 from .outputs.style import FORMATS
 from .problem import Problem
+from .progress import Progress
 from .record import RecordError, RunFolderError, load_run, record_name, run_folder
 from .scenario import Scenario, ScenarioError, load_scenario, packaged, replace, resolve
 
 EXIT_FAILED, EXIT_INPUT, EXIT_NO_RENDER = 1, 2, 3
 HELP_SCENARIO = ("scenario or sweep YAML file, or a packaged scenario's name ("
                  + ", ".join(packaged()) + ")")
-
-
-class Progress:
-    """Progress of parallel jobs on stderr: one redrawn line on a terminal, else a line per job."""
-
-    def __init__(self, labels: Sequence[str], stream=sys.stderr):
-        self.labels, self.stream = list(labels), stream
-        self.tty = stream.isatty()
-        self.start = time.perf_counter()
-        self.done: set[int] = set()
-
-    def __call__(self, fractions: Sequence[float]) -> None:
-        elapsed = time.perf_counter() - self.start
-        many = len(fractions) > 4
-        n = sum(f >= 1 for f in fractions)
-        if self.tty:
-            parts = [f"{lab} {100 * f:3.0f}%" for lab, f in zip(self.labels, fractions)]
-            if many:  # a study: one overall bar
-                parts = [f"{n}/{len(parts)} done, {100 * sum(fractions) / len(parts):3.0f}%"]
-            self.stream.write("\r" + " | ".join(parts) + f"  {elapsed:6.1f}s")
-        elif many:  # a line at every tenth of the runs
-            step = 10 * n // len(fractions)
-            if n and step not in self.done:
-                self.done.add(step)
-                self.stream.write(f"{n}/{len(fractions)} runs done ({elapsed:.1f}s)\n")
-        else:
-            for i, f in enumerate(fractions):
-                if f >= 1 and i not in self.done:
-                    self.done.add(i)
-                    self.stream.write(f"{self.labels[i]}: done ({elapsed:.1f}s)\n")
-        self.stream.flush()
-
-    def end(self) -> None:
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 class Parser(argparse.ArgumentParser):
@@ -208,6 +173,7 @@ def run_parser() -> argparse.ArgumentParser:
     p.add_argument("--rerun", metavar="FILE.rrd|ADDRESS", help="also log the run as a Rerun "
                    "recording: a .rrd file, or stream it live to a viewer at ADDRESS "
                    "(rerun+http://HOST:PORT/proxy); needs the `rerun` extra")
+    p.add_argument("--quiet", action="store_true", help="no progress (the summary still prints)")
     return p
 
 
@@ -256,11 +222,13 @@ def run_main(argv: list[str] | None = None) -> int:
         try:
             with run_folder(out) as tmp:
                 if sw is not None:
-                    text = run_study(sw, tmp, args.jobs, Progress([]), args.format)
+                    text = run_study(sw, tmp, args.jobs, Progress(quiet=args.quiet),
+                                     args.format)
                 else:
                     from .outputs.files import run_table
 
-                    summary = run(s, tmp, args.jobs, Progress(s.methods), args.format, rerun)
+                    summary = run(s, tmp, args.jobs, Progress(s.methods, quiet=args.quiet),
+                                  args.format, rerun)
                     text = run_table(summary)
                     for m, res in summary["methods"].items():  # also in summary.json
                         for w in res["warnings"]:
@@ -296,6 +264,7 @@ def replay_parser() -> argparse.ArgumentParser:
                    help="worker processes for the videos")
     p.add_argument("--rerun", metavar="FILE.rrd", help="write the run as a Rerun recording "
                    "(trajectories, samples, the model's heat-map, metrics; the `rerun` extra)")
+    p.add_argument("--quiet", action="store_true", help="no progress")
     return p
 
 
@@ -330,7 +299,8 @@ def replay_main(argv: list[str] | None = None) -> int:
         out.mkdir(parents=True, exist_ok=True)
         for line in replay(args.folder, results, out, figures=args.figures or both,
                            layout=layout, rerun=rerun, fmt=args.format, heatmap=args.heatmap,
-                           jobs=args.jobs, progress=Progress(list(results)), p=problem):
+                           jobs=args.jobs, p=problem,
+                           progress=Progress(list(results), quiet=args.quiet)):
             print(line)
         return 0
 
@@ -354,6 +324,7 @@ def _common(q, default_out: str, scenarios: str) -> None:
                    "figures into DOCS (paper: RESULTS.md and results/; methods: NAME.md and "
                    "name/, see --report)")
     q.add_argument("--format", choices=FORMATS, default="png", help="figure format")
+    q.add_argument("--quiet", action="store_true", help="no progress")
 
 
 def experiments_parser() -> argparse.ArgumentParser:
@@ -532,7 +503,7 @@ def experiments_main(argv: list[str] | None = None) -> int:
     except OSError as e:
         return _error(f"--out: cannot create '{out}' ({e.strerror or e})", EXIT_INPUT)
     wall = time.perf_counter()
-    progress = Progress([])
+    progress = Progress(quiet=args.quiet)
     ran: list = []
     code = guarded(lambda: ran.append(ex.execute(plan, out, args.jobs, args.scheduler,
                                                  progress, args.resume)) or 0,
@@ -554,7 +525,7 @@ def experiments_main(argv: list[str] | None = None) -> int:
             print(line)
     else:
         for claim, measured in paper_report(plan, done, out, args, sw, cmd, wall, reused,
-                                            Progress([])):
+                                            Progress(quiet=args.quiet)):
             print(f"{claim}: {measured}")
     print(f"results folder: {out}")
     return EXIT_FAILED if failed else 0

@@ -32,7 +32,7 @@ LAYERS = [
     "studies.__init__", "studies.jobs", "studies.store", "studies.figures", "studies.sweep",
     "studies.experiments", "studies.benchmark", "studies.reports", "runner",
     "envs.common", "envs.coverage", "envs.parallel", "envs.policy", "envs.__init__",
-    "cli", "run", "replay", "experiments", "__init__",
+    "progress", "cli", "run", "replay", "experiments", "__init__",
 ]
 
 

@@ -23,6 +23,7 @@ from .. import registry
 
 _STATE: Any = None  # this process's handle on the shared progress array
 _INDEX = 0  # the job running in this process
+_NOTIFY: Callable | None = None  # jobs run in this process: who is told of their progress
 
 
 @dataclass
@@ -47,11 +48,13 @@ def report(fraction: float) -> None:
     """Progress of the current job in [0, 1] (a no-op outside `run_jobs`)."""
     if _STATE is not None:
         _STATE[_INDEX] = fraction
+        if _NOTIFY is not None:  # a job in this process: nobody else polls
+            _NOTIFY(_STATE)
 
 
-def _init(state) -> None:
-    global _STATE
-    _STATE = state
+def _init(state, notify: Callable | None = None) -> None:
+    global _STATE, _NOTIFY
+    _STATE, _NOTIFY = state, notify
 
 
 def _worker_init(state) -> None:
@@ -117,7 +120,7 @@ def run_jobs(fn: Callable, jobs: Sequence[tuple], workers: int | None = None,
     out: list = [None] * len(jobs)
     if workers <= 1 or len(jobs) <= 1:
         state = [0.0] * len(jobs)
-        _init(state)
+        _init(state, progress)
         try:
             for i, args in enumerate(jobs):
                 out[i] = _call(i, fn, args, capture)
