@@ -1,10 +1,11 @@
-"""The table of README's "What the default runs show": the packaged scenarios at seed 0, both
-methods, on the ideal integrators and on the MuJoCo robots, and beside each MuJoCo row the same
-run with one start coordinate moved by one unit in the last place (1 ulp).
+"""The table of README's "What the default runs show": the packaged paper scenarios, both
+methods, on the ideal integrators at seed 0 (exact: the same digits on any machine to
+round-off) beside the MuJoCo robots as a band over ten seeds (mean ± standard deviation).
 
-That last column says how far a row's digits can be trusted off this machine: the MuJoCo runs
-with contacts are chaotic, so a last-bit difference (the C library's sin, cos, exp and pow, which
-MuJoCo calls, are picked by CPU and glibc version) grows to the size of that change.
+A MuJoCo run with contacts is chaotic: one unit in the last place of one start (or of the C
+library's sin, cos, exp and pow, which MuJoCo calls and which glibc picks by CPU) moves its
+NRMSE at T by tens of percent, so one seed's MuJoCo digits say nothing off this machine; the
+band over seeds does.
 
     python scripts/defaults.py                    # prints the table (3-4 min on 2 cores)
     python scripts/defaults.py --write README.md  # and puts it between README's markers
@@ -23,36 +24,28 @@ from pathlib import Path
 
 import numpy as np
 
-from mtg_mujoco.problem import Problem
-from mtg_mujoco.scenario import load_scenario, replace
+from mtg_mujoco.scenario import load_scenario
 from mtg_mujoco.studies.jobs import run_jobs, simulate_job
 
-ROWS = (("static", "ideal"), ("static", "mujoco"), ("moving", "ideal"), ("moving", "mujoco"),
-        ("moving_fast", "mujoco"))
+SCENARIOS = ("static", "moving", "moving_fast")
 METHODS = ("adaptive", "uniform")
+SEEDS = 10  # of each MuJoCo band
 BEGIN, END = "<!-- defaults:begin -->", "<!-- defaults:end -->"
-HEAD = ("scenario", "dynamics", "method", "NRMSE(T)", "NRMSE window", "NRMSE_hi window",
-        "efficiency", "track RMS m/s", "contact time", "1 ulp: NRMSE(T), contact")
+HEAD = ("scenario", "method", "ideal: NRMSE(T)", "NRMSE~", "efficiency", "MuJoCo: NRMSE(T)",
+        "NRMSE~", "efficiency", "track RMS m/s", "contact")
 
 
-def nudged(s):
-    """`s` with robot 0's first start coordinate one ulp larger."""
-    x = Problem(s).initial_positions()
-    x[0, 0] = np.nextafter(x[0, 0], np.inf)
-    return replace(s, "nudged", **{"team.initial_positions": x.tolist()})
-
-
-def jobs(duration: float | None) -> list[tuple]:
+def jobs(duration: float | None, seeds: int = SEEDS) -> list[tuple]:
+    """(scenario, method) of every run: the ideal one at seed 0, MuJoCo's at seeds 0.."""
     out = []
-    for name, backend in ROWS:
-        changes = [("dynamics.backend", backend), ("video.enabled", False)]
-        if duration is not None:
-            changes.append(("duration", duration))
-        s = load_scenario(name, changes, seed=0)
-        for m in METHODS:
-            out.append((s, m))
-            if backend == "mujoco":
-                out.append((nudged(s), m))
+    for name in SCENARIOS:
+        for backend, n in (("ideal", 1), ("mujoco", seeds)):
+            changes = [("dynamics.backend", backend), ("video.enabled", False)]
+            if duration is not None:
+                changes.append(("duration", duration))
+            for seed in range(n):
+                s = load_scenario(name, changes, seed=seed)
+                out += [(s, m) for m in METHODS]
     return out
 
 
@@ -66,30 +59,38 @@ def machine() -> str:
     return f"{cpu}, {fma}, {libc}"
 
 
+def _values(r) -> dict[str, float]:
+    f, w, tr = r.summary()["final"], r.summary()["window_mean"], r.tracking
+    return {"nrmse_T": f["nrmse"], "nrmse_w": w["nrmse"], "efficiency": f["efficiency"],
+            "track": tr["tracking_rms"], "contact": tr["contact"]}
+
+
+def band(xs: list[float], spec: str) -> str:
+    """mean ± std over seeds."""
+    return f"{np.mean(xs):{spec}} ± {np.std(xs, ddof=1) if len(xs) > 1 else 0.0:{spec}}"
+
+
 def table(runs: list[tuple], results: list) -> str:
     import mujoco
 
-    got = {(s.name, s.dynamics.backend, m, s.team.initial_positions is not None): r
-           for (s, m), r in zip(runs, results, strict=True)}
+    got: dict[tuple, list[dict]] = {}
+    for (s, m), r in zip(runs, results, strict=True):
+        got.setdefault((s.name, s.dynamics.backend, m), []).append(_values(r))
+    seeds = len(got[(SCENARIOS[0], "mujoco", METHODS[0])])
     lines = ["| " + " | ".join(HEAD) + " |", "|" + " --- |" * len(HEAD)]
-    for name, backend in ROWS:
+    for name in SCENARIOS:
         for m in METHODS:
-            r = got[(name, backend, m, False)]
-            f, w, tr = r.summary()["final"], r.summary()["window_mean"], r.tracking
-            ulp = "-"
-            if backend == "mujoco":
-                n = got[(name, backend, m, True)]
-                ulp = f"{n.metrics['nrmse'][-1]:#.3g}, {n.tracking['contact']:.2g}"
-            cells = (name, backend, m, f"{f['nrmse']:#.3g}", f"{w['nrmse']:#.3g}",
-                     f"{w['nrmse_hi']:#.3g}", f"{f['efficiency']:.2f}",
-                     f"{tr['tracking_rms']:.2g}", f"{tr['contact']:.2g}", ulp)
+            ideal, bands = got[(name, "ideal", m)][0], got[(name, "mujoco", m)]
+            each = {k: [v[k] for v in bands] for k in bands[0]}
+            cells = (name, m, f"{ideal['nrmse_T']:#.3g}", f"{ideal['nrmse_w']:#.3g}",
+                     f"{ideal['efficiency']:.2f}", band(each["nrmse_T"], ".3g"),
+                     band(each["nrmse_w"], ".3f"), band(each["efficiency"], ".2f"),
+                     band(each["track"], ".2f"), band(each["contact"], ".2f"))
             lines.append("| " + " | ".join(cells) + " |")
-    oracle = {n: got[(n, "ideal", "adaptive", False)].metrics["oracle"][-1]
-              for n in ("static", "moving")}
     made = (f"Made by `python scripts/defaults.py --write README.md` on "
             f"{datetime.date.today()} (MuJoCo {mujoco.__version__}, numpy {np.__version__}, "
-            f"Python {platform.python_version()}; {machine()}). Oracle NRMSE (best fit in the "
-            f"RBF span): {oracle['static']:.2g} static, {oracle['moving']:.2g} moving.")
+            f"Python {platform.python_version()}; {machine()}): ideal at seed 0, MuJoCo mean ± "
+            f"std over seeds 0-{seeds - 1}; ~ = window mean over [0.1 T, 0.9 T].")
     return made + "\n\n" + "\n".join(lines)
 
 
@@ -107,9 +108,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--write", type=Path, metavar="README.md",
                     help="replace the text between its defaults markers with the table")
     ap.add_argument("--duration", type=float, help="shorter runs (a check of this script)")
+    ap.add_argument("--seeds", type=int, default=SEEDS, help="MuJoCo seeds per band")
     ap.add_argument("--jobs", type=int, default=os.cpu_count())
     args = ap.parse_args(argv)
-    runs = jobs(args.duration)
+    runs = jobs(args.duration, args.seeds)
     wall = time.perf_counter()
     results = run_jobs(simulate_job, runs, args.jobs)
     text = table(runs, results)

@@ -352,15 +352,16 @@ def test_readmes_table_of_the_default_runs_is_what_its_command_prints():
     spec = importlib.util.spec_from_file_location("defaults", root / "scripts" / "defaults.py")
     defaults = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(defaults)
-    runs = defaults.jobs(duration=1.0)
+    runs = defaults.jobs(duration=1.0, seeds=2)
     text = defaults.table(runs, [simulate(s, m) for s, m in runs])
     readme = (root / "README.md").read_text()
     block = readme.split(defaults.BEGIN)[1].split(defaults.END)[0].strip()
 
-    def layout(t):  # the made-by line's command, the header, and each row's first three cells
+    def layout(t):  # the made-by line's command, the header, and each row's first two cells
         lines = t.splitlines()
         return (lines[0].split(" on ")[0], lines[2],
-                [row.split(" | ")[:3] for row in lines[4:]])
+                [row.split(" | ")[:2] for row in lines[4:]])
 
     assert layout(block) == layout(text)
-    assert len(layout(text)[2]) == 2 * len(defaults.ROWS)
+    assert len(layout(text)[2]) == len(defaults.SCENARIOS) * len(defaults.METHODS)
+    assert " ± " in block.splitlines()[-1]  # MuJoCo as a band over seeds, never one run

@@ -2,7 +2,7 @@
      at its centre of mass (as MuJoCo Menagerie's Crazyflie 2); the cascade of
      mtg_mujoco/core/bodies.py flies it at a fixed altitude. Mass and inertia are a
      Crazyflie 2's; it is drawn at the size of its safety disc (dynamics.radius), a real one
-     being 92 mm across. mtg_mujoco/scene.py sets the scenario's values. models/README.md. -->
+     being 92 mm across. mtg_mujoco/bodies/quadrotor.py sets the scenario's values. models/README.md. -->
 <mujoco model="quadrotor">
   <default>
     <default class="quadrotor">

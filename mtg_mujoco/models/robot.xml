@@ -1,7 +1,8 @@
 <!-- One planar robot: a disc on two slide joints, driven by two velocity servos.
      mtg_mujoco/scene.py attaches N copies of this file. What the scenario sets (radius, mass,
-     servo gain kv = mass / tau, speed and force limits, delay, contact, joint range) is set there
-     and only there; this file holds the structure and the values no scenario changes.
+     servo gain kv = mass / tau, speed and force limits, delay, contact, joint range) is set by
+     mtg_mujoco/bodies/point.py and scene.py and only there; this file holds the structure and
+     the values no scenario changes.
      See models/README.md. -->
 <mujoco model="planar_robot">
   <default>

@@ -1,9 +1,9 @@
-<!-- The coverage arena: the domain A = [0, Lx] x [0, Ly] as a floor that carries the heat-map
+<!-- The coverage arena: the domain A = [0, Lx] x [0, Ly] as a ground plane that carries the heat-map
      texture, a light and a top-down camera. Robots are attached by mtg_mujoco/scene.py, which also
-     sizes the floor and the camera to the scenario's domain. See models/README.md. -->
+     sizes the ground and the camera to the scenario's domain. See models/README.md. -->
 <mujoco model="coverage_scene">
   <!-- method §1 and §6: h = 2 ms, implicitfast (exact, unconditionally stable velocity servos).
-       Gravity is off: the robots are planar and the floor carries them without contact. -->
+       Gravity is off: the robots are planar and the ground carries them without contact. -->
   <option timestep="0.002" integrator="implicitfast" gravity="0 0 0"/>
 
   <visual>

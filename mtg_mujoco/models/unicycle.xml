@@ -1,7 +1,7 @@
 <!-- A differential-drive robot: a chassis on a free joint, two driven wheels on hinges with
-     velocity servos, and two free-rolling ball casters; it rests on the floor under gravity
+     velocity servos, and two free-rolling ball casters; it rests on the ground under gravity
      and moves only by the friction of its tyres (slip is part of the physics).
-     mtg_mujoco/scene.py attaches N copies and sets what the scenario chooses (mass, wheel
+     mtg_mujoco/scene.py attaches N copies; mtg_mujoco/bodies/unicycle.py sets what the scenario chooses (mass, wheel
      radius, track, speed and torque limits, servo gain, friction, radius); this file holds
      the structure. Defaults: a Pioneer 3-DX (models/README.md). -->
 <mujoco model="unicycle">
@@ -12,8 +12,8 @@
       <joint damping="0" frictionloss="0" armature="0"/>
       <default class="tyre">
         <!-- A sphere touches the plane at one point, as a thin tyre does (contype 4: the
-             floor alone); priority 1: its condim and friction, not the floor's, hold.
-             Sliding and torsional friction (condim 4) of rubber on a hard floor. -->
+             ground alone); priority 1: its condim and friction, not the ground's, hold.
+             Sliding and torsional friction (condim 4) of rubber on a hard ground. -->
         <geom type="sphere" contype="4" conaffinity="0" condim="4" priority="1" group="3"
               friction="1 0.005 0.0001"/>
       </default>
@@ -31,7 +31,7 @@
     <!-- The body's origin is the axle's centre on the ground; x points forward. -->
     <body name="robot" childclass="unicycle">
       <freejoint name="root"/>
-      <!-- The robot's disc for robot and wall contact (never the floor), and its mass. -->
+      <!-- The robot's disc for robot and wall contact (never the ground), and its mass. -->
       <geom name="hull" type="sphere" size="0.25" pos="0 0 0.25" contype="1" conaffinity="1"
             condim="3" group="3" mass="8.1"/>
       <geom name="chassis" type="cylinder" size="0.21 0.06" pos="0 0 0.16"/>

@@ -104,7 +104,7 @@ def summary(s: Scenario, results: Sequence[Result], wall_time: float,
 def run_table(summary: dict) -> str:
     """The one-screen summary of a run: final and window-mean values per method."""
     head = ("method", "nrmse(T)", "nrmse~", "nrmse_hi~", "erg_true~", "effic.(T)", "track rms",
-            "contact", "min d", "wall s")
+            "contact", "min d", "run s")
     rows = []
     for name, m in summary["methods"].items():
         f, w, tr = m["final"], m["window_mean"], m["tracking"]
@@ -118,7 +118,8 @@ def run_table(summary: dict) -> str:
              f"{summary['target_floor']}  oracle nrmse {_g(oracle, '.4f')}")
     lo, hi = metrics.WINDOW
     return text_table(head, rows, title, f"~ = mean over [{lo:g} T, {hi:g} T]; contact = "
-                      "fraction of time in robot-robot contact; min d = closest centres [m]")
+                      "fraction of time in robot-robot contact; min d = closest centres [m]; "
+                      "run s = the method's compute time")
 
 
 def _g(v: float | None, spec: str) -> str:

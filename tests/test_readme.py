@@ -1,0 +1,59 @@
+"""README.md is a front door: short, its Python blocks run as pasted, its links lead somewhere."""
+
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from .conftest import ROOT
+
+README = (ROOT / "README.md").read_text()
+BLOCKS = re.findall(r"```python\n(.*?)```", README, re.S)
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
+        ROOT / "mtg_mujoco" / "models" / "README.md"]
+
+
+def test_the_readme_is_a_front_door():
+    assert len(README.splitlines()) <= 250
+    commands = re.findall(r"^    make (\w+)$", README, re.M)
+    assert commands == ["run", "test"]  # the two fresh-machine commands, and no others
+    assert "docs/still.png" in README and (ROOT / "docs" / "still.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("code", BLOCKS, ids=[f"block{i}" for i in range(len(BLOCKS))])
+def test_each_python_block_runs_as_pasted(code, tmp_path):
+    """In a fresh interpreter, from an empty folder, as a reader would paste it."""
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip()  # each block prints what it shows
+
+
+def test_there_are_an_episode_and_an_environment_example():
+    assert len(BLOCKS) >= 2
+    assert any("Episode(" in b for b in BLOCKS) and any("gymnasium.make(" in b for b in BLOCKS)
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name if p.parent.name != "models"
+                         else "models-README")
+def test_every_relative_link_leads_to_a_file(doc):
+    text = doc.read_text()
+    bad = []
+    for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text):
+        if "://" in target:
+            continue
+        if not (doc.parent / target).exists():
+            bad.append(target)
+    assert bad == []
+
+
+def test_long_docs_have_a_table_of_contents():
+    for doc in sorted((ROOT / "docs").glob("*.md")):
+        text = doc.read_text()
+        if doc.name.isupper() or doc.stem.isupper():  # a report made by its command
+            continue
+        if len(text.splitlines()) > 120:
+            assert re.search(r"^- \[.+\]\(#", text, re.M), f"{doc.name} has no contents"
