@@ -90,7 +90,7 @@ class Problem:
         self.body = cls(bc, cfg)
         self.lead = self.body.lead
         self._methods(s)
-        self.safe_distance = self._filter_class(s)
+        self.safe_distance = self._safety(s)
         self._starts(s, full)
 
     # -- checks that build -----------------------------------------------------------------
@@ -143,7 +143,7 @@ class Problem:
             if check is not None:
                 check(self._settings(name), self.context())
 
-    def _filter_class(self, s: Scenario) -> float:
+    def _safety(self, s: Scenario) -> float:
         """The safety filter's own checks; the closest distance it allows (the starts', and the
         statistics', otherwise): its `distance`, or 2 (radius + lead) + 0.1."""
         d = getattr(s.safety, "distance", None) if s.filtered else None

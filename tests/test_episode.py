@@ -165,3 +165,33 @@ def test_numerics_restores_the_blas_threads_and_nests():
         with pytest.raises(FloatingPointError):
             np.array([1.0]) / 0.0
     assert threads() == before
+
+
+def test_features_innovations_and_the_truth_are_computed_once_per_sample(monkeypatch):
+    """At a sample instant the RBF features at the robots, their innovations and phi there are
+    computed once and shared by the model, the method and the recorder (residual forgetting
+    in both the model and gaps, which each need the innovations)."""
+    from mtg_mujoco.core import model as core_model
+    from mtg_mujoco.core.basis import RBFBasis
+
+    s = scenario("static", **{"duration": 10.0, "dynamics.backend": "ideal",
+                              "model.cells": 5, "model.forget": "residual",
+                              "gaps.forget": "residual"})
+    p = Problem(s)
+    counts = {"features": 0, "innovations": 0, "truth": 0}
+    features, innovations, truth = RBFBasis.features, core_model.innovations, type(p.truth).__call__
+
+    def counted(name, fn):
+        def call(*args, **kwargs):
+            counts[name] += 1
+            return fn(*args, **kwargs)
+        return call
+
+    monkeypatch.setattr(RBFBasis, "features", counted("features", features))
+    monkeypatch.setattr(core_model, "innovations", counted("innovations", innovations))
+    monkeypatch.setattr(type(p.truth), "__call__", counted("truth", truth))
+    from mtg_mujoco import episode
+
+    monkeypatch.setattr(episode, "innovations", core_model.innovations)
+    r = simulate(p, "gaps")
+    assert counts == dict.fromkeys(counts, len(r.t_s))

@@ -58,6 +58,17 @@ def test_cli_sweep_writes_the_table_and_figures(tmp_path, capsys):
     assert "tau=0.5" in printed and "failed" in printed
 
 
+def test_the_markdown_table_gives_each_statistic_as_a_band_over_seeds(tmp_path):
+    out = tmp_path / "out"
+    text = SMALL.replace("seeds: [0]", "seeds: [0, 1]")
+    assert main([str(write(tmp_path, text)), "--out", str(out), "--quiet"]) == 0
+    md = (out / "table.md").read_text().splitlines()
+    assert "2 seeds, mean ± std over the seeds" in md[0]
+    rows = [line for line in md if line.startswith("| tau=0.5 |")]
+    assert len(rows) == 1 and rows[0].count(" ± ") >= 3  # the ratios are single numbers
+    assert not any(BAD in line for line in md)  # a failed setting has no row
+
+
 def test_one_setting_runs_as_a_normal_run(tmp_path):
     out = tmp_path / "one"
     assert main([str(write(tmp_path, SMALL)), "--setting", "tau=0.5", "--no-video",

@@ -10,7 +10,7 @@ set:                         # dotted overrides applied to every setting
   # Contact is an axis of its own: with it on, robots that crowd the bumps push each other and
   # that swamps every other effect, so the other axes are measured without it.
   dynamics.contact: false
-seeds: [0, 1, 2]             # each setting once per seed; the table holds the means
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]   # each setting once per seed; the tables: mean ± std
 mode: one_at_a_time          # each axis varied alone around the base | grid: every combination
 compare_ideal: true          # ratios to the same setting on the ideal backend
 axes:

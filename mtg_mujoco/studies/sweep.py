@@ -373,13 +373,52 @@ def table(sw: Sweep, rows: list[dict]) -> str:
                       "on x_dot = u; erg = ergodic metric vs the true phi")
 
 
+MD = (("tracking_ratio", "RMS \\|u - v\\| / u_max"), ("position_lag", "position lag m"),
+      ("ideal_dev_rms", "distance from x0 + int u dt m"), ("saturation", "time at a limit"),
+      ("contacts_per_min", "contacts / min"), ("turn_rms", "turn rate RMS rad/s"),
+      ("reverse_time", "reversing"), ("tilt_rms", "tilt RMS deg"),
+      ("altitude_rms", "altitude error RMS m"), ("nrmse_mean", "NRMSE~"),
+      ("efficiency_T", "efficiency"))
+
+
+def table_md(sw: Sweep, rows: list[dict]) -> str:
+    """The rows as markdown: each statistic as mean ± std over seeds (those no row has left
+    out), and the coverage's ratios to the ideal twin (ratios of the means)."""
+    keys = [(k, h) for k, h in MD if any(isinstance(r.get(k), float) for r in rows)]
+    ratios = [("nrmse_mean_ratio", "NRMSE~ / ideal"), ("efficiency_T_ratio",
+                                                        "efficiency / ideal")]
+    ratios = ratios if sw.compare_ideal else []
+    head = ["setting", "method", *(h for _, h in keys), *(h for _, h in ratios)]
+
+    def cell(r, k, std=True):
+        v = r.get(k)
+        if not isinstance(v, float) or math.isnan(v):
+            return "-"
+        s = r.get(f"{k}_std") if std else None
+        return f"{v:.3g} ± {s:.2g}" if isinstance(s, float) and len(sw.seeds) > 1 else f"{v:.3g}"
+
+    lines = [f"Study `{sw.name}` ({sw.base_file}): {len(sw.settings)} settings x "
+             f"{len(sw.seeds)} seeds, mean ± std over the seeds" + (
+                 "; / ideal: the ratio of the means to the same setting on x_dot = u"
+                 if ratios else "") + ".", "", "| " + " | ".join(head) + " |",
+             "|" + " --- |" * len(head)]
+    for r in rows:
+        cells = [r["setting"], r["method"], *(cell(r, k) for k, _ in keys),
+                 *(cell(r, k, False) for k, _ in ratios)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def write_outputs(out: Path, sw: Sweep, rows: list[dict], traces: dict, failures: list,
                   wall: float, fmt: str = "png") -> list[str]:
-    """sweep.csv, summary.json, figures and (if any run failed) failures.log."""
+    """sweep.csv, table.md, summary.json, figures and (if any run failed) failures.log."""
     from ..outputs.files import versions, write_json
+    from ..record import atomic
     from .figures import sweep_figures
 
     write_csv(out / "sweep.csv", sw, rows)
+    with atomic(out / "table.md") as tmp:
+        tmp.write_text(table_md(sw, [r for r in rows if r.get("status") == "ok"]))
     names = sweep_figures(out, sw, rows, traces, fmt)
     if failures:
         (out / "failures.log").write_text("".join(f"== {label}\n{f.trace}\n"
