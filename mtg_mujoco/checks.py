@@ -4,9 +4,12 @@ a run that fits in memory and time, settings that go together. Those that must b
 
 from __future__ import annotations
 
-from .config import ScenarioError
-from .registry import METHODS
-from .schema import Scenario
+import dataclasses
+from typing import Any
+
+from .config import ScenarioError, default_of, show
+from .registry import BODIES, METHODS
+from .schema import Raw, Scenario
 
 MAX_FRAMES = 100_000
 MAX_TICKS = 10_000_000  # control ticks of one run
@@ -31,6 +34,7 @@ def check(s: Scenario, source: str) -> None:
                             + METHODS.choices(), list(s.methods))
     _comm(s, source)
     _model(s, source)
+    _needless(s, source)
     frames = s.duration * s.video.fps / s.video.speed
     if s.video.enabled and frames > MAX_FRAMES:
         raise ScenarioError(source, "video.speed", f"at most {MAX_FRAMES} frames (duration x "
@@ -119,3 +123,68 @@ def _model(s: Scenario, source: str) -> None:
             raise ScenarioError(source, "model.cells", f"at most {MAX_CELL_BYTES / 2**30:g} GiB "
                                 "of per-cell Gamma (8 M C^2 n_b^4 bytes; this is "
                                 f"{size / 2**30:.3g} GiB): fewer cells or RBFs", m.cells)
+
+
+def _needed(cfg: Any, prefix: str, siblings: dict[str, Any], source: str) -> None:
+    """Each key of `cfg` away from its default whose `needs` its siblings do not meet."""
+    if cfg is None or isinstance(cfg, Raw):
+        return
+    for f in dataclasses.fields(cfg):
+        needs = f.metadata.get("needs")
+        v = getattr(cfg, f.name)
+        if not needs or v == default_of(f):
+            continue
+        for key, values in needs.items():
+            if siblings.get(key) not in values:
+                raise ScenarioError(source, f"{prefix}.{f.name}", f"its default "
+                                    f"{show(default_of(f))} unless {prefix}.{key} is "
+                                    + " or ".join(map(repr, values)) + " (it does nothing "
+                                    "otherwise)", v)
+
+
+def _mine(cfg: Any) -> dict[str, Any]:
+    return {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg)}
+
+
+def _unused(cfg: Any, prefix: str, unless: str, source: str) -> None:
+    """A plug-in's section that nothing in use reads: refused if a key is off its default."""
+    if isinstance(cfg, Raw):
+        return
+    for f in dataclasses.fields(cfg):
+        if getattr(cfg, f.name) != default_of(f):
+            raise ScenarioError(source, f"{prefix}.{f.name}", f"to be left out unless {unless} "
+                                "(nothing else reads it)", getattr(cfg, f.name))
+
+
+def _needless(s: Scenario, source: str) -> None:
+    """Settings that would do nothing: a key whose `needs` are not met, and the section of a
+    method or a body that the scenario does not use, away from its defaults."""
+    _needed(s.team.comm, "team.comm", _mine(s.team.comm), source)
+    _needed(s.model, "model", _mine(s.model), source)
+    for name in ("domain", "field", "safety", "dynamics"):
+        sec = getattr(s, name)
+        own = sec.own
+        if own is not None and not isinstance(own, Raw):
+            siblings = {f.name: getattr(sec, f.name) for f in dataclasses.fields(sec)}
+            _needed(own, name, {**siblings, **_mine(own)}, source)
+    if not s.resolved:  # a record's plug-ins, not imported: their sections stay as written
+        return
+    used = {}
+    for m in s.methods:
+        cls = METHODS.get(m)
+        if getattr(cls, "Config", None) is not None:
+            used.setdefault(getattr(cls, "section", None) or m, m)
+    for sec, cfg in s.plugins:
+        if sec in used:
+            _needed(cfg, sec, _mine(cfg), source)
+        else:
+            owners = [n for n in METHODS.names() if (getattr(METHODS.get(n), "section", None)
+                                                     or n) == sec]
+            _unused(cfg, sec, "methods lists " + " or ".join(owners or [sec]), source)
+    body = BODIES.get(s.dynamics.robot)
+    mine = getattr(body, "section", None) or s.dynamics.robot
+    for sec, cfg in s.dynamics.bodies:
+        if sec == mine:
+            _needed(cfg, f"dynamics.{sec}", _mine(cfg), source)
+        else:
+            _unused(cfg, f"dynamics.{sec}", f"dynamics.robot is {sec}", source)

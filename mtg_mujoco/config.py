@@ -59,13 +59,18 @@ def show(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def option(default: Any = MISSING, check=None, doc: str = "", *, factory=None):
+def option(default: Any = MISSING, check=None, doc: str = "", *, factory=None,
+           needs: dict[str, tuple] | None = None):
     """A field of a configuration dataclass: its default (or `factory`, called for each new
-    instance: a section's own dataclass), its check (predicate, description) or None, and its
-    doc (what it is, with the unit)."""
-    meta = {"doc": doc}
+    instance: a section's own dataclass), its check (predicate, description) or None, its doc
+    (what it is, with the unit), and what it `needs` to do anything: {key: values} of keys of
+    its own section (a value other than the default is refused unless each such key has one
+    of its values)."""
+    meta: dict[str, Any] = {"doc": doc}
     if check is not None:
         meta["check"] = check
+    if needs is not None:
+        meta["needs"] = needs
     if factory is not None:
         return field(default_factory=factory, metadata=meta)
     return field(default=default, metadata=meta)

@@ -16,10 +16,13 @@ class MujocoConfig:
     shares (tau, contact, delay)."""
 
     tau: float = option(0.05, between(1e-4, 100, "a number"), "servo time constant m / kv in s")
-    mass: float = option(1.0, between(1e-3, 1e3, "a number"), "robot mass in kg")
+    mass: float = option(1.0, between(1e-3, 1e3, "a number"), "robot mass in kg (the point "
+                         "mass's; other bodies have their own)", needs={"robot": ("point",)})
     force_limit: float | None = option(None, optional(between(1e-6, 1e6, "a number")),
-                                       "actuator force bound per axis in N")
+                                       "actuator force bound per axis in N (the point mass's)",
+                                       needs={"robot": ("point",)})
     contact: bool = option(True, None, "robot-robot contact")
     delay: float = option(0.0, between(0, 10, "a number"), "actuation delay of the servo "
                           "command in s (a history of delay / h commands)")
-    wall_margin: float = option(0.5, NONNEG, "slide-joint range beyond the domain in m")
+    wall_margin: float = option(0.5, NONNEG, "slide-joint range beyond the domain in m (the "
+                                "point mass's)", needs={"robot": ("point",)})

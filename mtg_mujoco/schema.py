@@ -204,12 +204,15 @@ class Comm:
     kind: Literal["all", "none", "disk"] | None = _f(
         None, None, "who hears whom: all (a complete graph) | none | disk (null: model.sharing "
         "decides, without the message model); period, delay and drop apply to all and disk")
-    radius: float = _f(5.0, between(0, 1e5, "a number of metres"), "disk: range [m]")
+    radius: float = _f(5.0, between(0, 1e5, "a number of metres"), "disk: range [m]",
+                       needs={"kind": ("disk",)})
     period: float | None = _f(None, _opt(POSITIVE), "seconds between messages, a whole number "
-                              "of sample periods (null: every sample)")
+                              "of sample periods (null: every sample)",
+                              needs={"kind": ("all", "disk")})
     delay: float = _f(0.0, between(0, 1e3, "a number of seconds"), "message latency [s], a "
-                      "whole number of sample periods")
-    drop: float = _f(0.0, UNIT_CLOSED_OPEN, "probability that a message is lost (seeded)")
+                      "whole number of sample periods", needs={"kind": ("all", "disk")})
+    drop: float = _f(0.0, UNIT_CLOSED_OPEN, "probability that a message is lost (seeded)",
+                     needs={"kind": ("all", "disk")})
     coverage: Literal["shared", "exchanged"] = _f(
         "shared", None, "shared: every robot knows the team's C_k | exchanged: each robot its "
         "own, plus the latest of each other robot's it has heard of (in the same messages)")
@@ -282,7 +285,7 @@ class Model:
         "innovation r there (needs cells)")
     scale: float = _f(0.1, between(1e-6, 1e3, "a number"), "the innovation, a multiple of the "
                       "largest |phi_i| sampled, that forgets 1 - 1/e of a cell (forget: "
-                      "residual)")
+                      "residual)", needs={"forget": ("residual",)})
 
 
 @dataclass(frozen=True)

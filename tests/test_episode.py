@@ -176,7 +176,7 @@ def test_features_innovations_and_the_truth_are_computed_once_per_sample(monkeyp
 
     s = scenario("static", **{"duration": 10.0, "dynamics.backend": "ideal",
                               "model.cells": 5, "model.forget": "residual",
-                              "gaps.forget": "residual"})
+                              "gaps.forget": "residual", "methods": ["gaps"]})
     p = Problem(s)
     counts = {"features": 0, "innovations": 0, "truth": 0}
     features, innovations, truth = RBFBasis.features, core_model.innovations, type(p.truth).__call__

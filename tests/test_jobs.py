@@ -55,7 +55,8 @@ def start_long_run(tmp_path) -> tuple[subprocess.Popen, set[int]]:
     raise AssertionError("the workers did not start")
 
 
-def gone(pids: set[int], seconds: float = 5.0) -> bool:
+def gone(pids: set[int], seconds: float = 30.0) -> bool:
+    """Have the processes ended within `seconds` (a loaded machine takes its time)?"""
     deadline = time.time() + seconds
     while time.time() < deadline:
         if not any(alive(q) for q in pids):

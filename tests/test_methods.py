@@ -15,7 +15,8 @@ from .conftest import scenario
 
 
 def test_gaps_with_beta_zero_is_adaptive():
-    s = scenario("moving", **{"duration": 30.0, "dynamics.backend": "ideal", "gaps.beta": 0.0})
+    s = scenario("moving", **{"duration": 30.0, "dynamics.backend": "ideal", "gaps.beta": 0.0,
+                              "methods": ["adaptive", "gaps"]})
     a, g = simulate(s, "adaptive"), simulate(s, "gaps")
     np.testing.assert_array_equal(a.positions, g.positions)
     np.testing.assert_array_equal(a.metrics["nrmse"], g.metrics["nrmse"])
@@ -24,7 +25,7 @@ def test_gaps_with_beta_zero_is_adaptive():
 @pytest.mark.parametrize("sharing", ["pooled", "per_robot"])
 def test_gaps_uncertainty_equals_its_definition_at_every_cell(sharing):
     s = scenario("static", **{"domain.grid": 12, "model.n_basis": 4, "model.sharing": sharing,
-                              "gaps.prior": 0.7, "gaps.tau": 5.0})
+                              "gaps.prior": 0.7, "gaps.tau": 5.0, "methods": ["gaps"]})
     p = Problem(s)
     g = p.method("gaps")
     rng = np.random.default_rng(0)
@@ -43,7 +44,7 @@ def test_gaps_uncertainty_equals_its_definition_at_every_cell(sharing):
 
 
 def test_gaps_raises_the_target_where_nothing_was_sampled():
-    p = Problem(scenario("static", **{"gaps.beta": 1.0}))
+    p = Problem(scenario("static", **{"gaps.beta": 1.0, "methods": ["gaps", "adaptive"]}))
     g = p.method("gaps")
     g.measure(Sample.at(p.rbf, np.array([[2.0, 2.0]] * 4), np.zeros(4), np.zeros(4)))
     phi_hat = np.zeros((1, 100, 100))
@@ -109,7 +110,7 @@ def test_the_videos_target_heatmap_of_gaps_replays_its_information_in_any_order(
     from mtg_mujoco.outputs.video import Heatmap
 
     s = scenario("static", **{"duration": 10.0, "dynamics.backend": "ideal",
-                              "video.texture": 32, **changes})
+                              "video.texture": 32, "methods": ["gaps"], **changes})
     p = Problem(s)
     r = simulate(p, "gaps")
     heat = Heatmap(p, r, "target")

@@ -123,10 +123,13 @@ def orbit(registered):
 def test_a_method_with_keys_of_its_own_is_one_file_and_a_registry_line(orbit, tmp_path):
     s = scenario("static", methods=["orbit"])
     assert s.orbit.radius == 5.0 and "orbit" in s.to_dict()
-    assert scenario("static", **{"orbit.radius": 3.0}).orbit.radius == 3.0
+    assert scenario("static", methods=["orbit"], **{"orbit.radius": 3.0}).orbit.radius == 3.0
     with pytest.raises(ScenarioError, match=r"orbit.radius: expected a number of metres in "
                                             r"\[0.1, 1000\], got -1"):
         scenario("static", **{"orbit.radius": -1.0})
+    with pytest.raises(ScenarioError, match=r"orbit.radius: expected to be left out unless "
+                                            r"methods lists orbit \(nothing else reads it\)"):
+        scenario("static", **{"orbit.radius": 3.0})  # orbit is not one of its methods
     with pytest.raises(ScenarioError, match="orbit.speed: expected one of the keys radius, gain"):
         scenario("static", **{"orbit.speed": 1.0})
     out = tmp_path / "run"

@@ -18,7 +18,7 @@ from mtg_mujoco.studies import benchmark as bm
 
 from .conftest import scenario
 
-SMALL = {"domain.grid": 12, "model.n_basis": 4}
+SMALL = {"domain.grid": 12, "model.n_basis": 4, "methods": ["gaps", "uniform"]}
 
 
 def grid_features(p: Problem) -> np.ndarray:

@@ -31,7 +31,7 @@ class UnicycleConfig:
         "projected", None, "the point the method reads and commands: the projected point or "
         "the axle's centre")
     turn_gain: float = option(4.0, between(0.01, 100, "a number"), "heading: omega = k "
-                              "wrap(atan2(u) - theta) [1/s]")
+                              "wrap(atan2(u) - theta) [1/s]", needs={"control": ("heading",)})
     rate: float = option(100.0, between(1.0, 10000, "a number of Hz"), "how often the robot "
                          "recomputes its wheel speeds from u [Hz]; its period a whole number "
                          "of physics steps that divides the control period")

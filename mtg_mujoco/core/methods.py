@@ -159,7 +159,8 @@ class Gaps(Ergodic):
             "the features of a sample that disagrees with the model)")
         scale: float = option(0.1, between(1e-6, 1e3, "a number"), "s: the innovation, as a "
                               "multiple of the largest |phi_i| sampled, that takes 1 - 1/e of "
-                              "the certainty along a sample's features (forget: residual)")
+                              "the certainty along a sample's features (forget: residual)",
+                              needs={"forget": ("residual",)})
         noise: float = option(0.0, between(0, 1e3, "a number"), "sigma: the perturbation of "
                               "each robot's unit SMC direction (0: none)")
         start: Literal["gaps", "uniform"] = option(
@@ -167,7 +168,7 @@ class Gaps(Ergodic):
             "uniform (mu = 1 / |A| until the features' variance left falls to `until`)")
         until: float = option(0.3, between(0, 1, "a number"), "the features' variance left, "
                               "sum_j w_j P_jj in (0, 1], at which a uniform start hands over "
-                              "to the gaps target")
+                              "to the gaps target", needs={"start": ("uniform",)})
         trust: Literal["always", "informed"] = option(
             "always", None, "the weight of phi_hat in the target: always 1 | informed: the "
             "share of A the samples have informed, 1 - mean u (the gaps alone at first)")

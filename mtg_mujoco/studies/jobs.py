@@ -57,15 +57,16 @@ def _init(state, notify: Callable | None = None) -> None:
     _STATE, _NOTIFY = state, notify
 
 
-def _worker_init(state) -> None:
+def _worker_init(state, parent: int | None = None) -> None:
     """In each worker: its progress entry, and death with its parent (Linux: the kernel sends
-    SIGKILL when the parent dies, however it dies)."""
+    SIGKILL when the parent dies, however it dies). A parent that died before the request was
+    made shows as another parent (pid 1, or a subreaper): then the worker leaves at once."""
     _init(state)
     if sys.platform.startswith("linux"):
         import ctypes
 
         ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-        if os.getppid() == 1:  # the parent died before prctl
+        if os.getppid() != (parent or os.getppid()) or os.getppid() == 1:
             os._exit(1)
 
 
@@ -135,7 +136,7 @@ def run_jobs(fn: Callable, jobs: Sequence[tuple], workers: int | None = None,
     ctx = mp.get_context("spawn")
     state = ctx.Array("d", len(jobs), lock=False)
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(state,))
+                               initargs=(state, os.getpid()))
     try:
         with _thread_limits(workers):  # the workers start at the first submit, with these
             extra = registry.added()
