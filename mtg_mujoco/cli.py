@@ -112,11 +112,21 @@ def guarded(body: Callable[[], int], stopped: str = "", failed: str | None = Non
 
 
 def _no_render() -> str | None:
-    """EGL_HINT [why] if off-screen rendering is unavailable here, else None."""
+    """EGL_HINT [why] if off-screen rendering is unavailable here, else None (or, where
+    MUJOCO_GL names another backend, that it is the one that does not work)."""
+    import os
+
     from .outputs.video import EGL_HINT, probe
 
     why = probe()
-    return None if why is None else f"{EGL_HINT} [{why}]"
+    if why is None:
+        return None
+    gl = os.environ.get("MUJOCO_GL", "egl")
+    if gl != "egl":
+        return (f"off-screen rendering with MUJOCO_GL={gl} does not work here [{why}]: unset "
+                "it or set MUJOCO_GL=egl (Debian: libegl1 libegl-mesa0 libgl1-mesa-dri), or "
+                "pass --no-video")
+    return f"{EGL_HINT} [{why}]"
 
 
 # --- run ---------------------------------------------------------------------------------
@@ -249,7 +259,7 @@ def run_main(argv: list[str] | None = None) -> int:
 
 
 def replay_parser() -> argparse.ArgumentParser:
-    p = Parser(prog="python -m mtg_mujoco.replay", description="Re-draw the "
+    p = Parser(prog="mtg-replay", description="Re-draw the "
                                 "figures and re-render the videos of a run folder from its run "
                                 "records, without simulating.")
     p.add_argument("folder", type=Path, help="a run folder (with run_<method>.npz)")
@@ -278,7 +288,14 @@ def replay_main(argv: list[str] | None = None) -> int:
         if rerun is not None and "://" in rerun:
             raise ScenarioError("--rerun", "", "a new .rrd file (replay writes one)", rerun)
         rs = list(results.values())
-        # the records are data; drawing them again needs what they name (a field's function)
+        if args.heatmap is not None and args.figures and args.video is None:
+            raise ScenarioError("--heatmap", "", "--video (or neither --figures nor --video): "
+                                "the heat-map is the videos'", args.heatmap)
+        # the records are data; drawing them again needs what they name (a field's function),
+        # found where it was when they ran, or here
+        from .registry import search
+
+        search(*rs[0].search, Path.cwd())
         problem = Problem(rs[0].scenario, str(args.folder / record_name(rs[0].method)))
     except (RecordError, ScenarioError) as e:
         return _error(str(e), EXIT_INPUT)
@@ -297,10 +314,12 @@ def replay_main(argv: list[str] | None = None) -> int:
         from .runner import replay
 
         out.mkdir(parents=True, exist_ok=True)
-        for line in replay(args.folder, results, out, figures=args.figures or both,
-                           layout=layout, rerun=rerun, fmt=args.format, heatmap=args.heatmap,
-                           jobs=args.jobs, p=problem,
-                           progress=Progress(list(results), quiet=args.quiet)):
+        progress = Progress(list(results), quiet=args.quiet)
+        lines = replay(args.folder, results, out, figures=args.figures or both, layout=layout,
+                       rerun=rerun, fmt=args.format, heatmap=args.heatmap, jobs=args.jobs,
+                       p=problem, progress=progress)
+        progress.end()
+        for line in lines:
             print(line)
         return 0
 
@@ -331,7 +350,7 @@ def experiments_parser() -> argparse.ArgumentParser:
     from .studies.benchmark import SCENARIOS
     from .studies.experiments import PAPER
 
-    p = Parser(prog="python -m mtg_mujoco.experiments",
+    p = Parser(prog="mtg-experiments",
                                 description="The paper's experiments, and the methods benchmark, "
                                 "across seeds.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -513,7 +532,8 @@ def experiments_main(argv: list[str] | None = None) -> int:
         return code
     done, failed, reused = ran[0]
     progress.end()
-    print(f"{len(plan.runs())} runs, {reused} already done", file=sys.stderr)
+    if not args.quiet:
+        print(f"{len(plan.runs())} runs, {reused} already done", file=sys.stderr)
     for r, f in failed:
         print(f"failed: {r.name}: {f.error}", file=sys.stderr)
     if failed:

@@ -1,7 +1,7 @@
 """The MuJoCo backend's own settings (the `dynamics` section's keys beside `backend`, `radius`,
 `robot` and the bodies' sections), declared apart from the backend so that a scenario is
-validated without importing MuJoCo. The point mass reads all of them; other bodies the servo
-time constant, contacts and the actuation delay."""
+validated without importing MuJoCo. The point mass reads all of them; every body the contacts
+and the actuation delay; the unicycle the servo time constant too (its wheels')."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from .config import NONNEG, between, option, optional
 @dataclass(frozen=True)
 class MujocoConfig:
     """The MJCF team's robots (robots.MujocoTeam): the point mass's servos, and what every body
-    shares (tau, contact, delay)."""
+    shares (contact, delay)."""
 
     tau: float = option(0.05, between(1e-4, 100, "a number"), "servo time constant m / kv in s")
     mass: float = option(1.0, between(1e-3, 1e3, "a number"), "robot mass in kg (the point "

@@ -100,6 +100,7 @@ class Episode:
         self.n_ticks, self.every = p.n_ticks, p.every
         self._s2_max = (self.u_max * (1 + SPEED_TOL)) ** 2  # |u_i|^2 within u_max
         self._who = f"method {method!r}"  # who gave the commands, for a CommandError
+        self._filter = f"safety filter {p.scenario.safety.kind!r}"
         self.team = p.team(record_steps)
         self.observers: list = []
         self.j = -1  # no episode until reset
@@ -145,7 +146,8 @@ class Episode:
         self.smc = p.coverage()
         self.exchange = p.exchange(self.smc, self.model)
         self.safety = p.filter()
-        self.clipped = 0  # ticks at which a command above u_max (the method's or given) was clipped
+        self.clipped = 0  # ticks at which a command above u_max (the method's, the filter's or
+        #                   a given one) was clipped
         # a_hat(0) = 0: every method starts from its target for a model that knows nothing.
         self.phi_hat = self.model.phi_hat()
         self.mu = self.method.density(self.phi_hat)
@@ -178,8 +180,8 @@ class Episode:
             u = self._bounded(u, self._who)
         else:
             u = self._bounded(u, "step(u)")
-        if self.safety is not None:
-            u = self.safety.filter(x, u)
+        if self.safety is not None:  # a filter's commands are held to what a method's are
+            u = self._bounded(self.safety.filter(x, u), self._filter)
         self._tell("on_tick", u)
         self.team.step(u)
         self.j += 1

@@ -391,8 +391,12 @@ def _schema_keys(cls: Any, node: dict) -> tuple[list[str], dict[str, type | None
     plugins = _plugin_sections(cls, node, True) if issubclass(cls, Plugins) else {}
     names += [p for p in plugins if p not in names]
     if issubclass(cls, Tagged):  # any kind's key: which kind it must belong to is checked later
-        _, reg = cls.TAG
-        names += [k for n in reg.names() for k in (kind_keys(reg, n) or []) if k not in names]
+        tag, reg = cls.TAG
+        kinds = list(reg.names())
+        if reg.known(node.get(tag)) and node[tag] not in kinds:  # a kind named by entry point
+            kinds.append(node[tag])
+        for n in kinds:
+            names += [k for k in (kind_keys(reg, n) or []) if k not in names]
     return names, plugins
 
 

@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 
 from . import fields
-from .bodies.base import BodyContext
+from .bodies.base import Body, BodyContext
 from .cache import cached_eigenpairs
 from .config import ConfigError, ScenarioError
 from .core.basis import CosineBasis, Grid, RBFBasis, bins
@@ -36,7 +36,7 @@ from .core.sensor import Sensor
 from .domains import build_domain, team_region
 from .dynamics import MujocoConfig
 from .loading import build
-from .registry import BACKENDS, BODIES, FILTERS, METHODS
+from .registry import BACKENDS, BODIES, FILTERS, METHODS, Registry, RegistryError
 from .schema import Scenario
 from .starts import initial_positions, spacing
 
@@ -83,17 +83,39 @@ class Problem:
         self.truth = fields.build_field(s.field, s.duration, s.domain.size)
         self._usable(s)
         backend = s.dynamics.own if isinstance(s.dynamics.own, MujocoConfig) else MujocoConfig()
-        self.body_context = bc = _body_context(s, self, backend)
-        cls = BODIES.get(s.dynamics.robot)
-        cfg = s.dynamics.settings(getattr(cls, "section", None) or s.dynamics.robot) \
-            if getattr(cls, "Config", None) is not None else None
-        self.body = cls(bc, cfg)
+        self.body_context = _body_context(s, self, backend)
+        self.body = self._body(s)
         self.lead = self.body.lead
+        plugin(BACKENDS, s.dynamics.backend, "dynamics.backend")
         self._methods(s)
         self.safe_distance = self._safety(s)
         self._starts(s, full)
 
     # -- checks that build -----------------------------------------------------------------
+
+    def _body(self, s: Scenario) -> Body:
+        """The robot body, built from its settings; on MuJoCo its MJCF checked too."""
+        name = s.dynamics.robot
+        cls = plugin(BODIES, name, "dynamics.robot")
+        if not (isinstance(cls, type) and issubclass(cls, Body)):
+            raise ConfigError("dynamics.robot", "a body class (a subclass of "
+                              "mtg_mujoco.bodies.base.Body: docs/plugins.md)", name)
+        own = getattr(cls, "Config", None) is not None
+        if own and ":" in name and not getattr(cls, "section", None):
+            raise ConfigError("dynamics.robot", "a body with settings of its own to name its "
+                              "`section` (the key under dynamics they go under)", name)
+        cfg = s.dynamics.settings(getattr(cls, "section", None) or name) if own else None
+        try:
+            body = cls(self.body_context, cfg)
+        except ConfigError:
+            raise
+        except Exception as e:  # noqa: BLE001 - a user's body may fail in any way
+            text = str(e).strip().splitlines()
+            raise ConfigError("dynamics.robot", "a body that can be built "
+                              f"({type(e).__name__}: {text[0] if text else ''})", name) from None
+        if s.dynamics.backend == "mujoco":
+            body.verify()
+        return body
 
     def _fits(self, s: Scenario) -> None:
         """A Laplacian basis the free space can carry."""
@@ -149,7 +171,7 @@ class Problem:
         d = getattr(s.safety, "distance", None) if s.filtered else None
         distance = d if d is not None else 2 * (self.radius + self.lead) + 0.1
         if s.filtered:
-            cls = FILTERS.get(s.safety.kind)
+            cls = plugin(FILTERS, s.safety.kind, "safety.kind")
             if not callable(getattr(cls, "filter", None)):
                 raise ConfigError("safety.kind", "a filter class (with filter(x, u): "
                                   "core/safety.py)", s.safety.kind)
@@ -369,6 +391,17 @@ class Problem:
     def team(self, record_steps: bool = False):
         """The robots on the scenario's backend: the body's MJCF team, or its ideal twin."""
         return BACKENDS.get(self.scenario.dynamics.backend)(self, record_steps=record_steps)
+
+
+def plugin(reg: Registry, name: str, key: str):
+    """The plug-in `name` of `reg`, or ConfigError naming `key` (unknown, or not importable:
+    a record of a run with one registered by name in another process, say)."""
+    try:
+        return reg.get(name)
+    except RegistryError:
+        why = reg.why(name)
+        expected = "an importable entry point: " + why if ":" in name else reg.choices()
+        raise ConfigError(key, expected, name) from None
 
 
 def _body_context(s: Scenario, p: Problem, backend: MujocoConfig) -> BodyContext:

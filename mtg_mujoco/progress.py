@@ -44,7 +44,8 @@ class Progress:
         self._drawn = -1.0
 
     def left(self, fractions: Sequence[float]) -> str:
-        """The time left, from the mean fraction done ('?' until 2% is)."""
+        """The time left, from the mean fraction done ('?' until 2% is); a job's own when its
+        fraction alone is given."""
         f = sum(fractions) / max(len(fractions), 1)
         if f < 0.02:
             return "?"
@@ -84,9 +85,9 @@ class Progress:
             quarter = int(4 * f + 1e-9)  # 0..4
             if quarter and (i, quarter) not in self.said:
                 self.said |= {(i, q) for q in range(1, quarter + 1)}
-                if quarter < 4:
+                if quarter < 4:  # its own time left (the jobs run side by side)
                     self.stream.write(f"{label}: {25 * quarter}% ({taken}, "
-                                      f"~{self.left(fractions)} left)\n")
+                                      f"~{self.left([f])} left)\n")
                 else:
                     self.stream.write(f"{label}: done ({taken})\n")
 

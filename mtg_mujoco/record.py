@@ -27,7 +27,7 @@ import yaml
 
 from .config import ScenarioError
 from .loading import FILES, build
-from .registry import SEARCHED, search
+from .registry import SEARCHED
 from .result import Result
 from .schema import Scenario
 from .version import __version__
@@ -142,8 +142,15 @@ def load(path: Path) -> Result:
             not isinstance(meta.get("method"), str):
         raise RecordError(f"{path}: not a whole run record (its meta lacks "
                           f"{', '.join(missing) or 'a scenario or method'})")
-    search(*meta.get("search", []))  # where its fields' and methods' modules were found
-    data = yaml.safe_load(meta["scenario"])
+    folders = meta.get("search", [])  # where its plug-ins' modules were found (not imported)
+    if not isinstance(folders, list) or not all(isinstance(f, str) for f in folders):
+        raise RecordError(f"{path}: not a readable run record (its search folders are not a "
+                          "list of paths)")
+    try:
+        data = yaml.safe_load(meta["scenario"])
+    except yaml.YAMLError as e:
+        raise RecordError(f"{path}: not a readable run record (its scenario is not YAML: "
+                          f"{str(e).splitlines()[0]})") from None
     if not isinstance(data, dict) or not data:
         raise RecordError(f"{path}: not a whole run record (its scenario is empty)")
     _upgrade(data, meta["format"])
@@ -154,7 +161,8 @@ def load(path: Path) -> Result:
         raise RecordError(f"{path}: not a readable run record (its scenario: {e})") from None
     _check_shapes(path, s, arrays, metrics)
     return Result(meta["method"], s, metrics=metrics, tracking=meta["tracking"],
-                  warnings=meta["warnings"], wall_time=meta["wall_time"], **extra, **arrays)
+                  warnings=meta["warnings"], wall_time=meta["wall_time"], search=folders,
+                  **extra, **arrays)
 
 
 def _upgrade(data: dict, format: int) -> None:
@@ -209,7 +217,6 @@ def _check_shapes(path: Path, s, arrays: dict, metrics: dict) -> None:
 def load_run(folder: str | Path) -> dict[str, Result]:
     """Every method's Result from a run folder, in the scenario's order of methods."""
     folder = Path(folder)
-    search(Path.cwd())  # the modules of its fields and methods, as when it ran
     if not folder.is_dir():
         raise RecordError(f"{folder}: expected a run folder, and there is no such folder")
     found = {p.name[len("run_"):-len(".npz")]: p for p in folder.glob("run_*.npz")}
@@ -267,7 +274,9 @@ def run_folder(out: Path) -> Iterator[Path]:
     try:
         yield tmp
     except BaseException as e:
-        marker.write_text("this run failed:\n" + "".join(traceback.format_exception(e)))
+        how = "was interrupted" if isinstance(e, KeyboardInterrupt) else \
+            "was stopped" if not isinstance(e, Exception) else "failed"
+        marker.write_text(f"this run {how}:\n" + "".join(traceback.format_exception(e)))
         raise
     marker.unlink()
     if out.exists():  # made by someone else meanwhile: keep both, overwrite neither

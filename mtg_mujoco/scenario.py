@@ -61,10 +61,12 @@ def load_scenario(
         data["seed"] = seed
     try:
         return from_dict(data, str(path))
-    except ScenarioError as e:  # a key given with --set is named as given there
+    except ScenarioError as e:  # a key given with --set (or --seed) is named as given there
         given = [k for k, _ in overrides or []]
         if any(e.key == k or e.key.startswith((k + ".", k + "[")) for k in given):
             raise ScenarioError("--set", e.key, e.expected, e.got) from None
+        if seed is not None and e.key == "seed":
+            raise ScenarioError("--seed", "", e.expected, e.got) from None
         raise
 
 

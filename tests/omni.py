@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import expm
 
-from mtg_mujoco.bodies.base import Body, check_rate
+from mtg_mujoco.bodies.base import Body, Driver, check_rate
 from mtg_mujoco.config import ConfigError, between, option
 from mtg_mujoco.core.metrics import Totals
 
@@ -73,8 +73,10 @@ class Omni(Body):
                 "speed_max": float(speed.max() / self.ctx.u_max)}
 
 
-class OmniDriver:
-    """The bases of a built scene (joints r{i}_x, r{i}_y, r{i}_yaw, motors fx, fy, tz)."""
+class OmniDriver(Driver):
+    """The bases of a built scene (joints r{i}_x, r{i}_y, r{i}_yaw, motors fx, fy, tz); its
+    controller runs every `every` physics steps (what Driver leaves to it: read_velocities,
+    the first two coordinates; limits, its flags)."""
 
     channels = 2
 
@@ -97,9 +99,8 @@ class OmniDriver:
         self.reset()
 
     def reset(self) -> None:
-        n = len(self.act)
-        self.integral = np.zeros((n, 2))
-        self.flags = np.zeros((n, 2), bool)
+        super().reset()
+        self.integral = np.zeros((len(self.act), 2))
 
     def place(self, data, poses: np.ndarray) -> None:
         q = np.zeros((len(poses), 3))
@@ -117,12 +118,6 @@ class OmniDriver:
 
     def headings(self, data) -> np.ndarray:
         return data.qpos[self.qadr[:, 2]]
-
-    def read_velocities(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return v[..., :2]
-
-    def limits(self, force: np.ndarray, flags: np.ndarray) -> np.ndarray:
-        return flags
 
     def command(self, data, u: np.ndarray) -> None:
         c = self.body.cfg

@@ -164,3 +164,39 @@ class Geofence:
 
     def warnings(self):
         return []
+
+
+from mtg_mujoco.bodies.base import Body  # noqa: E402
+
+
+class NoHull(Body):
+    """A body whose MJCF lacks the geom `hull`."""
+
+    file = str(__import__("pathlib").Path(__file__).parent / "data" / "nohull.xml")
+
+
+class Missing(Body):
+    """A body whose MJCF file is not there."""
+
+    file = "/nonexistent/robot.xml"
+
+
+class Fragile(Body):
+    """A body that cannot be built."""
+
+    def __init__(self, ctx, cfg):
+        raise ValueError("no such robot in stock")
+
+
+class Broken:
+    """A filter that returns what no robot can follow: another shape, NaN, or 70 m/s."""
+
+    def __init__(self, ctx, cfg):
+        self.ticks = 0
+
+    def filter(self, x, u):
+        self.ticks += 1
+        return {1: u[:1], 2: u * np.nan, 3: 70.0 * u}[Broken.mode]
+
+
+Broken.mode = 1

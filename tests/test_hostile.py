@@ -55,6 +55,33 @@ ROWS = [  # (command line after B, the key the one line names, what it says)
      "too large at t = 0 s"),
     (sets("field.kind=python", "field.callable=tests.fieldfuncs:tiny"), "field.callable",
      "zero (or nearly)"),
+    # bodies and filters of one's own that cannot serve (the body's MJCF is checked on MuJoCo)
+    (sets("dynamics.robot=builtins:dict"), "dynamics.robot", "a body class"),
+    (sets("dynamics.robot=mtg_mujoco.core.methods:Uniform"), "dynamics.robot", "a body class"),
+    (sets("dynamics.robot=tests.plugins:Fragile"), "dynamics.robot",
+     "a body that can be built (ValueError: no such robot in stock)"),
+    (sets("dynamics.backend=mujoco", "dynamics.robot=tests.plugins:NoHull"), "dynamics.robot",
+     "a geom named `hull`"),
+    (sets("dynamics.backend=mujoco", "dynamics.robot=tests.plugins:Missing"), "dynamics.robot",
+     "a body whose MJCF file exists"),
+    (sets("safety.kind=builtins:dict"), "safety.kind", "a filter class"),
+    (sets("safety.kind=nosuch.module:Filter"), "safety.kind", "cannot import"),
+    # settings that would do nothing
+    (sets("gaps.scale=0.3"), "gaps.scale", "to be left out unless methods lists gaps"),
+    (sets("methods=[gaps]", "gaps.scale=0.3"), "gaps.scale", "unless gaps.forget is 'residual'"),
+    (sets("methods=[gaps]", "gaps.until=0.5"), "gaps.until", "unless gaps.start is 'uniform'"),
+    (sets("model.scale=0.5"), "model.scale", "unless model.forget is 'residual'"),
+    (sets("team.comm.radius=3"), "team.comm.radius", "unless team.comm.kind is 'disk'"),
+    (sets("team.comm.kind=all", "team.comm.radius=3"), "team.comm.radius", "is 'disk'"),
+    (sets("team.comm.drop=0.2"), "team.comm.drop", "unless team.comm.kind is 'all' or 'disk'"),
+    (sets("dynamics.unicycle.rate=50"), "dynamics.unicycle.rate",
+     "to be left out unless dynamics.robot is unicycle"),
+    (sets("dynamics.robot=unicycle", "dynamics.quadrotor.altitude=2"),
+     "dynamics.quadrotor.altitude", "unless dynamics.robot is quadrotor"),
+    (sets("dynamics.robot=unicycle", "dynamics.unicycle.turn_gain=2"),
+     "dynamics.unicycle.turn_gain", "unless dynamics.unicycle.control is 'heading'"),
+    (sets("dynamics.backend=mujoco", "dynamics.robot=unicycle", "dynamics.mass=50"),
+     "dynamics.mass", "unless dynamics.robot is 'point'"),
 ]
 
 
@@ -365,3 +392,79 @@ def test_readmes_table_of_the_default_runs_is_what_its_command_prints():
     assert layout(block) == layout(text)
     assert len(layout(text)[2]) == len(defaults.SCENARIOS) * len(defaults.METHODS)
     assert " ± " in block.splitlines()[-1]  # MuJoCo as a band over seeds, never one run
+
+
+@pytest.mark.parametrize("mode, says", [(1, "expected commands of shape (4, 2), got (1, 2)"),
+                                        (2, "a command that is not finite for robot 0")])
+def test_a_filters_commands_are_held_to_a_methods(mode, says, registered):
+    """What a filter returns is checked as a method's commands are, naming the filter."""
+    from mtg_mujoco.episode import CommandError
+    from mtg_mujoco.registry import FILTERS
+
+    from .plugins import Broken
+
+    registered(FILTERS, "broken", Broken)
+    Broken.mode = mode
+    s = scenario("static", **{"duration": 2.0, "dynamics.backend": "ideal",
+                              "safety.kind": "broken"})
+    with pytest.raises(CommandError, match=r"safety filter 'broken': .*" + says.replace(
+            "(", r"\(").replace(")", r"\)")):
+        simulate(s, "uniform")
+    Broken.mode = 3  # too fast: clipped to u_max, and counted
+    r = simulate(s, "uniform")
+    assert np.linalg.norm(r.commands, axis=-1).max() <= 1.0 + 1e-9
+    assert any("clipped" in w for w in r.warnings)
+
+
+def test_a_record_with_broken_metadata_is_one_line(tmp_path, capsys):
+    import json
+
+    from mtg_mujoco.record import save
+
+    r = simulate(scenario("static", **{"duration": 2.0, "dynamics.backend": "ideal"}), "uniform")
+    for what, change in (("not YAML", {"scenario": "a: [b"}),
+                         ("a YAML object", {"scenario": "!!python/object/apply:os.system [ls]"}),
+                         ("search folders", {"search": 5})):
+        folder = tmp_path / what.replace(" ", "_")
+        save(folder / "run_uniform.npz", r)
+        with np.load(folder / "run_uniform.npz") as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(str(arrays.pop("meta")))
+        meta.update(change)
+        np.savez_compressed(folder / "run_uniform.npz", meta=np.array(json.dumps(meta)),
+                            **arrays)
+        assert replay_main([str(folder), "--figures"]) == 2, what
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "not a readable run record" in err, err
+
+
+def test_a_record_of_a_filter_registered_elsewhere_replays_with_one_line(tmp_path, capsys):
+    """Registered by name in the process that ran it, unknown in the one that replays it."""
+    from mtg_mujoco.registry import FILTERS
+
+    from .plugins import Geofence
+
+    FILTERS.register("fence", Geofence)
+    try:
+        assert run_main(["static", *B, "--out", str(tmp_path / "r"),
+                         *sets("safety.kind=fence")]) == 0
+    finally:
+        FILTERS.unregister("fence")
+    capsys.readouterr()
+    assert replay_main([str(tmp_path / "r"), "--figures"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "safety.kind: expected one of 'none', 'cbf'" in err, err
+
+
+def test_flags_that_do_nothing_or_name_the_wrong_source_are_one_line(tmp_path, capsys):
+    assert run_main(["static", *B, "--out", str(tmp_path / "r"), "--seed", "-1"]) == 2
+    assert capsys.readouterr().err.startswith("error: --seed: expected an integer")
+    assert run_main(["static", *B, "--out", str(tmp_path / "r")]) == 0
+    capsys.readouterr()
+    assert replay_main([str(tmp_path / "r"), "--figures", "--heatmap", "truth"]) == 2
+    assert "--heatmap: expected --video" in capsys.readouterr().err
+
+
+def test_a_kind_named_by_entry_point_takes_its_own_keys_with_set():
+    s = replace(scenario("static"), **{"field.kind": "tests.plugins:Ring", "field.radius": 3.0})
+    assert s.field.radius == 3.0

@@ -78,10 +78,40 @@ class Body:
         """One robot's MjSpec with the scenario's values set on it (`configure`)."""
         from ..gl import mujoco
 
-        path = Path(self.file)
-        spec = mujoco().MjSpec.from_file(str(path if path.is_absolute() else MODELS / path))
+        spec = mujoco().MjSpec.from_file(str(self.path))
         self.configure(spec)
         return spec
+
+    @property
+    def path(self) -> Path:
+        """Its MJCF file: `file` as a path, or a name in the package's models/."""
+        path = Path(self.file)
+        return path if path.is_absolute() or path.is_file() else MODELS / path
+
+    def verify(self) -> None:
+        """Before a run on MuJoCo: its MJCF is there, has a geom named `hull` and compiles with
+        the scenario's values (else ConfigError naming `dynamics.robot`)."""
+        where = type(self).__name__
+        if type(self).spec is Body.spec and not self.path.is_file():
+            raise ConfigError("dynamics.robot", f"a body whose MJCF file exists ({where}.file "
+                              f"is {self.path})")
+        try:
+            spec = self.spec()
+        except ConfigError:
+            raise
+        except Exception as e:  # noqa: BLE001 - a user's MJCF or configure may fail anyhow
+            raise ConfigError("dynamics.robot", f"a body whose MJCF loads ({where}: "
+                              f"{_first(e)})") from None
+        hull = spec.geom("hull")
+        if hull is None:
+            raise ConfigError("dynamics.robot", f"a body whose MJCF has a geom named `hull` "
+                              f"(the disc that touches and is kept apart; {where} has none)")
+        hull.size[0] = self.ctx.radius  # as the scene sets it
+        try:
+            spec.compile()
+        except Exception as e:  # noqa: BLE001
+            raise ConfigError("dynamics.robot", f"a body whose MJCF compiles with the scenario's "
+                              f"values ({where}: {_first(e)})") from None
 
     def configure(self, spec) -> None:
         """Set the scenario's values on one robot's MjSpec (the hull's size, contacts and the
@@ -101,6 +131,66 @@ class Body:
         return {}
 
 
+def _first(e: BaseException) -> str:
+    text = str(e).strip().splitlines()
+    return f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
+
+
+class Driver:
+    """The body's team in a compiled scene (robots prefixed r0_, r1_, ...), which the MuJoCo
+    backend steps and the renderer places; a body's `driver(model)` makes one. The backend
+    indexes MjData with `qadr`, `vadr` and `act`, and records every physics step: a body with
+    a controller of its own (`every` > 0) is read back through `read_velocities` and `limits`
+    from the steps' qpos, qvel, actuator forces and the `flags` its `command` set."""
+
+    every = 0  # physics steps between its controller's updates (0: u goes to its actuators)
+    channels = 2  # what can be at a limit, per robot (Totals.channels): servos, wheels
+    limit: float | None = None  # with every 0: the actuator force bound counted as saturation
+    qadr: np.ndarray  # (N, k) qpos addresses of each robot's coordinates
+    vadr: np.ndarray  # (N, k) its dof addresses
+    act: np.ndarray  # (N, a) its actuator ids
+    flags: np.ndarray  # (N, channels) bools: a limit its controller met at its last update
+
+    def reset(self) -> None:
+        """A new run: its controller's state (the flags: none at a limit)."""
+        self.flags = np.zeros((len(self.act), self.channels), bool)
+
+    def place(self, data, poses: np.ndarray) -> None:
+        """Put the robots at poses (N, 2) (starts) or (N, P) (a run's recorded poses)."""
+        raise NotImplementedError
+
+    def poses(self, data) -> np.ndarray:
+        """Each robot's pose (N, P), P the body's `pose` columns."""
+        raise NotImplementedError
+
+    def positions(self, data) -> np.ndarray:
+        """The point a method reads (N, 2)."""
+        raise NotImplementedError
+
+    def velocities(self, data) -> np.ndarray:
+        """That point's velocity (N, 2)."""
+        raise NotImplementedError
+
+    def headings(self, data) -> np.ndarray | None:
+        """Each robot's heading (N,) [rad], or None for a body without one."""
+        return None
+
+    def command(self, data, u: np.ndarray) -> None:
+        """Write what its actuators get for the commands u (N, 2) into data.ctrl (its
+        controller, run every `every` physics steps; once a hold with `every` 0)."""
+        raise NotImplementedError
+
+    def read_velocities(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The read point's velocity (..., N, 2) from recorded q = qpos[qadr] and
+        v = qvel[vadr] (..., N, k)."""
+        return v[..., :2]
+
+    def limits(self, force: np.ndarray, flags: np.ndarray) -> np.ndarray:
+        """Which channels were at a limit at each recorded step, from the actuator forces
+        (steps, nu) and the flags (steps, N, channels)."""
+        return flags
+
+
 def check_rate(rate: float, key: str, ctx: BodyContext) -> None:
     """A controller rate whose period is a whole number of physics steps and divides the
     control period (so that it keeps its rate across the ticks); refused, not rounded."""
@@ -113,7 +203,7 @@ def check_rate(rate: float, key: str, ctx: BodyContext) -> None:
                           f"{dt:g} s: one of {rates} Hz", rate)
 
 
-class FreeDriver:
+class FreeDriver(Driver):
     """Robots on free joints (prefix r{i}_, joint `root`): their pose (x, y, z, quaternion)."""
 
     def __init__(self, model, n: int, actuators: tuple[str, ...]):

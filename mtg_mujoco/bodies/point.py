@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Body, IdealPoint
+from .base import Body, Driver, IdealPoint
 
 __all__ = ["IdealPoint", "Point", "PointDriver", "servo_gain"]
 
@@ -48,20 +48,14 @@ class Point(Body):
         return PointDriver(model, self.ctx.n_robots, self.ctx.mujoco.force_limit)
 
 
-class PointDriver:
+class PointDriver(Driver):
     """The point masses of a built scene: u goes to the servos as it is (`every` 0: no
     controller of its own), and a run's saturation is the servos' time at `limit`. Backends and
     the renderer reach the robots through a driver, never by joint names."""
 
-    every = 0  # physics steps between its own controller's updates (0: none, u goes to ctrl)
-    channels = 2  # what can be at a limit, per robot (Totals.channels): its two servos
-
     def __init__(self, model, n: int, limit: float | None = None):
         self.qadr, self.vadr, self.act = robot_indices(model, n)
         self.limit = limit
-
-    def reset(self) -> None:
-        pass
 
     def place(self, data, poses: np.ndarray) -> None:
         """Put the robots at poses (N, 2) (or wider: the first two columns)."""

@@ -45,10 +45,14 @@ def probe() -> str | None:
     mujoco = gl.mujoco()
     if gl.GL_ERROR is not None:
         return gl.GL_ERROR
+    # A context, and MuJoCo's renderer on it (a context without GL fails only there); glfw
+    # reports a missing display as warnings as well, which the one-line answer replaces, and a
+    # half-made context complains as it is collected, which is silenced here too.
+    import gc
+    import sys
     import warnings
 
-    # A context, and MuJoCo's renderer on it (a context without GL fails only there); glfw
-    # reports a missing display as warnings as well, which the one-line answer replaces.
+    hook, sys.unraisablehook = sys.unraisablehook, lambda unraisable: None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -60,6 +64,9 @@ def probe() -> str | None:
             ctx.free()
     except Exception as e:  # noqa: BLE001 - any failure means no rendering here
         return f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"
+    finally:
+        gc.collect()
+        sys.unraisablehook = hook
     return None
 
 

@@ -239,7 +239,8 @@ def _samples_more(rows, backend: str, scen: str):
         return None
     return (f"[{backend}] {scen}: the adaptive team samples more where phi is high",
             f"share of samples at phi >= {HIGH:g} max phi: {fmt(e['mean'])} adaptive vs "
-            f"{fmt(u['mean'])} uniform; higher in {e['wins']} / {u['wins']} of {e['n']} seeds")
+            f"{fmt(u['mean'])} uniform; adaptive's higher in {e['wins']} of {e['n']} seeds, "
+            f"uniform's in {u['wins']}")
 
 
 MOVING_CLAIMS = (
@@ -258,8 +259,8 @@ def _moving(rows, backend: str, scen: str, label: str, favours: str):
     lo, hi = WINDOW
     return (f"[{backend}] {label}",
             f"NRMSE over [{lo:g} T, {hi:g} T]: {fmt(a['mean'])} ± {fmt(a['std'])} adaptive vs "
-            f"{fmt(u['mean'])} ± {fmt(u['std'])} uniform; lower in {a['wins']} / {u['wins']} "
-            f"of {a['n']} seeds")
+            f"{fmt(u['mean'])} ± {fmt(u['std'])} uniform; adaptive's lower in {a['wins']} of "
+            f"{a['n']} seeds, uniform's in {u['wins']}")
 
 
 def claims(rows: list[dict], oracle: dict[str, float] | None = None
