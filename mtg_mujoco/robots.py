@@ -19,6 +19,13 @@ from .gl import mujoco as _mujoco
 from .problem import Problem
 
 mujoco = _mujoco()
+# MuJoCo's warnings of a state it cannot integrate (it resets the state and goes on)
+UNSTABLE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+            mujoco.mjtWarning.mjWARN_BADQPOS)
+
+
+class UnstableError(RuntimeError):
+    """A simulation that went unstable: the run stops, naming the body and the likely keys."""
 
 
 class Team(Protocol):
@@ -60,6 +67,7 @@ class MujocoTeam:
     def __init__(self, p: Problem, model: mujoco.MjModel | None = None,
                  record_steps: bool = False):
         self.n = p.n_robots
+        self.body, self.dt = p.body, p.dt
         self.model = model if model is not None else scene.build_model(p)
         self.data = mujoco.MjData(self.model)
         self.substeps, self.h = round(p.dt / p.h), p.h
@@ -99,6 +107,7 @@ class MujocoTeam:
         self.driver.reset()
         self._ncon_last = 0 if self.sensors else self.data.ncon
         self.steps = [] if self.record else None
+        self.ticks = 0
 
     @property
     def positions(self) -> np.ndarray:
@@ -117,9 +126,26 @@ class MujocoTeam:
         return self.driver.poses(self.data)
 
     def step(self, u: np.ndarray) -> None:
-        if not self.direct:
+        if self.direct:
+            self._step_direct(u)
+        else:
             self._step_controlled(u)
-            return
+        self.ticks += 1
+        self._stable()
+
+    def _stable(self) -> None:
+        """Raise UnstableError if MuJoCo met a state it cannot integrate during the hold, or
+        the body's controller lost its robots."""
+        w = self.data.warning
+        bad = next((k for k in UNSTABLE if w[k].number), None)
+        why = f"MuJoCo's {mujoco.mjtWarning(bad).name}" if bad is not None else \
+            self.driver.unstable(self.data)
+        if why:
+            raise UnstableError(f"the {type(self.body).__name__.lower()} simulation went "
+                                f"unstable by t = {self.ticks * self.dt:g} s ({why}); look at "
+                                f"{self.body.unstable_keys}")
+
+    def _step_direct(self, u: np.ndarray) -> None:
         m, d, h, tot, driver = self.model, self.data, self.h, self.totals, self.driver
         driver.command(d, u)
         ctrl = d.ctrl[driver.act.ravel()]  # what the servos really get (after ctrlrange)

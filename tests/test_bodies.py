@@ -346,3 +346,30 @@ def test_the_cascade_resolves_the_smallest_tilts_and_survives_free_fall():
                 np.zeros((1, 2)))  # a_z = -g: no force to aim along
         M = c.inner(level, np.zeros((1, 3)))
     assert c.thrust[0] == 0.0 and np.isfinite(M).all()
+
+
+def test_loops_their_rates_cannot_keep_are_refused_and_an_unstable_run_fails(monkeypatch,
+                                                                             tmp_path, capsys):
+    """A critically damped loop held over its period is stable only for w h < 1: the quadrotor's
+    loops are refused beyond half of that; one that gets through (the bound lifted here) turns
+    the quadrotors over, and the run stops with one line naming the body and its keys."""
+    from mtg_mujoco.bodies import quadrotor
+    from mtg_mujoco.cli import run_main
+
+    with pytest.raises(ScenarioError, match=r"attitude_bandwidth: expected at most 125 rad/s"):
+        scenario("static", **BODY["quadrotor"], **{"dynamics.quadrotor.attitude_bandwidth":
+                                                   1000.0})
+    with pytest.raises(ScenarioError, match=r"velocity_tau: expected at least 0.04 s"):
+        scenario("static", **BODY["quadrotor"], **{"dynamics.quadrotor.velocity_tau": 0.01})
+    with pytest.raises(ScenarioError, match=r"friction: expected a number in \[0.05, 10\]"):
+        scenario("static", **BODY["unicycle"], **{"dynamics.unicycle.friction": 0.0})
+    monkeypatch.setattr(quadrotor, "SAMPLED", 100.0)
+    out = tmp_path / "r"
+    assert run_main(["static", "--no-video", "--set", "duration=10", "--set",
+                     "dynamics.robot=quadrotor", "--set",
+                     "dynamics.quadrotor.attitude_bandwidth=1000", "--out", str(out),
+                     "--jobs", "1", "--quiet"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "UnstableError: the quadrotor simulation went " \
+        "unstable by t = " in err and "turned over" in err and "attitude_bandwidth" in err, err
+    assert (tmp_path / "r.incomplete" / "INCOMPLETE").exists()

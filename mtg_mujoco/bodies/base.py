@@ -74,6 +74,11 @@ class Body:
         """How high above the ground it goes [m] (the walls are built that much taller)."""
         return 0.0
 
+    @property
+    def unstable_keys(self) -> str:
+        """The keys most likely at fault when its simulation goes unstable (said in the error)."""
+        return "dynamics.tau against rates.physics_dt"
+
     def spec(self):
         """One robot's MjSpec with the scenario's values set on it (`configure`)."""
         from ..gl import mujoco
@@ -189,6 +194,11 @@ class Driver:
         """Which channels were at a limit at each recorded step, from the actuator forces
         (steps, nu) and the flags (steps, N, channels)."""
         return flags
+
+    def unstable(self, data) -> str | None:
+        """Why its robots' motion makes no sense any more (a controller that lost them), or
+        None; asked after every hold."""
+        return None
 
 
 def check_rate(rate: float, key: str, ctx: BodyContext) -> None:

@@ -60,6 +60,12 @@ class Quadrotor(Body):
                 raise ConfigError("dynamics.quadrotor.velocity_rate", "at most the attitude "
                                   f"loop's rate {cfg.rate:g} Hz, with a period that is a whole "
                                   "number of its periods", cfg.velocity_rate)
+            _sampled(cfg)
+
+    @property
+    def unstable_keys(self) -> str:
+        return ("dynamics.quadrotor.attitude_bandwidth against its rate, velocity_tau, "
+                "altitude_bandwidth or thrust_to_weight")
 
     @property
     def height(self) -> float:
@@ -87,6 +93,27 @@ class Quadrotor(Body):
 
     def measures(self, poses: np.ndarray, dt: float) -> dict[str, float]:
         return flight(poses, self.cfg.altitude)
+
+
+SAMPLED = 0.5  # a loop's bandwidth times its period at most this (ZOH-stable below 1)
+
+
+def _sampled(c: QuadrotorConfig) -> None:
+    """Loops that their rates can keep: a critically damped loop of natural frequency w held
+    over a period h is stable only for w h < 1 (the double integrator under a zero-order hold;
+    a first-order loop for h / tau < 2); at most half of that is asked, for the margin the
+    loops' coupling and the physics take."""
+    for key, w, rate in (("attitude_bandwidth", c.attitude_bandwidth, c.rate),
+                         ("altitude_bandwidth", c.altitude_bandwidth, c.velocity_rate),
+                         ("velocity_tau", 1.0 / c.velocity_tau, c.velocity_rate)):
+        if w / rate > SAMPLED:
+            bound = SAMPLED * rate
+            what = (f"at least {1 / bound:.3g} s" if key == "velocity_tau" else
+                    f"at most {bound:g} rad/s")
+            rate_key = "rate" if key == "attitude_bandwidth" else "velocity_rate"
+            raise ConfigError(f"dynamics.quadrotor.{key}", f"{what}: a loop its rate "
+                              f"(dynamics.quadrotor.{rate_key} = {rate:g} Hz) can keep "
+                              f"stable", getattr(c, key))
 
 
 class QuadrotorDriver(FreeDriver):
@@ -144,6 +171,12 @@ class QuadrotorDriver(FreeDriver):
         (steps, nu) are their clamped commands), or the commanded acceleration cut to the
         tilt limit (flags (steps, N, 1)), at each step."""
         return (np.abs(force[:, self.act]) >= self._top).any(axis=2, keepdims=True) | flags
+
+    def unstable(self, data) -> str | None:
+        tilt = bodies.tilt(self.quats(data)).max()
+        if tilt > 0.5 * np.pi:
+            return f"a quadrotor turned over (tilt {np.degrees(tilt):.0f} deg)"
+        return None
 
     def command(self, data, u: np.ndarray) -> None:
         q, v, ctrl = self.views(data)

@@ -42,8 +42,9 @@ class UnicycleConfig:
     wheel_speed: float = option(12.3, between(0.1, 1000, "a number"),
                                 "wheel speed limit [rad/s]")
     torque: float = option(1.5, between(1e-3, 1000, "a number"), "wheel torque limit [N m]")
-    friction: float = option(1.0, between(0.0, 10.0, "a number"),
-                             "tyre-ground friction coefficient (the casters roll freely)")
+    friction: float = option(1.0, between(0.05, 10.0, "a number"),
+                             "tyre-ground friction coefficient (the casters roll freely; a "
+                             "tyre without grip drives nothing)")
 
 
 class Unicycle(Body):
@@ -66,6 +67,11 @@ class Unicycle(Body):
     def lead(self) -> float:
         c = self.cfg
         return c.projection if c.reads == "projected" else 0.0
+
+    @property
+    def unstable_keys(self) -> str:
+        return ("dynamics.unicycle.friction, torque, mass or rate, or dynamics.tau against "
+                "rates.physics_dt")
 
     def configure(self, spec) -> None:
         from ..gl import mujoco as load
