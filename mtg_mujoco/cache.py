@@ -12,6 +12,7 @@ import numpy as np
 
 from .core.domain import Domain
 from .core.laplacian import eigenpairs
+from .numerics import one_thread
 
 VERSION = 1  # of the cached eigenfunctions' layout and solver; bump when either changes
 
@@ -35,7 +36,8 @@ def cached_eigenpairs(domain: Domain, n: int) -> tuple[np.ndarray, np.ndarray]:
             return lam, f
     except (OSError, ValueError, KeyError):
         pass
-    lam, f = eigenpairs(domain, n)
+    with one_thread():  # threads only contend on two cores (4x slower, loaded)
+        lam, f = eigenpairs(domain, n)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.stem}.{os.getpid()}.part.npz")

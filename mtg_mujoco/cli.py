@@ -155,15 +155,37 @@ def rerun_target(text: str | None, flag: str = "--rerun") -> str | None:
 
         raise ScenarioError(flag, "", HINT)
     if "://" in text:
-        if not text.startswith(("rerun://", "rerun+http://", "rerun+https://")):
-            raise ScenarioError(flag, "", "a .rrd file or a viewer's address "
-                                "rerun+http://HOST:PORT/proxy", text)
+        _viewer(text, flag)
         return text
     path = Path(text)
     if path.suffix != ".rrd" or path.exists() or not _writable(path.parent):
         raise ScenarioError(flag, "", "a new .rrd file in an existing folder it may write, or "
                             "a viewer's address rerun+http://HOST:PORT/proxy", text)
     return text
+
+
+def _viewer(text: str, flag: str) -> None:
+    """A viewer's address that is well formed and answers (a TCP connection within 2 s), or
+    ScenarioError: a run must not simulate for a viewer that is not there."""
+    import socket
+    from urllib.parse import urlsplit
+
+    url = urlsplit(text)
+    try:
+        port = url.port
+    except ValueError:
+        port = -1
+    if url.scheme not in ("rerun", "rerun+http", "rerun+https") or not url.hostname or \
+            port is not None and not 0 < port < 65536:
+        raise ScenarioError(flag, "", "a .rrd file or a viewer's address "
+                            "rerun+http://HOST:PORT/proxy", text)
+    port = port or (443 if url.scheme.endswith("s") else 9876)
+    try:
+        socket.create_connection((url.hostname, port), timeout=2.0).close()
+    except OSError as e:
+        raise ScenarioError(flag, "", f"a Rerun viewer listening at {url.hostname}:{port} "
+                            f"({e.strerror or e}; start one with `rerun`, or write a .rrd "
+                            "file)", text) from None
 
 
 def run_parser() -> argparse.ArgumentParser:
@@ -305,6 +327,9 @@ def replay_main(argv: list[str] | None = None) -> int:
     if layout and (why := _no_render()):
         return _error(why.replace("--no-video", "--figures"), EXIT_NO_RENDER)
     out = args.out or args.folder
+    if out.exists() and not out.is_dir():
+        return _error(f"--out: expected a folder (or one to create), got the file '{out}'",
+                      EXIT_INPUT)
     if args.out is not None and out.resolve() != args.folder.resolve() and \
             any(out.glob("run_*.npz")):
         return _error(f"--out: expected a folder without another run's records, got '{out}'",
@@ -391,6 +416,9 @@ def _report_name(text: str) -> str:
     return text
 
 
+STUDY_KEYS = ("methods", "seed", "dynamics.backend", "duration", "video")
+
+
 def _variants(items: list[str], methods: list[str]) -> tuple[dict[str, dict], dict]:
     """--variant NAME[@M1,M2]:KEY=VALUE[;...] -> ({name: changes}, {name: its methods})."""
     from .scenario import NAME, parse_overrides
@@ -410,15 +438,22 @@ def _variants(items: list[str], methods: list[str]) -> tuple[dict[str, dict], di
                                     f"{', '.join(methods)}) after @", of)
             only[name] = tuple(ms)
         try:
-            out[name] = dict(parse_overrides([x for x in rest.split(";") if x.strip()]))
+            pairs = parse_overrides([x for x in rest.split(";") if x.strip()])
         except ScenarioError as e:
             raise ScenarioError(f"--variant {name}", e.key, e.expected) from None
-        if not out[name]:
+        if not pairs:
             raise ScenarioError("--variant", "", "at least one KEY=VALUE after NAME:", item)
-        if "methods" in out[name] or "seed" in out[name]:  # a variant is of every method, seed
-            raise ScenarioError(f"--variant {name}", "methods" if "methods" in out[name]
-                                else "seed", "a key other than methods and seed (--methods "
-                                "and --seeds choose those)")
+        keys = [k for k, _ in pairs]
+        twice = next((k for k in keys if keys.count(k) > 1), None)
+        if twice is not None:
+            raise ScenarioError(f"--variant {name}", twice, "each key once in a variant", item)
+        out[name] = dict(pairs)
+        chosen = next((k for k in STUDY_KEYS if k in out[name] or any(
+            x.startswith(k + ".") for x in out[name])), None)
+        if chosen is not None:  # a study's table compares runs alike in these
+            raise ScenarioError(f"--variant {name}", chosen, "a key other than "
+                                + ", ".join(STUDY_KEYS) + " (the study's own flags choose "
+                                "those: --methods, --seeds, --backends, --duration)")
     return out, only
 
 
@@ -488,6 +523,9 @@ def _plan(args):
                             "are drawn by field.seed)", args.random)
     if args.field_seeds is not None and not 1 <= args.field_seeds <= 10_000:
         raise ScenarioError("--field-seeds", "", "an integer in [1, 10000]", args.field_seeds)
+    if args.field_seeds is not None and not fields:
+        raise ScenarioError("--field-seeds", "", "to be left out with --fields 0 (no random or "
+                            "family fields to seed)", args.field_seeds)
     variants, only = _variants(args.variant, methods)
     return make_plan(names, fields, backends, args.seeds, args.duration, tuple(methods),
                      args.random, variants, args.family, only, args.field_seeds)

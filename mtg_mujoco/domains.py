@@ -60,6 +60,8 @@ def _ring(points, key: str, size) -> np.ndarray:
     if p.min() < 0 or np.any(p.max(axis=0) > [Lx, Ly]):
         raise DomainError(key, f"points inside A = [0, {Lx:g}] x [0, {Ly:g}] (domain.size)",
                           p[np.argmax(np.any((p < 0) | (p > [Lx, Ly]), axis=1))].tolist())
+    if np.linalg.matrix_rank(p - p[0], tol=1e-9 * max(Lx, Ly)) < 2:
+        raise DomainError(key, "points that enclose an area (they lie on a line)")
     return p
 
 

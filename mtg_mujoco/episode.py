@@ -26,50 +26,19 @@ a loop over `step` with a Recorder among them.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import Protocol
 
 import numpy as np
-from threadpoolctl import ThreadpoolController
 
 from .core.ergodic import SMC, Exchanged
 from .core.model import innovations
 from .core.sensor import Sample
+from .numerics import active, numerics
 from .problem import Problem
 from .registry import METHODS
+from .schema import Scenario
 
 SPEED_TOL = 1e-9  # |u_i| within u_max (1 + SPEED_TOL) is u_max to round-off: left as it is
-
-
-_BLAS: list | None = None  # this process's BLAS libraries (threadpoolctl's controllers)
-_depth = 0  # numerics() scopes open: an inner one changes nothing and costs nothing
-
-
-@contextmanager
-def numerics() -> Iterator[None]:
-    """The arithmetic of a run, whoever drives it: BLAS on one thread (the loop's matrices are
-    small, threads only contend, and a thread count changes round-off), and a floating-point
-    overflow, division by zero or invalid operation an error (a run never ends with NaN);
-    underflow to zero is the Gaussians' normal tails. Costs about 2 us where BLAS is on more
-    threads (the count is set and restored directly), 1 us where it is on one already."""
-    global _BLAS, _depth
-    if _depth:
-        yield
-        return
-    if _BLAS is None:  # inspecting the loaded libraries takes ms, once
-        _BLAS = [c for c in ThreadpoolController().lib_controllers if c.user_api == "blas"]
-    changed = [(c, n) for c in _BLAS if (n := c.num_threads) != 1]
-    for c, _ in changed:
-        c.set_num_threads(1)
-    _depth += 1
-    try:
-        with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
-            yield
-    finally:
-        _depth -= 1
-        for c, n in changed:
-            c.set_num_threads(n)
 
 
 class CommandError(ValueError):
@@ -92,7 +61,11 @@ class Episode:
     instant, the samples and the model update. `done` after `n_ticks` steps.
     """
 
-    def __init__(self, p: Problem, method: str, record_steps: bool = False):
+    def __init__(self, p: Problem | Scenario, method: str, record_steps: bool = False):
+        if isinstance(p, Scenario):
+            p = Problem(p)
+        if not isinstance(p, Problem):
+            raise TypeError(f"Episode: expected a Problem or a Scenario, got {type(p).__name__}")
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r}; expected {METHODS.choices()}")
         self.p, self.name = p, method
@@ -109,6 +82,8 @@ class Episode:
 
     @property
     def t(self) -> float:
+        if self.j < 0:
+            raise RuntimeError("no episode yet: call reset() first")
         return self.j * self.dt
 
     @property
@@ -139,7 +114,11 @@ class Episode:
 
     def _reset(self, seed: int | None) -> Episode:
         p = self.p
-        self.seed = p.scenario.seed if seed is None else seed
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
+                                 or not 0 <= seed < 2**63):
+            raise ValueError(f"reset: expected a seed, an integer in [0, 2**63), got {seed!r}")
+        self.j = -1  # no episode until this one is whole
+        self.seed = p.scenario.seed if seed is None else int(seed)
         self.sensor = p.sensor(self.seed)
         self.method = p.method(self.name, seed=self.seed)
         self.model = p.model(self.seed)
@@ -154,8 +133,12 @@ class Episode:
         self.mu_k = p.basis.project(self.mu)
         self.team.reset(p.initial_positions(self.seed))
         self.j = 0
-        self._tell("on_reset")
-        self._arrive()
+        try:
+            self._tell("on_reset")
+            self._arrive()
+        except BaseException:  # an observer that failed leaves no half-made episode to step
+            self.j = -1
+            raise
         return self
 
     def step(self, u: np.ndarray | None = None) -> Episode:
@@ -168,7 +151,7 @@ class Episode:
             raise RuntimeError("call reset() before step()")
         if self.j >= self.n_ticks:
             raise RuntimeError(f"the episode ended at t = {self.t:g} s; call reset()")
-        if _depth:  # inside simulate(), or an environment's step: numerics already hold
+        if active():  # inside simulate(), or an environment's step: numerics already hold
             return self._step(u)
         with numerics():
             return self._step(u)
@@ -182,6 +165,8 @@ class Episode:
             u = self._bounded(u, "step(u)")
         if self.safety is not None:  # a filter's commands are held to what a method's are
             u = self._bounded(self.safety.filter(x, u), self._filter)
+        u = np.array(u)  # the command held: observers see it, and none may change it
+        u.setflags(write=False)
         self._tell("on_tick", u)
         self.team.step(u)
         self.j += 1
@@ -219,9 +204,12 @@ class Episode:
         """u as a float array of `shape` ((N, 2) by default), or CommandError naming `who`."""
         shape = (self.N, 2) if shape is None else shape
         try:
-            u = np.asarray(u, dtype=float)
+            a = np.asarray(u)
+            if a.dtype.kind not in "biuf":  # complex, text, objects: no velocity
+                raise TypeError
+            u = a.astype(float, copy=False)
         except (TypeError, ValueError):
-            raise CommandError(f"{who}: expected a {shape} array of numbers") from None
+            raise CommandError(f"{who}: expected a {shape} array of real numbers") from None
         if u.shape != shape:
             raise CommandError(f"{who}: expected commands of shape {shape}, got {u.shape}")
         return u
@@ -229,7 +217,8 @@ class Episode:
     def _bounded(self, u, who: str) -> np.ndarray:
         """u as an (N, 2) float array, finite, with |u_i| <= u_max."""
         u = self.commands(u, who)
-        s2 = np.einsum("ij,ij->i", u, u)  # NaN or inf where a command is not finite
+        with np.errstate(over="ignore"):  # a huge but finite command is clipped below
+            s2 = np.einsum("ij,ij->i", u, u)  # NaN or inf where a command is not finite
         if (s2 <= self._s2_max).all():  # every tick of a sound method: nothing more to do
             return u
         bad = ~np.isfinite(u).all(axis=1)
@@ -237,7 +226,10 @@ class Episode:
             raise CommandError(f"{who}: a command that is not finite for robot "
                                f"{int(np.argmax(bad))} at t = {self.t:g} s: "
                                f"{u[np.argmax(bad)].tolist()}")
-        speed = np.sqrt((u * u).sum(axis=1))
+        with np.errstate(over="ignore"):
+            speed = np.sqrt((u * u).sum(axis=1))
+        if not np.isfinite(speed).all():  # beyond 1e154 m/s: |u| without its square
+            speed = np.hypot(u[:, 0], u[:, 1])
         over = speed > self.u_max * (1 + SPEED_TOL)
         if over.any():
             self.clipped += 1

@@ -198,12 +198,12 @@ class Problem:
                 raise ConfigError(f"team.initial_positions[{i}]",
                                   f"a point inside [0, {Lx}] x [0, {Ly}]", [a, b])
         if not full.empty:
-            c = full.cells(x)
-            room = full.distance[c[:, 0], c[:, 1]]
+            room = np.where(full.is_free(x), full.clearance(x), 0.0)
             for i in np.flatnonzero(room < self.radius):
+                where = f"{room[i]:.3g} m here" if room[i] > 0 else "it is in a wall"
                 raise ConfigError(f"team.initial_positions[{i}]", "a point in the free space at "
                                   f"least dynamics.radius = {self.radius:g} m from any wall "
-                                  f"({room[i]:.3g} m here)", list(pos[i]))
+                                  f"({where})", list(pos[i]))
         if s.filtered and len(pos) > 1:
             d = np.sqrt(((x[:, None] - x[None]) ** 2).sum(-1)) + np.diag(np.full(len(x), np.inf))
             i, k = np.unravel_index(np.argmin(d), d.shape)
@@ -230,11 +230,15 @@ class Problem:
                               f"of its symmetry lines (team.clearance {c:g})",
                               getattr(s.safety, "distance", None) if key == "safety.distance"
                               else self.radius if key == "dynamics.radius" else c)
+        if self.n_robots == 1:  # nothing to keep apart: the lines' strips, or the walls
+            key = "team.clearance" if self.domain.empty else "dynamics.radius"
         try:
             self.initial_positions()
         except RuntimeError:
-            raise ConfigError(key, f"starts that can be placed: {self.n_robots} robots "
-                              f"{apart:.3g} m apart in A clear of its symmetry lines (a lower "
+            robots = f"{self.n_robots} robots {apart:.3g} m apart" if self.n_robots > 1 else \
+                "a robot"
+            raise ConfigError(key, f"starts that can be placed: {robots} in A clear of its "
+                              "symmetry lines and 1.25 radii from any wall (a lower "
                               "team.clearance, fewer robots, or a smaller distance)") from None
 
     # -- what is built ---------------------------------------------------------------------
@@ -308,9 +312,19 @@ class Problem:
         return float(self.phi0.max())
 
     def oracle(self, phi: np.ndarray) -> float:
-        """NRMSE of the best fit of phi (0 on walls) in the RBF span, over the free space: what
-        no controller can beat."""
-        return float(nrmse(self.rbf.evaluate(self.rbf.best_fit(phi)), phi, self.free))
+        """NRMSE of the best fit of phi in the RBF span over the free space (the least-squares
+        fit on its cells alone, scored on them): what no model of samples can beat."""
+        if self.free is None:
+            return float(nrmse(self.rbf.evaluate(self.rbf.best_fit(phi)), phi))
+        a = self._free_fit @ phi[self.free]
+        return float(nrmse(self.rbf.evaluate(a), phi, self.free))
+
+    @cached_property
+    def _free_fit(self) -> np.ndarray:
+        """The pseudo-inverse (m, F) of the RBF features at the free cells' centres."""
+        X, Y = np.meshgrid(self.grid.xs, self.grid.ys, indexing="ij")
+        K = self.rbf.features(np.stack([X[self.free], Y[self.free]], axis=1))
+        return np.linalg.pinv(K)
 
     def texels(self, n: int) -> tuple[Grid, RBFBasis]:
         """An n x n grid over A with the model's RBFs on it (heat-maps of videos)."""

@@ -174,6 +174,8 @@ def test_a_map_is_read_as_seen(tmp_path):
     (["domain.kind=map", "domain.file=walls.npy"], "domain.file: expected a free space"),
     (["domain.kind=polygon", "domain.outline=[[0,0],[10,10],[10,0],[0,10]]"],
      "domain.outline: expected a simple polygon (Self-intersection"),
+    (["domain.kind=polygon", "domain.outline=[[0,0],[5,5],[10,10]]"],
+     "domain.outline: expected points that enclose an area (they lie on a line)"),
     (["domain.kind=polygon", "domain.outline=[[0,0],[10,0],[10,10]]",
       "domain.holes=[[[12,1],[13,1],[13,2]]]"], "domain.holes[0]: expected a hole inside"),
     (["domain.kind=polygon", "domain.outline=[[0,0],[30,0],[30,10]]"],

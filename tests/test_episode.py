@@ -68,7 +68,7 @@ def test_step_refuses_commands_of_the_wrong_shape_or_not_finite_and_clips_speed(
         ep.step(np.zeros((2, 2)))
     with pytest.raises(CommandError, match="not finite for robot 1"):
         ep.step([[0, 0], [np.nan, 0], [0, 0], [0, 0]])
-    with pytest.raises(CommandError, match="array of numbers"):
+    with pytest.raises(CommandError, match="array of real numbers"):
         ep.step("fast")
     assert ep.j == 0  # a refused command does not advance the episode
     ep.step(np.array([[3.0, 4.0], [0.1, 0], [0, 0], [-10, 0]]))

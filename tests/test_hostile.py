@@ -257,7 +257,14 @@ def test_a_frames_file_with_a_frame_of_zeros_is_refused(tmp_path, capsys):
 
 @pytest.mark.parametrize("extra, says", [
     (["methods", "--variant", "a:methods=[uniform]"], "--variant a: methods: expected a key "
-     "other than methods and seed"),
+     "other than methods, seed"),
+    (["methods", "--variant", "a:dynamics.backend=mujoco"], "--variant a: dynamics.backend: "
+     "expected a key other than"),
+    (["methods", "--variant", "a:video.fps=5"], "--variant a: video: expected a key other"),
+    (["methods", "--variant", "a:model.alpha=1;model.alpha=2"], "--variant a: model.alpha: "
+     "expected each key once"),
+    (["methods", "--fields", "0", "--field-seeds", "3"], "--field-seeds: expected to be left "
+     "out with --fields 0"),
     (["methods", "--random", "static"], "--random: expected a scenario whose field.kind is "
      "random"),
     (["paper", "--docs", "FILE"], "--docs: expected a folder"),

@@ -15,7 +15,7 @@ PKG = ROOT / "mtg_mujoco"
 # Every module in a layer of its own, lowest first: a module may import those below it, never
 # one above (annotations included), so the order is the package's one way of data.
 LAYERS = [
-    "version", "config", "registry", "colors", "gl",
+    "version", "config", "registry", "colors", "gl", "numerics",
     # the numerics: arrays in, arrays out
     "core.__init__", "core.basis", "core.domain", "core.bodies", "core.metrics", "core.target",
     "core.field", "core.families", "core.laplacian", "core.model", "core.sensor", "core.comm",

@@ -73,6 +73,9 @@ def test_the_live_stream_is_the_run_as_it_went(tmp_path):
     (["--rerun", "nosuch/run.rrd"], "--rerun: expected a new .rrd file in an existing folder"),
     (["--rerun", "http://x"], "--rerun: expected a .rrd file or a viewer's address"),
     (["--rerun", "/proc/x.rrd"], "in an existing folder it may write"),
+    (["--rerun", "rerun+http://"], "--rerun: expected a .rrd file or a viewer's address"),
+    (["--rerun", "rerun+http://127.0.0.1:99999/proxy"], "a viewer's address"),
+    (["--rerun", "rerun+http://127.0.0.1:9/proxy"], "a Rerun viewer listening at 127.0.0.1:9"),
 ])
 def test_bad_rerun_targets_are_one_line(tmp_path, monkeypatch, capsys, extra, expected):
     monkeypatch.chdir(tmp_path)

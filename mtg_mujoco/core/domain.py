@@ -52,6 +52,18 @@ class Domain:
         c = self.cells(x)
         return inside & self.free[c[:, 0], c[:, 1]]
 
+    def clearance(self, x: np.ndarray) -> np.ndarray:
+        """Each position's (N, 2) distance [m] to the nearest wall: an occupied cell (as the
+        boxes) or the edge of A; exact, where `distance` is a cell centre's."""
+        x = np.asarray(x, float)
+        edge = np.minimum(np.minimum(x[:, 0], self.grid.Lx - x[:, 0]),
+                          np.minimum(x[:, 1], self.grid.Ly - x[:, 1]))
+        b = np.asarray(self.boxes, float)
+        if not len(b):
+            return edge
+        gap = np.linalg.norm(x[:, None] - nearest_on_boxes(x, b), axis=-1).min(axis=1)
+        return np.minimum(edge, gap)
+
     @cached_property
     def distance(self) -> np.ndarray:
         """Each cell centre's distance [m] to the nearest wall face (occupied cell or the edge of

@@ -4,6 +4,7 @@ model and of the coverage, the rewards, and the frames."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -63,17 +64,27 @@ def clipped(obs: dict[str, np.ndarray], lims: dict[str, tuple[np.float32, np.flo
 
 def make_scenario(scenario: str | Scenario, overrides: dict[str, Any]) -> Scenario:
     """A packaged scenario's name, a file or a Scenario, with dotted-key overrides given as
-    keyword arguments ("team.n_robots": 8, or team__n_robots=8)."""
+    keyword arguments ("team.n_robots": 8, or team__n_robots=8, not both)."""
+    if not isinstance(scenario, str | Path | Scenario):
+        raise ScenarioError("environment keyword arguments", "scenario", "a packaged "
+                            "scenario's name, a scenario file or a Scenario", scenario)
     s = load_scenario(scenario) if not isinstance(scenario, Scenario) else scenario
-    changes = {k.replace("__", "."): v for k, v in overrides.items()}
+    changes: dict[str, Any] = {}
+    for k, v in overrides.items():
+        key = k.replace("__", ".")
+        if key in changes:
+            raise ScenarioError("environment keyword arguments", key, "each key once (it is "
+                                f"given both as {key!r} and with __)", v)
+        changes[key] = v
     return replace(s, "environment keyword arguments", **changes) if changes else s
 
 
 def check_int(name: str, value: Any, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer) or \
+            not lo <= value <= hi:
         raise ScenarioError("environment keyword arguments", name,
                             f"an integer in [{lo}, {hi}]", value)
-    return value
+    return int(value)
 
 
 def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:

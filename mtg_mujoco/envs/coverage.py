@@ -18,8 +18,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..config import ScenarioError
 from ..episode import Episode, numerics
 from ..problem import Problem
+from ..registry import METHODS
 from ..schema import Scenario
 from .common import (
     REWARDS,
@@ -54,7 +56,11 @@ class CoverageEnv(Renders, gym.Env):
         check_int("grid", grid, 1, 256)
         self.ticks = check_int("ticks", ticks, 1, s.n_ticks)
         self.p = Problem(s)
-        self.episode = Episode(self.p, method or s.methods[0])
+        if method is not None and method not in s.methods and method not in METHODS:
+            raise ScenarioError("environment keyword arguments", "method", "a registered "
+                                "method (null: the scenario's first, " + repr(s.methods[0])
+                                + ")", method)
+        self.episode = Episode(self.p, s.methods[0] if method is None else method)
         self.views = Views(self.p, grid)
         self.render_mode = render_mode
         self.reward = Reward(self.views, reward)

@@ -22,8 +22,9 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from ..core.comm import disk
-from ..episode import Episode, numerics
+from ..episode import CommandError, Episode, numerics
 from ..problem import Problem
+from ..registry import METHODS
 from ..scenario import Scenario, ScenarioError
 from .common import (
     BIG,
@@ -89,7 +90,11 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         check_int("history", history, 1, 1000)
         self.ticks = check_int("ticks", ticks, 1, s.n_ticks)
         self.p = Problem(s)
-        self.episode = Episode(self.p, method or s.methods[0])
+        if method is not None and method not in s.methods and method not in METHODS:
+            raise ScenarioError("environment keyword arguments", "method", "a registered "
+                                "method (null: the scenario's first, " + repr(s.methods[0])
+                                + ")", method)
+        self.episode = Episode(self.p, s.methods[0] if method is None else method)
         self.samples = Samples(s.team.n_robots, history)
         self.episode.observers.append(self.samples)
         self.views = Views(self.p, grid)
@@ -162,6 +167,14 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
 
     def _step(self, actions: dict[str, np.ndarray]):
         ep = self.episode
+        if not isinstance(actions, dict):
+            raise CommandError("step: expected a dict of each agent's action "
+                               f"({', '.join(self.agents[:2])}, ...), got {type(actions).__name__}")
+        unknown = [a for a in actions if a not in self.agents]
+        if unknown:
+            raise CommandError(f"step: actions for agents that are not in the episode: "
+                               f"{unknown[:3]!r}; its agents are {self.agents[0]!r} .. "
+                               f"{self.agents[-1]!r}")
         u = np.zeros((ep.N, 2))
         for i, a in enumerate(self.possible_agents):
             if a in actions:

@@ -51,6 +51,8 @@ class MethodPolicy:
     def commands(self) -> np.ndarray:
         """The team's commands (N, 2) now."""
         ep = self.ep
+        if ep.j < 0:
+            raise RuntimeError("MethodPolicy: reset the environment before asking for actions")
         if self.own:
             return ep.method.command(ep.x, ep.mu, ep.mu_k, ep.coverage, ep.model.owner)
         method, mu, mu_k = self._sync()

@@ -26,14 +26,14 @@ from ..sim import Recorder, Result
 
 SAMPLE_RGB = (np.array(SAMPLE[:3]) * 255).astype(np.uint8)
 TEXELS = 48  # cells per axis of the heat-maps: a 300 s run stays a few MB
-HINT = "the Rerun recording needs rerun-sdk: pip install 'mtg_mujoco[rerun]'"
+HINT = "rerun-sdk installed for a Rerun recording: pip install 'mtg_mujoco[rerun]'"
 
 
 def _rerun():
     try:
         import rerun as rr
     except ImportError:
-        raise RuntimeError(HINT) from None
+        raise RuntimeError("a Rerun recording needs " + HINT) from None
     return rr
 
 
