@@ -87,7 +87,12 @@ def polygon(cfg, grid: Grid) -> Domain:
         holes.append(ring)
     shape = outer.difference(shapely.union_all(holes)) if holes else outer
     X, Y = np.meshgrid(grid.xs, grid.ys, indexing="ij")
-    return Domain(grid, shapely.contains_xy(shape, X, Y))
+    free = shapely.contains_xy(shape, X, Y)
+    if free.all() and shape.area < 0.999 * grid.Lx * grid.Ly:  # a wall the grid cannot see
+        raise DomainError("grid", f"a grid fine enough to resolve the outline and holes (every "
+                          f"cell centre of the {grid.G} x {grid.G} grid is inside them, so "
+                          f"there would be no wall)", grid.G)
+    return Domain(grid, free)
 
 
 @dataclass(frozen=True)
@@ -123,7 +128,11 @@ def occupancy(cfg, grid: Grid) -> Domain:
     else:
         occupied = values < 0.5 * 255  # luminance of an 8-bit image: dark is occupied
     nx, ny = occupied.shape
-    return Domain(grid, ~occupied[np.ix_(bins(grid.xs, grid.Lx, nx), bins(grid.ys, grid.Ly, ny))])
+    free = ~occupied[np.ix_(bins(grid.xs, grid.Lx, nx), bins(grid.ys, grid.Ly, ny))]
+    if free.all() and occupied.any():  # every wall falls between the cells' centres
+        raise DomainError("grid", f"a grid fine enough to resolve the map's walls (no cell "
+                          f"centre of the {grid.G} x {grid.G} grid is on one)", grid.G)
+    return Domain(grid, free)
 
 
 polygon.Config, occupancy.Config = PolygonConfig, MapConfig

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .config import NONNEG, between, option, optional
+from .config import between, option, optional
 
 
 @dataclass(frozen=True)
@@ -24,5 +24,3 @@ class MujocoConfig:
     contact: bool = option(True, None, "robot-robot contact")
     delay: float = option(0.0, between(0, 10, "a number"), "actuation delay of the servo "
                           "command in s (a history of delay / h commands)")
-    wall_margin: float = option(0.5, NONNEG, "slide-joint range beyond the domain in m (the "
-                                "point mass's)", needs={"robot": ("point",)})

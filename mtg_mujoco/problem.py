@@ -89,6 +89,14 @@ class Problem:
         plugin(BACKENDS, s.dynamics.backend, "dynamics.backend")
         self._methods(s)
         self.safe_distance = self._safety(s)
+        if s.filtered and not self.body.holonomic:  # its corrections would not be realised
+            sec = getattr(type(self.body), "section", None) or s.dynamics.robot
+            hint = f"; dynamics.{sec}.reads: projected reads one that can" \
+                if hasattr(self.body.cfg, "reads") else ""
+            raise ConfigError("safety.kind", f"none with this body ({s.dynamics.robot}: the "
+                              "point it reads cannot move sideways, so a filter's corrections, "
+                              f"velocities of that point, would not be realised{hint})",
+                              s.safety.kind)
         self._starts(s, full)
 
     # -- checks that build -----------------------------------------------------------------
@@ -118,8 +126,8 @@ class Problem:
         return body
 
     def _fits(self, s: Scenario) -> None:
-        """A Laplacian basis the free space can carry."""
-        if self.domain.empty or self.basis_kind != "laplacian":
+        """A Laplacian basis the free space can carry (on any domain it is asked for)."""
+        if self.basis_kind != "laplacian":
             return
         cells = int(self.domain.free.sum())
         if s.ergodic.n_coeffs**2 > cells:
@@ -285,6 +293,14 @@ class Problem:
         return self.domain.free[np.ix_(bins(grid.xs, self.grid.Lx, G),
                                        bins(grid.ys, self.grid.Ly, G))]
 
+    def unreachable(self, starts: np.ndarray) -> float:
+        """The free area [m^2] of the team's space that robots' discs cannot get to from
+        `starts` (N, 2): behind passages narrower than a disc (`Domain.unreached`); 0 on the
+        empty rectangle."""
+        if not self.walls:
+            return 0.0
+        return float(self.domain.unreached(self.radius, starts).sum() * self.grid.dA)
+
     def initial_positions(self, seed: int | None = None) -> np.ndarray:
         """The starts (N, 2) of the run with `seed` (the scenario's if None)."""
         s = self.scenario
@@ -420,5 +436,5 @@ def plugin(reg: Registry, name: str, key: str):
 
 def _body_context(s: Scenario, p: Problem, backend: MujocoConfig) -> BodyContext:
     return BodyContext(p.n_robots, p.radius, p.u_max, p.h, p.dt, s.dynamics.backend, p.size,
-                       backend, p.domain if s.walls else None)
+                       backend, p.domain if s.walls else None, s.dynamics.wall_margin)
 

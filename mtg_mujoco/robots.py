@@ -91,7 +91,7 @@ class MujocoTeam:
         self.record = record_steps
         walls = [i for i in range(self.model.ngeom)
                  if (mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, i) or "")
-                 .startswith(scene.WALL)] if p.walls else []
+                 .startswith(scene.WALL)] if scene.rimmed(p) else []
         self._wall = None
         if walls:
             self._wall = np.zeros(self.model.ngeom, bool)
@@ -186,8 +186,8 @@ class MujocoTeam:
             vel[j], pos[j], force[j], flags[j] = qvel, qpos, frc, driver.flags
             if self.sensors:
                 touch[j] = sens
-                if self._wall is not None and d.ncon:  # a quadrotor in flight has none
-                    self._on_walls(d)
+                if self._wall is not None and d.ncon and touch[j, 1::2].any():
+                    self._on_walls(d)  # the hull on a wall: how deep
                 continue
             ncon[j] = d.ncon
             if self._wall is not None and d.ncon:  # contacts with walls are counted apart

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from .bodies.base import MODELS
+from .bodies.base import MODELS, contact_margin
 from .colors import robot_color
 from .core.bodies import G
 from .gl import mujoco as _mujoco
@@ -27,7 +27,7 @@ def _robot_spec(p: Problem):
     hull = spec.geom("hull")
     hull.size[0] = p.radius
     hull.contype = hull.conaffinity = 1 if d.contact else 0
-    if p.walls:  # walls (conaffinity 2) always touch the robots
+    if rimmed(p):  # walls (conaffinity 2) always touch the robots
         hull.contype |= 2
     for act in spec.actuators:
         if d.delay > 0:  # MuJoCo's own actuator delay: a ctrl history of delay / h steps
@@ -84,36 +84,23 @@ def build_spec(p: Problem) -> mujoco.MjSpec:
 
 WALL = "wall"  # the prefix of the walls' geom names
 WALL_RGBA = [0.32, 0.32, 0.36, 1.0]
-IMPACT = 0.01  # s: the walls' contact margin per m/s of u_max (see contact_margin)
-WIDEST = 0.2  # the widest contact margin, in robot radii (starts are 1.25 radii clear)
-
-
-def contact_margin(u_max: float, radius: float) -> float:
-    """How far from a wall a robot's contact with it begins [m]: IMPACT u_max, at most WIDEST
-    radii. MuJoCo's contacts are soft: a disc that meets a wall head-on at v presses about
-    v / (e omega) into it before it stops (a critically damped spring, omega = 51 rad/s at the
-    default solref's time constant of 0.02 s: 7.5 mm at 1 m/s), where pressing on at rest
-    takes 0.6 mm. The contact begins half a time constant per m/s out (1 cm at 1 m/s), so the
-    hull stops short of the wall itself; a wider margin would start robots inside it and
-    narrow the corridors, so faster robots (above 5 m/s at a radius of 0.25 m) may press into
-    a wall, which `wall_depth` then shows."""
-    return min(IMPACT * u_max, WIDEST * radius)
-
-
 def _walls(spec: mujoco.MjSpec, p: Problem) -> None:
-    """Static boxes where the domain is occupied (cells merged into rectangles) and a rim just
-    outside A, three robot radii taller than the robots go (`body.height`: a quadrotor's
-    altitude); they touch robots only (contype 0, conaffinity 2), from `contact_margin` out."""
-    if not p.walls:
+    """Static boxes where the domain is occupied (cells merged into rectangles) and a rim about
+    A, three robot radii taller than the robots go (`body.height`: a quadrotor's altitude);
+    they touch robots only (contype 0, conaffinity 2), from `contact_margin` out. With walls
+    the rim is A's edge; on the empty rectangle it is the backstop `dynamics.wall_margin`
+    beyond it (no rim for a body whose own joints are the backstop: `body.fenced`)."""
+    if not rimmed(p):
         return
     Lx, Ly = p.size
     height = 3.0 * p.radius + p.body.height  # above the discs, and above a quadrotor
     boxes = [((x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
-             for x0, x1, y0, y1 in p.domain.boxes]
+             for x0, x1, y0, y1 in p.domain.boxes] if p.walls else []
+    out = 0.0 if p.walls else p.scenario.dynamics.wall_margin + p.radius  # the rim's inner face
     rim, margin = 0.5, contact_margin(p.u_max, p.radius)
-    boxes += [(Lx / 2, -rim / 2, Lx / 2 + rim, rim / 2),
-              (Lx / 2, Ly + rim / 2, Lx / 2 + rim, rim / 2),
-              (-rim / 2, Ly / 2, rim / 2, Ly / 2), (Lx + rim / 2, Ly / 2, rim / 2, Ly / 2)]
+    w, hx, hy = out + rim / 2, Lx / 2 + out + rim, Ly / 2 + out  # closed at the corners
+    boxes += [(Lx / 2, -w, hx, rim / 2), (Lx / 2, Ly + w, hx, rim / 2),
+              (-w, Ly / 2, rim / 2, hy), (Lx + w, Ly / 2, rim / 2, hy)]
     for k, (x, y, sx, sy) in enumerate(boxes):
         g = spec.worldbody.add_geom()
         g.name = f"{WALL}{k}"
@@ -123,6 +110,11 @@ def _walls(spec: mujoco.MjSpec, p: Problem) -> None:
         g.contype, g.conaffinity = 0, 2
         g.margin = margin
         g.rgba = WALL_RGBA
+
+
+def rimmed(p: Problem) -> bool:
+    """Does the scene have walls (the domain's, or a rim about A as a backstop)?"""
+    return p.walls or not p.body.fenced
 
 
 def build_model(p: Problem) -> mujoco.MjModel:

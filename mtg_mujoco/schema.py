@@ -328,6 +328,9 @@ class Dynamics(Tagged, Plugins):
     robot: str = _f("point", Names(BODIES), "the body: point (a disc on two slide joints) | "
                     "unicycle (differential drive) | quadrotor (flown at a fixed altitude) | a "
                     "registered body")
+    wall_margin: float = _f(0.5, between(0, 100, "a number"), "the backstop on the empty "
+                            "rectangle: how far beyond A a robot's centre may go in m (the "
+                            "point mass's joint range, a rim of walls, the ideal's limit)")
     own: Any = OWN
     # each registered body's settings, (section, Config instance), read as s.dynamics.unicycle
     bodies: tuple[tuple[str, Any], ...] = _plugins()

@@ -5,11 +5,13 @@ the truth, for the metrics, and nothing flows back upstream.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from .bodies.base import contact_margin
 from .core import metrics
 from .core.comm import Network
 from .core.safety import pair_distances
@@ -106,6 +108,20 @@ class Recorder:
             warnings.append(f"domain: the free space is in pieces; the team covers the ones it "
                             f"starts in ({self.p.domain.area:.4g} of {total:.4g} m^2) and leaves "
                             f"out {self.p.left_out:.4g} m^2 (targets and metrics too)")
+        centres = self.positions if self.poses is None else self.poses[..., :2]
+        lost = p.unreachable(centres[0])
+        if lost > math.pi * p.radius**2:  # room for a robot, not a sliver along a wall
+            warnings.append(f"domain: {lost:.4g} m^2 ({lost / p.domain.area:.1%}) of the free "
+                            "space lies behind passages narrower than the robots' discs (2 "
+                            f"dynamics.radius = {2 * p.radius:g} m): no robot can reach it "
+                            "from where they start")
+        beyond = metrics.beyond(centres, p.size)  # (n + 1, N) [m], < 0 inside A
+        stop = s.dynamics.wall_margin - contact_margin(p.u_max, p.radius) - 1e-3
+        if not p.walls and (beyond >= stop).any():
+            warnings.append(f"dynamics.wall_margin: robots were driven to the backstop "
+                            f"{s.dynamics.wall_margin:g} m beyond A (at it "
+                            f"{np.mean(beyond >= stop):.1%} of robot-time, outside A "
+                            f"{np.mean(beyond > 0):.1%}): the commands lead out of A")
         result = Result(ep.name, s, np.arange(p.n_ticks + 1) * dt, self.positions,
                         self.velocities, self.commands, self.t_s, self.samples, self.values,
                         self.a_hat, self.metrics, warnings=warnings)
@@ -113,6 +129,9 @@ class Recorder:
                                            p.u_max, team.totals)
         if self.poses is not None:  # what the body's own pose adds
             result.tracking.update(p.body.measures(self.poses, dt))
+        result.tracking.update(unreachable=lost / p.domain.area,
+                               outside=float(np.mean(beyond > 0)),
+                               outside_max=float(max(beyond.max(), 0.0)))
         result.tracking.update(metrics.spread(self.positions, self.velocities, p.u_max, p.grid,
                                               p.domain.free, self._mass / max(self._n, 1)))
         if p.n_robots > 1:  # the closest approach, at the control ticks

@@ -110,8 +110,9 @@ def test_the_walls_report_is_read_from_the_runs(tmp_path):
 
 
 def test_the_best_covering_method_is_said_with_its_depth_into_the_walls():
-    """On MuJoCo the depth into the walls' contact margin is given beside the margin, on the
-    ideal backend the centres found in walls; a record without the depth says so."""
+    """The centres found in walls and the depth into the walls' contact margin, beside the
+    margin; beyond it (the ideal backend's discs overlap walls) how far into the wall; a record
+    without the depth says so."""
     def case(deep, backend="mujoco", inside=0):
         return {("lake", backend, "uniform"): [bm.Claim(10, 0.99, "uniform", 10, 10, 10, inside,
                                                         deep, 0.01, 0.03, 0.06)]}
@@ -121,8 +122,9 @@ def test_the_best_covering_method_is_said_with_its_depth_into_the_walls():
 
     assert line(case(0.0078)) == ("- lake, mujoco, uniform target: uniform covers in 10 of 10 "
                                   "seeds, block_tv below the cosine basis's in 10 of 10 (means "
-                                  "0.030 against 0.060), 7.8 mm deep into the 10 mm contact "
-                                  "margin.")
+                                  "0.030 against 0.060), 0 centres in walls, 7.8 mm deep into the "
+                                  "10 mm contact margin.")
     assert line(case(math.nan)).endswith("depth into the walls not recorded.")
-    assert line(case(0.25, "ideal", inside=3)).endswith(", 3 centres in walls.")
+    assert line(case(0.25, "ideal", inside=3)).endswith(
+        ", 3 centres in walls, a disc 240.0 mm into a wall (beyond its 10 mm contact margin).")
     assert bm.walls_best({}) == []

@@ -76,8 +76,12 @@ def test_robots_never_stick_to_the_walls(static_ideal_runs):
 
 @pytest.mark.parametrize("boundary, leaves", [("reflect", False), ("none", True)])
 def test_without_reflection_robots_leave_the_domain(boundary, leaves):
-    """The law is equivariant under the even extension: nothing but `reflect` keeps robots in A."""
+    """The law is equivariant under the even extension: nothing but `reflect` keeps robots in A;
+    without it they go to the backstop (dynamics.wall_margin beyond A), and the run says so."""
     s = scenario("static", **{"dynamics.backend": "ideal", "ergodic.boundary": boundary,
                               "duration": 200.0, "methods": ["uniform"]})
-    outside, _, _ = wall_stats(simulate(s, "uniform"))
-    assert (outside > 1.0) == leaves
+    r = simulate(s, "uniform")
+    outside, _, _ = wall_stats(r)
+    assert (outside == pytest.approx(s.dynamics.wall_margin)) == leaves
+    assert any(w.startswith("dynamics.wall_margin: robots were driven to the backstop")
+               for w in r.warnings) == leaves

@@ -160,8 +160,8 @@ def test_another_kind_takes_its_own_keys_and_leaves_the_old_kinds():
     s = scenario("static", **{"field.kind": "random", "field.count": 3})
     assert s.field.count == 3 and "bumps" not in s.to_dict()["field"]
     ideal = scenario("static", **{"dynamics.backend": "ideal"})
-    assert set(ideal.to_dict()["dynamics"]) == {"backend", "radius", "robot", "unicycle",
-                                                "quadrotor"}
+    assert set(ideal.to_dict()["dynamics"]) == {"backend", "radius", "robot", "wall_margin",
+                                                "unicycle", "quadrotor"}
     assert not hasattr(ideal.dynamics, "tau")
     cbf = scenario("static", **{"safety.kind": "cbf", "safety.gamma": 2.0})
     assert cbf.to_dict()["safety"] == {"kind": "cbf", "distance": None, "gamma": 2.0,

@@ -29,6 +29,21 @@ from ..core.metrics import Totals
 from ..dynamics import MujocoConfig
 
 MODELS = Path(str(resources.files("mtg_mujoco") / "models"))
+IMPACT = 0.01  # s: the walls' contact margin per m/s of u_max (see contact_margin)
+WIDEST = 0.2  # the widest contact margin, in robot radii (starts are 1.25 radii clear)
+
+
+def contact_margin(u_max: float, radius: float) -> float:
+    """How far from a wall a robot's contact with it begins [m]: IMPACT u_max, at most WIDEST
+    radii. MuJoCo's contacts are soft: a disc that meets a wall head-on at v presses about
+    v / (e omega) into it before it stops (a critically damped spring, omega = 51 rad/s at the
+    default solref's time constant of 0.02 s: 7.5 mm at 1 m/s), where pressing on at rest
+    takes 0.6 mm. The contact begins half a time constant per m/s out (1 cm at 1 m/s), so the
+    hull stops short of the wall itself; a wider margin would start robots inside it and
+    narrow the corridors, so faster robots (above 5 m/s at a radius of 0.25 m) may press into
+    a wall, which `wall_depth` then shows. The ideal backend counts contacts from the same
+    distance."""
+    return min(IMPACT * u_max, WIDEST * radius)
 
 
 @dataclass(frozen=True)
@@ -44,6 +59,7 @@ class BodyContext:
     size: tuple[float, float] = (20.0, 20.0)  # [Lx, Ly] of A [m]
     mujoco: MujocoConfig = field(default_factory=MujocoConfig)  # the MuJoCo backend's keys
     region: Domain | None = None  # the free space the team covers, with walls (None: all of A)
+    wall_margin: float = 0.5  # the backstop on the empty rectangle: this far beyond A [m]
 
     @property
     def substeps(self) -> int:
@@ -60,6 +76,7 @@ class Body:
     painted: tuple[str, ...] = ("hull",)  # geoms drawn in each robot's colour
     gravity = False  # stands on the ground or flies: gravity, ground contact, contact sensors
     pose: tuple[str, ...] = ("x", "y")  # the columns of its pose (a run keeps wider ones)
+    fenced = False  # its MJCF keeps it within wall_margin of A (else the scene adds a rim)
 
     def __init__(self, ctx: BodyContext, cfg: Any = None):
         self.ctx, self.cfg = ctx, cfg
@@ -68,6 +85,12 @@ class Body:
     def lead(self) -> float:
         """How far ahead of its centre the point a method reads and commands is [m]."""
         return 0.0
+
+    @property
+    def holonomic(self) -> bool:
+        """Does the point it reads move in any direction it is commanded, at once? A safety
+        filter's corrections assume it (they are velocities of that point)."""
+        return True
 
     @property
     def height(self) -> float:
@@ -256,17 +279,62 @@ class FreeDriver(Driver):
         return data.qpos[self.qadr[:, 3:]]
 
 
+class Confine:
+    """Where an ideal twin's robots are stopped, as MuJoCo's are, and its wall contacts counted
+    as MuJoCo counts them. With walls, a move of a centre into one keeps its part along it
+    (`slide`: the centres never enter); on the empty rectangle a centre stops
+    `dynamics.wall_margin` beyond A (the backstop of every backend: the point mass's joint
+    ranges, the other bodies' rim). A disc is on a wall while its centre is within radius +
+    `contact_margin` of one (read at the control ticks), `wall_depth` being as on MuJoCo the
+    deepest into that margin (beyond it, the disc overlaps the wall)."""
+
+    def __init__(self, ctx: BodyContext):
+        self.region, self.dt = ctx.region, ctx.control_dt
+        m = ctx.wall_margin
+        self.lo, self.hi = np.array([-m, -m]), np.array(ctx.size, float) + m
+        self.margin = contact_margin(ctx.u_max, ctx.radius)
+        self.reach = ctx.radius + self.margin  # a centre nearer a wall than this touches it
+        if self.region is not None:
+            self.near = self.reach + float(np.hypot(*self.region.h))  # a cell's centre within
+
+    def move(self, x: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """The centres x (N, 2) moved by step (N, 2), stopped where a wall or the backstop is."""
+        if self.region is not None:
+            return slide(self.region, x, step)
+        return self.stop(x + step)
+
+    def stop(self, x: np.ndarray) -> np.ndarray:
+        """Centres x (N, 2) held within the backstop (x itself where every one is)."""
+        if np.any(x < self.lo) or np.any(x > self.hi):
+            return np.clip(x, self.lo, self.hi)
+        return x
+
+    def touch(self, x: np.ndarray, totals: Totals) -> None:
+        """The wall contacts of the discs at centres x (N, 2), over the hold that ended."""
+        d = self.region
+        if d is None:
+            return
+        c = d.cells(x)
+        near = d.distance[c[:, 0], c[:, 1]] < self.near  # most are far from any wall
+        if not near.any():
+            return
+        gap = float(d.clearance(x[near]).min())
+        if gap < self.reach:
+            totals.wall_contact_time += self.dt
+            totals.wall_depth = max(totals.wall_depth, self.reach - gap)
+
+
 class IdealPoint:
     """x_dot = u integrated exactly over the hold: the paper's integrator assumption (and a
-    quadrotor's ideal: its horizontal position). With walls, a move into one keeps its part
-    along it (the robots' centres never enter)."""
+    quadrotor's ideal: its horizontal position), stopped by the walls and the backstop
+    (`Confine`)."""
 
     headings = None
 
     def __init__(self, ctx: BodyContext, record_steps: bool = False):
         self.n, self.dt, self.substeps = ctx.n_robots, ctx.control_dt, ctx.substeps
         self.record = record_steps
-        self.domain = ctx.region
+        self.confine = Confine(ctx)
 
     @property
     def poses(self) -> np.ndarray:
@@ -279,13 +347,17 @@ class IdealPoint:
         self.steps = [] if self.record else None
 
     def step(self, u: np.ndarray) -> None:
-        if self.domain is None:
-            self.positions = self.positions + self.dt * u
-            self.velocities = np.array(u, dtype=float)
+        u, x = np.asarray(u, float), self.positions
+        if self.confine.region is None:
+            new = x + self.dt * u
+            held = self.confine.stop(new)
+            self.velocities = np.array(u) if held is new else (held - x) / self.dt
+            new = held
         else:
-            new = slide(self.domain, self.positions, self.dt * np.asarray(u, float))
-            self.velocities = (new - self.positions) / self.dt
-            self.positions = new
+            new = self.confine.move(x, self.dt * u)
+            self.velocities = (new - x) / self.dt
+        self.positions = new
+        self.confine.touch(new, self.totals)
         if self.steps is not None:
             self.steps.append(np.repeat(self.velocities[None], self.substeps, axis=0))
 

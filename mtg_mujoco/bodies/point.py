@@ -3,8 +3,8 @@ the integrator x_dot = u realised with mass, gain, force limits and contacts.
 
 The servo force kv (u - v) on mass m is a first-order lag with tau = m / kv (`dynamics.tau`),
 and `implicitfast` makes the discrete step v+ = (v + a u) / (1 + a), a = h kv / m, stable for
-any kv. Its settings are the MuJoCo backend's own (`dynamics.tau`, `mass`, `force_limit`,
-`wall_margin`); its ideal twin integrates x_dot = u exactly.
+any kv. Its settings are the MuJoCo backend's own (`dynamics.tau`, `mass`, `force_limit`;
+the joints' range is `dynamics.wall_margin`); its ideal twin integrates x_dot = u exactly.
 """
 
 from __future__ import annotations
@@ -22,7 +22,10 @@ def servo_gain(mass: float, tau: float) -> float:
 
 
 class Point(Body):
-    """The disc of models/robot.xml; its pose is its centre (x, y), the point a method reads."""
+    """The disc of models/robot.xml; its pose is its centre (x, y), the point a method reads.
+    Its slide joints' range is the backstop `dynamics.wall_margin` beyond A."""
+
+    fenced = True
 
     def configure(self, spec) -> None:
         from ..gl import mujoco as load
@@ -32,7 +35,7 @@ class Point(Body):
         spec.body("robot").pos = [0.0, 0.0, c.radius]  # resting on the ground plane
         spec.geom("hull").mass = d.mass
         for name, L in (("x", c.size[0]), ("y", c.size[1])):
-            spec.joint(name).range = [-d.wall_margin, L + d.wall_margin]
+            spec.joint(name).range = [-c.wall_margin, L + c.wall_margin]
         for name in ("vx", "vy"):
             act = spec.actuator(name)
             act.set_to_velocity(kv=servo_gain(d.mass, d.tau))

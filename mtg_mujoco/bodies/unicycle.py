@@ -13,9 +13,8 @@ import numpy as np
 
 from ..config import between, option
 from ..core import bodies
-from ..core.domain import slide
 from ..core.metrics import Totals, turning
-from .base import Body, BodyContext, FreeDriver, check_rate
+from .base import Body, BodyContext, Confine, FreeDriver, check_rate
 
 
 @dataclass(frozen=True)
@@ -67,6 +66,11 @@ class Unicycle(Body):
     def lead(self) -> float:
         c = self.cfg
         return c.projection if c.reads == "projected" else 0.0
+
+    @property
+    def holonomic(self) -> bool:
+        """The projected point is (a single integrator); the axle's centre cannot move sideways."""
+        return self.cfg.reads == "projected"
 
     @property
     def unstable_keys(self) -> str:
@@ -184,8 +188,8 @@ class IdealUnicycle:
     """The kinematic unicycle (x, y, theta) without wheel limits or slip. Under the
     projection map the point l ahead of the axle moves exactly with u (core.bodies'
     closed form); the heading controller holds (v, omega) for 1 / rate and moves along exact
-    arcs. With walls a move of the centre into one keeps its part along it. `positions` is
-    the point the method reads (dynamics.unicycle.reads)."""
+    arcs. The walls and the backstop stop its centre (`Confine`). `positions` is the point
+    the method reads (dynamics.unicycle.reads)."""
 
     def __init__(self, ctx: BodyContext, cfg: UnicycleConfig, lead: float,
                  record_steps: bool = False):
@@ -193,7 +197,7 @@ class IdealUnicycle:
         self.c, self.lead = cfg, lead
         self.parts = max(1, round(cfg.rate * self.dt))  # heading: updates per hold
         self.record = record_steps
-        self.domain = ctx.region
+        self.confine = Confine(ctx)
 
     def reset(self, x0: np.ndarray) -> None:
         x0 = np.asarray(x0, float)
@@ -225,10 +229,15 @@ class IdealUnicycle:
             for _ in range(self.parts):
                 v, omega = bodies.heading(new[:, 2], u, c.turn_gain)
                 new = bodies.arc(new, v, omega, h)
-        if self.domain is not None:
-            moved = slide(self.domain, self.pose[:, :2], new[:, :2] - self.pose[:, :2])
+        if self.confine.region is not None:
+            moved = self.confine.move(self.pose[:, :2], new[:, :2] - self.pose[:, :2])
             new = np.c_[moved, new[:, 2]]
+        else:
+            xy = new[:, :2]
+            if (held := self.confine.stop(xy)) is not xy:
+                new = np.c_[held, new[:, 2]]
         self.pose = new
+        self.confine.touch(new[:, :2], self.totals)
         self.velocities = (self.positions - before) / self.dt
         if self.steps is not None:
             self.steps.append(np.repeat(self.velocities[None], self.substeps, axis=0))

@@ -107,6 +107,27 @@ class Domain:
         room = self.free & (self.distance >= radius)
         return Domain(self.grid, room) if room.any() else self
 
+    def unreached(self, radius: float, starts: np.ndarray) -> np.ndarray:
+        """The free cells a disc of `radius` cannot get to from `starts` (N, 2), (G, G) bools.
+
+        Its centre moves where the disc fits (cells at least `radius` from every wall, joined
+        as 4-neighbours), so from a start it reaches the piece of that room it starts in
+        (the nearest one's, for a start within a cell of a wall). A free cell belongs to the
+        piece of room nearest it; it is unreached if that piece holds no start, or if no room
+        is within a corner's distance, sqrt(2) (radius + a cell), of it (a passage narrower
+        than the disc)."""
+        room = self.free & (self.distance >= radius)
+        if not room.any():
+            return self.free.copy()
+        labels = ndimage.label(room)[0]
+        far, (ix, iy) = ndimage.distance_transform_edt(~room, sampling=self.h,
+                                                       return_indices=True)
+        piece = labels[ix, iy]  # each cell's nearest piece of room
+        c = self.cells(np.asarray(starts, float).reshape(-1, 2))
+        held = np.unique(piece[c[:, 0], c[:, 1]])
+        corner = np.sqrt(2.0) * (radius + float(self.h.max()))
+        return self.free & (~np.isin(piece, held) | (far > corner))
+
     @cached_property
     def boxes(self) -> np.ndarray:
         """The walls as boxes [x0, x1, y0, y1] in m (occupied cells merged into rectangles),

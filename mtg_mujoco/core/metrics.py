@@ -132,6 +132,13 @@ def tracking(positions: np.ndarray, velocities: np.ndarray, commands: np.ndarray
     }
 
 
+def beyond(x: np.ndarray, size: tuple[float, float]) -> np.ndarray:
+    """How far each position (..., 2) is beyond the edge of A = [0, Lx] x [0, Ly] [m]: the
+    largest of its coordinates' overshoots, negative inside (minus the distance to the edge)."""
+    Lx, Ly = size
+    return np.max(np.stack([-x[..., 0], x[..., 0] - Lx, -x[..., 1], x[..., 1] - Ly]), axis=0)
+
+
 def turning(poses: np.ndarray, dt: float, u_max: float) -> dict[str, float]:
     """A unicycle team's headings over the run, poses (n + 1, N, 3) [x, y, theta] of the axle
     centres at the ticks: turn_rms, the RMS turn rate [rad/s]; reverse_time, the share of

@@ -55,7 +55,7 @@ dynamics:                  # the low-level controller (method §6)
   radius: 0.25             # robot radius [m]
   force_limit: null        # actuator force bound per axis [N] (acceleration bound F/m), or null
   contact: true            # robot-robot contact
-  wall_margin: 0.5         # slide-joint range beyond A [m] (a backstop; robots never reach it)
+  wall_margin: 0.5         # the backstop beyond A [m] of every body and backend (never reached)
 
 video:
   enabled: true            # write video_<method>.mp4 (or pass --no-video)

@@ -592,20 +592,19 @@ class Claim(NamedTuple):
     lower: int  # seeds with block_tv below the cosine basis's
     pairs: int  # seeds held against the cosine basis
     inside: int  # robot centres found in a wall
-    deep: float  # the deepest a disc went into a wall (MuJoCo: into its margin) [m]
-    margin: float  # the walls' contact margin (MuJoCo) [m]
+    deep: float  # the deepest a disc went into the walls' contact margin [m]
+    margin: float  # the walls' contact margin [m]
     tv: float  # block_tv, mean over the pairs
     tv_cosine: float  # the cosine basis's, mean over the pairs
 
 
 def wall_runs(done: dict[Run, Result]) -> dict[tuple, tuple[int, float, float]]:
     """(group, backend, label) -> (robot centres ever in a wall over its runs, the deepest a disc
-    went into a wall [m], the walls' contact margin [m]) for runs on domains with walls. On
-    MuJoCo the depth is into the contact margin, over every physics step (a hull that stays
-    within the margin never reaches the wall); on the ideal backend, which keeps centres out,
-    how far a disc overlaps a wall at the control ticks."""
-    from ..core.domain import nearest_on_boxes
-    from ..scene import contact_margin
+    went into the walls' contact margin [m], that margin [m]) for runs on domains with walls,
+    from each run's `wall_depth`: on MuJoCo over every physics step (a hull that stays within
+    the margin never reaches the wall); on the ideal backend, which keeps centres out, from the
+    same distance at the control ticks (beyond the margin, its disc overlaps the wall)."""
+    from ..bodies.base import contact_margin
 
     out: dict[tuple, tuple[int, float, float]] = {}
     problems: dict[str, Problem] = {}  # one per field (the free space is the same for all)
@@ -616,19 +615,12 @@ def wall_runs(done: dict[Run, Result]) -> dict[tuple, tuple[int, float, float]]:
         if run.scenario not in problems:
             problems[run.scenario] = Problem(s)
         p = problems[run.scenario]
-        region = p.domain
         x = r.positions.reshape(-1, 2)
-        if s.dynamics.backend == "mujoco":
-            depth = r.tracking.get("wall_depth", math.nan)
-            margin = contact_margin(p.u_max, p.radius)
-        else:
-            b = region.boxes
-            q = nearest_on_boxes(x, b) if len(b) else None
-            gap = float(np.linalg.norm(x[:, None] - q, axis=-1).min()) if len(b) else math.inf
-            depth, margin = s.dynamics.radius - gap, 0.0
+        depth = r.tracking.get("wall_depth", math.nan)
+        margin = contact_margin(p.u_max, p.radius)
         key = (group(run.scenario), run.backend, run.label)
         inside, deep, _ = out.get(key, (0, 0.0, margin))
-        out[key] = (inside + int(np.count_nonzero(~region.is_free(x))),
+        out[key] = (inside + int(np.count_nonzero(~p.domain.is_free(x))),
                     max(deep, depth) if np.isfinite(deep) and np.isfinite(depth)
                     else math.nan, margin)  # a run without the depth leaves it unknown
     return out
@@ -671,7 +663,8 @@ def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
            "runs; the deepest a robot's disc went into a wall: on MuJoCo, whose contacts are "
            "soft, into the walls' contact margin (margin - distance, at every physics step: "
            "below the margin the disc never reached the wall itself); on the ideal backend, "
-           "which keeps only centres out, how far a disc overlaps a wall (up to its radius).",
+           "which keeps only centres out, from the same distance at the control ticks (beyond "
+           "the margin its disc overlaps the wall, by up to a radius).",
            "", "| group | backend | method | covered | coverage_1m | block_tv | vs cosine | "
            "centres in walls | deepest [mm] |", "| --- " * 9 + "|"]
     best: dict[tuple, list] = {}
@@ -688,7 +681,7 @@ def walls_md(plan: Plan, values: dict, done: dict[Run, Result]) -> list[str]:
             best.setdefault((g, b, target), []).append(Claim(
                 n_cov, float(np.mean(list(cov.values()))), m, len(cov), lower, len(pairs),
                 inside, deep, margin, float(np.mean([tv[k] for k in pairs])), theirs))
-        depth = f"{1e3 * max(deep, 0.0):.1f}" + (f" of {1e3 * margin:g}" if margin else "")
+        depth = f"{1e3 * max(deep, 0.0):.1f} of {1e3 * margin:g}"
         out.append(f"| {g} | {b} | {m} | {n_cov} of {len(cov)} | "
                    f"{fmt(np.mean(list(cov.values())))} | {fmt(np.mean(list(tv.values())))} | "
                    f"{vs} | {inside} | {depth} |")
@@ -705,12 +698,13 @@ def walls_best(best: dict[tuple, list[Claim]]) -> list[str]:
            f"(uniform or the model's; covers: coverage_1m >= {COVERED:g} at T):", ""]
     for (g, b, target), cands in sorted(best.items()):
         c = max(cands)
-        if b == "ideal":
-            walls = f"{c.inside} centres in walls"
-        elif np.isfinite(c.deep):
-            walls = f"{1e3 * c.deep:.1f} mm deep into the {1e3 * c.margin:g} mm contact margin"
+        if np.isfinite(c.deep):
+            walls = f"{1e3 * c.deep:.1f} mm deep into the {1e3 * c.margin:g} mm contact margin" \
+                if c.deep <= c.margin else f"a disc {1e3 * (c.deep - c.margin):.1f} mm into a " \
+                f"wall (beyond its {1e3 * c.margin:g} mm contact margin)"
         else:
             walls = "depth into the walls not recorded"
+        walls = f"{c.inside} centres in walls, {walls}"
         out.append(f"- {g}, {b}, {target} target: {c.method} covers in {c.covered} of "
                    f"{c.seeds} seeds, block_tv below the cosine basis's in {c.lower} of "
                    f"{c.pairs} (means {fmt(c.tv)} against {fmt(c.tv_cosine)}), {walls}.")
