@@ -8,7 +8,7 @@ import dataclasses
 from typing import Any
 
 from .config import ScenarioError, default_of, show
-from .registry import BODIES, METHODS
+from .registry import BODIES, METHODS, Registry
 from .schema import Raw, Scenario
 
 MAX_FRAMES = 100_000
@@ -156,8 +156,24 @@ def _unused(cfg: Any, prefix: str, unless: str, source: str) -> None:
                                 "(nothing else reads it)", getattr(cfg, f.name))
 
 
+def _plugin(reg: Registry, name: str, key: str, source: str) -> Any:
+    """The plug-in `name`, or ScenarioError naming `key` (a module that does not import)."""
+    try:
+        return reg.get(name)
+    except KeyError:
+        raise ScenarioError(source, key, reg.expected(name), name) from None
+
+
+def _loaded(reg: Registry, name: str) -> Any:
+    """The plug-in `name`, or None where it does not import (the key naming it says why)."""
+    try:
+        return reg.get(name)
+    except KeyError:
+        return None
+
+
 def _needless(s: Scenario, source: str) -> None:
-    """Settings that would do nothing: a key whose `needs` are not met, and the section of a
+    """Settings that would do nothing: a key set without what it `needs`, and the section of a
     method or a body that the scenario does not use, away from its defaults."""
     _needed(s.team.comm, "team.comm", _mine(s.team.comm), source)
     _needed(s.model, "model", _mine(s.model), source)
@@ -171,17 +187,17 @@ def _needless(s: Scenario, source: str) -> None:
         return
     used = {}
     for m in s.methods:
-        cls = METHODS.get(m)
+        cls = _plugin(METHODS, m, "methods", source)
         if getattr(cls, "Config", None) is not None:
             used.setdefault(getattr(cls, "section", None) or m, m)
     for sec, cfg in s.plugins:
         if sec in used:
             _needed(cfg, sec, _mine(cfg), source)
         else:
-            owners = [n for n in METHODS.names() if (getattr(METHODS.get(n), "section", None)
-                                                     or n) == sec]
+            owners = [n for n in METHODS.names() if (getattr(_loaded(METHODS, n), "section",
+                                                             None) or n) == sec]
             _unused(cfg, sec, "methods lists " + " or ".join(owners or [sec]), source)
-    body = BODIES.get(s.dynamics.robot)
+    body = _plugin(BODIES, s.dynamics.robot, "dynamics.robot", source)
     mine = getattr(body, "section", None) or s.dynamics.robot
     for sec, cfg in s.dynamics.bodies:
         if sec == mine:

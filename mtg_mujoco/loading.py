@@ -355,7 +355,10 @@ def _build_tagged(cls: type, data: dict, prefix: str, source: str, resolve: bool
                                     f"{prefix}.{tag} is " + " or ".join(owners), data[key])
             raise ScenarioError(source, _where(prefix, key), "one of the keys "
                                 + ", ".join([*common, *keys, *plugins]))
-        config = reg.config(kind) if kind in reg else None
+        try:
+            config = reg.config(kind) if kind in reg else None
+        except KeyError:  # a registered kind whose module does not import
+            raise ScenarioError(source, f"{prefix}.{tag}", reg.expected(kind), kind) from None
         own = None if config is None else build_section(config, rest, prefix, source, resolve)
     kwargs = {k: getattr(section, k) for k in common}
     if plugins:

@@ -429,9 +429,7 @@ def plugin(reg: Registry, name: str, key: str):
     try:
         return reg.get(name)
     except RegistryError:
-        why = reg.why(name)
-        expected = "an importable entry point: " + why if ":" in name else reg.choices()
-        raise ConfigError(key, expected, name) from None
+        raise ConfigError(key, reg.expected(name), name) from None
 
 
 def _body_context(s: Scenario, p: Problem, backend: MujocoConfig) -> BodyContext:

@@ -155,6 +155,13 @@ class Registry:
             return str(e)
         return ""
 
+    def expected(self, name: str) -> str:
+        """What a scenario that names `name`, unusable, was expected to name (for its error)."""
+        why = self.why(name)
+        if ":" in name:
+            return "an importable entry point: " + why
+        return f"a {self.kind} that imports ({why})" if self.known(name) else self.choices()
+
     def get(self, name: str) -> Any:
         if name in self._loaded:
             return self._loaded[name]

@@ -216,3 +216,18 @@ def test_a_body_with_a_heading_has_it_recorded_and_reloaded(registered, tmp_path
     save(tmp_path / "r.npz", r)
     np.testing.assert_array_equal(load(tmp_path / "r.npz").headings, r.headings)
     assert simulate(scenario("static", **{"duration": 5.0}), "uniform").headings is None
+
+
+@pytest.mark.parametrize("kind, key, value", [
+    ("METHODS", "methods", ["broken"]), ("BODIES", "dynamics.robot", "broken"),
+    ("FILTERS", "safety.kind", "broken"), ("FIELDS", "field.kind", "broken"),
+    ("DOMAINS", "domain.kind", "broken"), ("BACKENDS", "dynamics.backend", "broken")])
+def test_a_registered_plugin_that_does_not_import_says_why(kind, key, value, registered):
+    from mtg_mujoco import registry
+
+    reg = getattr(registry, kind)
+    registered(reg, "broken", "tests.nosuch:Thing")
+    with pytest.raises(ScenarioError, match=rf"{key}: expected a {reg.kind} that imports "
+                       rf"\({reg.kind} 'broken': cannot import 'tests.nosuch:Thing' "
+                       r"\(ModuleNotFoundError"):
+        scenario("static", **{key: value})
