@@ -154,7 +154,7 @@ def envs(s, repeat: int, T: float = 60.0) -> None:
         policy = MethodPolicy(method, env)
 
         def episode(env=env, policy=policy):
-            obs, _ = env.reset()
+            obs, _ = env.reset(seed=s.seed)  # the same episode each time
             done = False
             while not done:
                 obs, _, _, done, _ = env.step(policy(obs))
@@ -167,8 +167,8 @@ def envs(s, repeat: int, T: float = 60.0) -> None:
     print(f"env step: {i:.0f} steps/s ideal, {m:.0f} mujoco; step / simulate per tick: "
           f"{ri:.2f} ideal, {rm:.2f} mujoco")
     for ticks, n in ((1, 1000), (5, 200)):  # steps, random actions drawn before the clock
-        actions = np.random.default_rng(0).uniform(
-            -s.team.u_max, s.team.u_max, (n, 2, s.team.n_robots, 2)).astype(np.float32)
+        actions = np.random.default_rng(0).uniform(  # over u_max, the environments' unit
+            -1.0, 1.0, (n, 2, s.team.n_robots, 2)).astype(np.float32)
         kw = dict(scenario=s, method=method, ticks=ticks, **{
             "duration": n * ticks * s.rates.control_dt, "dynamics.backend": "mujoco"})
 

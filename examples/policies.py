@@ -3,8 +3,9 @@
     python examples/policies.py [--scenario moving] [--duration 60] [--backend ideal]
 
 Each policy drives the team from the same seeded starts; the table gives its return under each
-reward (the decrease of the ergodic metric, of the model's NRMSE, of its uncertainty) and the
-model's final NRMSE. No training library is needed: a learnt policy goes in the same loop.
+reward (the decrease of the ergodic metric against the target and against the truth, of the
+model's NRMSE, of its uncertainty; each over its value at the reset) and the model's final
+NRMSE. No training library is needed: a learnt policy goes in the same loop.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import mtg_mujoco  # noqa: F401 - registers mtg_mujoco/Coverage-v0
 from mtg_mujoco.envs import MethodPolicy
 from mtg_mujoco.registry import METHODS
 
-REWARDS = ("ergodic", "nrmse", "information")
+REWARDS = ("ergodic", "coverage", "nrmse", "information")
 
 
 def rollout(policy_name: str, reward: str, args) -> tuple[float, float]:
@@ -48,11 +49,11 @@ def main() -> None:
     args = ap.parse_args()
     print(f"{args.scenario}, {args.duration:g} s, {args.backend}: return under each reward")
     print(f"| {'policy':<10} | " + " | ".join(f"{r:>11}" for r in REWARDS) + " | final NRMSE |")
-    print("|" + "|".join("-" * (w + 2) for w in (10, 11, 11, 11, 11)) + "|")
+    print("|" + "|".join("-" * (w + 2) for w in (10, *[11] * len(REWARDS), 11)) + "|")
     for name in ("random", *METHODS.names()):
         runs = [rollout(name, r, args) for r in REWARDS]
         print(f"| {name:<10} | " + " | ".join(f"{ret:11.4f}" for ret, _ in runs)
-              + f" | {runs[1][1]:11.3f} |")
+              + f" | {runs[0][1]:11.3f} |")
 
 
 if __name__ == "__main__":

@@ -15,25 +15,46 @@ from ..episode import Episode
 from ..problem import Problem
 from ..scenario import Scenario, ScenarioError, load_scenario, replace
 
-REWARDS = ("ergodic", "nrmse", "information")
-BIG = 1e6  # the bound of what has none of its own (a model's values, in units of phi's peak)
+REWARDS = ("ergodic", "coverage", "nrmse", "information")
+SCALES = ("initial", "none")
+READ_AHEAD = 1.0  # [m] the farthest a body reads ahead of its hull (a unicycle's lead, <= 1 m)
 
 
 def bounds(p: Problem) -> dict[str, tuple[float, float]]:
-    """Finite bounds of the observed quantities. A robot starts in A and moves at most u_max:
-    it stays within u_max T of A; its velocity within 4 u_max (only a collision exceeds
-    u_max: velocities are clipped to it, as model values to BIG)."""
-    Lx, Ly = p.size
-    reach = p.u_max * p.duration
-    far = max(Lx, Ly) + reach
-    # |mu_k|, |c_k| and |f_k| are at most max |f_k| (1 / h_k for the cosine basis; the largest
-    # cell value for the Laplacian one, whose interpolant mixes cell values): the deficit's bound
-    basis = p.basis
-    peak2 = np.abs(basis.f).max(axis=(1, 2)) ** 2 if hasattr(basis, "f") else 1.0 / basis.norm2
-    owed = float(Lx * Ly * (2.0 * peak2).sum())
-    return {"position": (-reach, far), "velocity": (-4 * p.u_max, 4 * p.u_max),
-            "offset": (-far - reach, far + reach), "time": (-1.0, p.duration),
-            "value": (-BIG, BIG), "deficit": (-owed, owed)}
+    """The bounds of the normalised observations, those they reach. Positions over L: every
+    backend keeps a robot's hull within dynamics.wall_margin of A, and the point it reads at most
+    READ_AHEAD further; velocities over u_max (a command is at most u_max, only a push exceeds
+    it: clipped at 2); time over T; a model over its own peak magnitude; the deficit over its
+    largest magnitude at the reset (the starts' coverage is the most concentrated it gets)."""
+    m = (p.scenario.dynamics.wall_margin + READ_AHEAD) / min(p.size)
+    return {"position": (-m, 1.0 + m), "velocity": (-2.0, 2.0), "offset": (-1.0 - 2 * m,
+            1.0 + 2 * m), "time": (0.0, 1.0), "value": (-1.0, 1.0), "deficit": (-1.0, 1.0),
+            "age": (-1.0, 1.0)}
+
+
+def peaked(a: np.ndarray) -> np.ndarray:
+    """Each model's values (..., n, n) over its own largest magnitude (a model that knows
+    nothing stays 0): the target mu = phi_hat / int(phi_hat) depends on the shape alone."""
+    peak = np.abs(a).max(axis=(-2, -1), keepdims=True)
+    return a / np.where(peak > 0, peak, 1.0)
+
+
+def velocities(a: Any, u_max: float) -> np.ndarray:
+    """Velocity commands u_max a from actions a (float, (..., 2)) in the unit disc; the
+    episode clips |u_i| to u_max. A huge but finite action keeps its direction at full speed
+    (u_max a would overflow); one that is not finite stays so (the episode names it)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        u = a * u_max
+    rows = np.isinf(u).any(axis=-1) & np.isfinite(a).all(axis=-1)
+    if rows.any():
+        b = a[rows] / np.abs(a[rows]).max(axis=-1, keepdims=True)
+        u[rows] = u_max * b / np.hypot(b[..., :1], b[..., 1:])
+    return u
+
+
+def episode_seed(rng: np.random.Generator) -> int:
+    """A new episode's seed drawn from an environment's generator."""
+    return int(rng.integers(0, 2**31 - 1))
 
 
 def box(spec: tuple[float, float], shape: tuple[int, ...]):
@@ -97,8 +118,9 @@ class Views:
     """The model's phi_hat and the coverage deficit on a coarse n x n grid, and the quantities
     the rewards decrease, all read from an episode's state.
 
-    deficit(x) = sum_k (mu_k - c_k) f_k(x), c_k = C_k / (N t) the team's time-averaged coverage
-    (at t = 0 its limit, the mean of f_k at the starts): positive where the team owes time.
+    deficit(x) = sum_k (mu_k - c_k) f_k(x) |A|, c_k = C_k / (N t) the team's time-averaged
+    coverage (at t = 0 its limit, the mean of f_k at the starts): positive where the team owes
+    time (a uniform target owes 1 where nothing was covered).
     uncertainty: the mean over the coarse grid of K(x)^T (Gamma / delta + I)^-1 K(x) / |K(x)|^2,
     the model's relative uncertainty (1 where nothing was sampled; delta = gaps.prior).
     """
@@ -113,13 +135,13 @@ class Views:
         self._F = s.domain.size[0] * s.domain.size[1] * self.f.reshape(len(self.f), -1)
         self.Lambda_k = p.basis.Lambda_k
         self._phi_hat = (None, -1, None)  # (episode's model, sample index, phi_hat) last made
+        self._truth = (math.nan, None)  # (t, mu*_k) last made
         self.K = self.rbf.features(self.points)  # (n * n, m)
         self.delta = s.gaps.prior
-        self.scale = p.phi_max  # phi / scale is about 1 at the truth's peak
 
     def phi_hat(self, ep: Episode) -> np.ndarray:
-        """Each model's phi_hat / max phi(0) on the coarse grid, (M, n, n); it changes only at
-        sample instants."""
+        """Each model's phi_hat on the coarse grid, (M, n, n); it changes only at sample
+        instants."""
         return self._phi(ep)[0]
 
     def team_phi_hat(self, ep: Episode) -> np.ndarray:
@@ -129,7 +151,7 @@ class Views:
     def _phi(self, ep: Episode) -> tuple[np.ndarray, np.ndarray]:
         model, k, phi = self._phi_hat
         if model is not ep.model or k != ep.k:
-            each = self.rbf.evaluate(ep.model.a_hat) / self.scale
+            each = self.rbf.evaluate(ep.model.a_hat)
             phi = (each, each[0] if len(each) == 1 else each.mean(axis=0))
             self._phi_hat = (ep.model, ep.k, phi)
         return phi
@@ -141,7 +163,7 @@ class Views:
         return ep.p.basis.values_sum(ep.x) / ep.N
 
     def deficit(self, ep: Episode) -> np.ndarray:
-        """(n, n), in units of 1 / |A| (a uniform target owes 1 where nothing was covered)."""
+        """(n, n), in units of 1 / |A|."""
         mu_k = ep.mu_k[0] if len(ep.mu_k) == 1 else ep.mu_k.mean(axis=0)
         return (self._F @ (mu_k - self.c_k(ep)).ravel()).reshape(self.n, self.n)
 
@@ -150,6 +172,22 @@ class Views:
         over the targets, one per model)."""
         d = c_k - ep.mu_k
         return float(np.vdot(self.Lambda_k * d, d)) / len(d)
+
+    def truth_k(self, ep: Episode) -> np.ndarray:
+        """mu*_k: the true field's density phi(t) / int(phi(t)) over the free space, (K, K)."""
+        t, mu_k = self._truth
+        if mu_k is None or (t != ep.t and self.p.truth.moving):
+            p = self.p
+            phi = p.phi(ep.t)
+            mu_k = p.basis.project(phi / (phi.sum() * p.grid.dA))
+            self._truth = (ep.t, mu_k)
+        return mu_k
+
+    def coverage(self, ep: Episode, c_k: np.ndarray) -> float:
+        """The ergodic metric of coverage c_k against the true field's density now
+        (privileged: the truth is not observed)."""
+        d = c_k - self.truth_k(ep)
+        return float(np.vdot(self.Lambda_k * d, d))
 
     def nrmse(self, ep: Episode) -> float:
         """The model's NRMSE against the truth now (privileged: the truth is not observed)."""
@@ -160,38 +198,49 @@ class Views:
 
 
 class Reward:
-    """The decrease, over one step, of the quantity `kind` names (REWARDS)."""
+    """The decrease, over one step, of the quantity `kind` names (REWARDS), over its value at
+    the reset (`scale` "initial": returns of order one) or as it is ("none").
 
-    def __init__(self, views: Views, kind: str):
-        self.views, self.kind = views, kind
+    ergodic: the metric against the team's current target, before and after the step both
+    against the target after it (a target that moves is not the team's doing; the return is
+    not the metric's decrease when it moves). coverage: the metric against the true field's
+    density, which telescopes: the return is exactly E(0) - E(T) (over E(0)). nrmse,
+    information: the model's NRMSE against the truth, its mean relative uncertainty; both
+    telescope, and change only at sample instants (0 between them).
+    """
+
+    def __init__(self, views: Views, kind: str, scale: str = "initial"):
+        self.views, self.kind, self.scale = views, kind, scale
         self.last = math.nan
+        self.unit = 1.0  # the value at the reset, with scale "initial"
         self.c_k: np.ndarray | None = None  # ergodic: the coverage after the last step
 
     def value(self, ep: Episode) -> float:
+        """The quantity now (not scaled)."""
         v = self.views
-        if self.kind == "ergodic":
+        if self.kind in ("ergodic", "coverage"):
             self.c_k = v.c_k(ep)
-            return v.ergodic(ep, self.c_k)
+            return v.ergodic(ep, self.c_k) if self.kind == "ergodic" else \
+                v.coverage(ep, self.c_k)
         if self.kind == "nrmse":
             return v.nrmse(ep)
         return v.uncertainty(ep.model.Gamma)
 
     def reset(self, ep: Episode) -> None:
         self.last = self.value(ep)
+        self.unit = self.last if self.scale == "initial" and self.last > 0 else 1.0
 
     def step(self, ep: Episode) -> float:
-        """The reward of the step just taken. For `ergodic`, the metric before and after are
-        both taken against the current target. The model, and so `nrmse` and `information`,
-        change only at sample instants: 0 between them."""
-        if self.kind != "ergodic" and ep.j % ep.every != 0:
+        """The reward of the step just taken (one tick)."""
+        if self.kind in ("nrmse", "information") and ep.j % ep.every != 0:
             return 0.0
         if self.kind == "ergodic":
             before = self.views.ergodic(ep, self.c_k)
-            now = self.value(ep)
-            return before - now
+            self.last = self.value(ep)
+            return (before - self.last) / self.unit
         now = self.value(ep)
         r, self.last = self.last - now, now
-        return float(r)
+        return float(r) / self.unit
 
 
 class Frames:

@@ -2,14 +2,16 @@
 
     env = mtg_mujoco.envs.parallel_env(scenario="moving", **{"team.comm.kind": "disk"})
 
-Each agent commands its own velocity, Box (2,) in [-u_max, u_max] per axis (clipped to
-|u_i| <= u_max), and observes (a Dict, float32): its `position` and `velocity` (2,), `time`
-(1,), its `samples` (S, 4): its own last S samples as x, y, phi, age [s] (age -1 where there is
-none yet), `neighbours` (N - 1, 3): the other robots in index order as dx, dy and 1 for those it
-hears under team.comm (in range of a disk, everyone with `all` or without a message model, no
-one with `none`; 0, 0, 0 for the others), and `phi_hat` (n, n): its own model on a coarse grid.
-Rewards as CoverageEnv's: the team's, or with `share="own"` each robot's own model's decrease of
-NRMSE or uncertainty. Truncated at T; agents leave together.
+Each agent commands its own velocity over u_max, Box (2,) in [-1, 1] (clipped to the unit
+disc), and observes (a Dict, float32, every entry of order one): its `position` over L and
+`velocity` over u_max (2,), `time` over T (1,), its `samples` (S, 4): its own last S samples as
+x / L, y / L, phi over its scale and age over T (age -1 where there is none yet), `neighbours`
+(N - 1, 3): the other robots in index order as dx / L, dy / L and 1 for those it hears under
+team.comm (in range of a disk, everyone with `all` or without a message model, no one with
+`none`; 0, 0, 0 for the others), and `phi_hat` (n, n): its own model on a coarse grid over its
+scale. A robot's scale is the larger of its model's peak magnitude and its own largest sample
+magnitude. Rewards as CoverageEnv's: the team's, or with `share="own"` each robot's own model's
+decrease of NRMSE or uncertainty. Truncated at T; agents leave together.
 """
 
 from __future__ import annotations
@@ -27,8 +29,8 @@ from ..problem import Problem
 from ..registry import METHODS
 from ..scenario import Scenario, ScenarioError
 from .common import (
-    BIG,
     REWARDS,
+    SCALES,
     Renders,
     Reward,
     Views,
@@ -37,8 +39,10 @@ from .common import (
     check_choice,
     check_int,
     clipped,
+    episode_seed,
     limits,
     make_scenario,
+    velocities,
 )
 
 
@@ -48,14 +52,17 @@ class Samples:
     def __init__(self, N: int, S: int):
         self.buf = np.zeros((N, S, 4))
         self.count = 0
+        self.peak = np.zeros(N)
 
     def on_reset(self, ep: Episode) -> None:
         self.buf[:] = 0.0
         self.count = 0
+        self.peak = np.zeros(len(self.buf))  # each robot's largest sample magnitude
 
     def on_sample(self, ep: Episode) -> None:
         self.buf = np.roll(self.buf, 1, axis=1)  # newest first
         self.buf[:, 0, :2], self.buf[:, 0, 2], self.buf[:, 0, 3] = ep.x, ep.values, ep.t
+        self.peak = np.maximum(self.peak, np.abs(ep.values))
         self.count += 1
 
     def view(self, i: int, t: float) -> np.ndarray:
@@ -74,18 +81,19 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
                 "is_parallelizable": True}
 
     def __init__(self, scenario: str | Scenario = "moving", method: str | None = None,
-                 reward: str = "ergodic", share: str = "team", grid: int = 16,
-                 history: int = 8, ticks: int = 1, render_mode: str | None = None,
-                 **overrides: Any):
+                 reward: str = "ergodic", scale: str = "initial", share: str = "team",
+                 grid: int = 16, history: int = 8, ticks: int = 1,
+                 render_mode: str | None = None, **overrides: Any):
         """As CoverageEnv's; `share`: every robot's reward is the team's, or its own model's;
         `history`: the samples each robot observes."""
         s = make_scenario(scenario, overrides)
         check_choice("reward", reward, REWARDS)
+        check_choice("scale", scale, SCALES)
         check_choice("share", share, ("team", "own"))
         check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
-        if share == "own" and reward == "ergodic":
-            raise ScenarioError("environment keyword arguments", "share", "team with reward "
-                                "ergodic (the metric is the team's)", share)
+        if share == "own" and reward in ("ergodic", "coverage"):
+            raise ScenarioError("environment keyword arguments", "share", f"team with reward "
+                                f"{reward} (the metric is the team's)", share)
         check_int("grid", grid, 1, 256)
         check_int("history", history, 1, 1000)
         self.ticks = check_int("ticks", ticks, 1, s.n_ticks)
@@ -102,23 +110,27 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         N = s.team.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(N)]
         self.agents: list[str] = []
-        self._rewards = [Reward(self.views, reward) for _ in range(N if share == "own" else 1)]
+        self._rewards = [Reward(self.views, reward, scale)
+                         for _ in range(N if share == "own" else 1)]
+        self._rng: np.random.Generator | None = None  # draws the seeds of unseeded resets
         c = s.team.comm
         # who hears whom: everyone (no message model, or all), no one (none), or a disk
         self._radius = {None: np.inf, "all": np.inf, "none": -np.inf}.get(c.kind, c.radius)
-        u, b = s.team.u_max, bounds(self.p)
-        self._action = spaces.Box(-u, u, (2,), np.float32)
-        wide = (min(b["offset"][0], b["time"][0]), b["offset"][1])  # positions, values, ages
+        b = bounds(self.p)
+        self._action = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        # samples: positions, values and ages; neighbours: offsets and 0 / 1
+        wide = (min(b["position"][0], -1.0), max(b["position"][1], 1.0))
         self._obs_space = spaces.Dict({
             "position": box(b["position"], (2,)),
             "velocity": box(b["velocity"], (2,)),
-            "time": box((0.0, s.duration), (1,)),
-            "samples": box((-BIG, BIG), (history, 4)),
-            "neighbours": box(wide, (max(N - 1, 1), 3)),
+            "time": box(b["time"], (1,)),
+            "samples": box(wide, (history, 4)),
+            "neighbours": box(b["offset"], (max(N - 1, 1), 3)),
             "phi_hat": box(b["value"], (grid, grid)),
         })
+        self._L = np.array(self.p.size, float)
         self._spaces = {a: (self._obs_space, self._action) for a in self.possible_agents}
-        self._limits = limits(self._obs_space, ("velocity", "samples", "phi_hat"))
+        self._limits = limits(self._obs_space, ("position", "velocity", "samples", "phi_hat"))
 
     @functools.cache  # noqa: B019 - one env's spaces, kept with it
     def observation_space(self, agent: str) -> spaces.Space:
@@ -129,12 +141,15 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         return self._spaces[agent][1]
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
-        ep = self.episode
+        ep, L, T = self.episode, self._L, self.p.duration
         x, v = ep.x, np.asarray(ep.team.velocities)
         phi = self.views.phi_hat(ep)  # (M, n, n)
         owner = ep.model.owner
-        d = x[None] - x[:, None]  # [i, j] = x_j - x_i
+        d = (x[None] - x[:, None]) / L  # [i, j] = x_j - x_i
         hears = disk(x, self._radius)
+        peak = np.abs(phi).max(axis=(1, 2))[owner]  # each robot's model's, and its samples'
+        scale = np.maximum(peak, self.samples.peak)
+        scale = np.where(scale > 0, scale, 1.0)
         out = {}
         for i, a in enumerate(self.agents):
             others = [j for j in range(ep.N) if j != i]
@@ -143,17 +158,28 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
                 heard = hears[i, others]
                 nb[: len(others), :2] = np.where(heard[:, None], d[i, others], 0.0)
                 nb[: len(others), 2] = heard
-            out[a] = clipped({"position": x[i], "velocity": v[i], "time": [ep.t],
-                              "samples": self.samples.view(i, ep.t), "neighbours": nb,
-                              "phi_hat": phi[owner[i]]}, self._limits)
+            own = self.samples.view(i, ep.t) / [L[0], L[1], scale[i], T]
+            own[self.samples.count:, 3] = -1.0  # no sample yet
+            out[a] = clipped({"position": x[i] / L, "velocity": v[i] / self.p.u_max,
+                              "time": [ep.t / T], "samples": own, "neighbours": nb,
+                              "phi_hat": phi[owner[i]] / scale[i]}, self._limits)
         return out
 
     def reset(self, seed: int | None = None, options: dict | None = None):
+        """A new episode, as CoverageEnv.reset: without a seed, the first is the scenario's
+        own episode and each later one drawn from the environment's generator."""
+        if seed is None and self._rng is None:
+            seed = self.p.scenario.seed
+        given = seed is not None
+        if not given:
+            seed = episode_seed(self._rng)
         self.agents = list(self.possible_agents)
         with numerics():
-            ep = self.episode.reset(seed)
+            ep = self.episode.reset(seed)  # a bad seed is refused here, by name
+            if given:  # the generator of the seed, as Gymnasium's np_random
+                self._rng = np.random.default_rng(seed)
             self._reset_rewards(ep)
-            return self._observations(), {a: {"t": ep.t} for a in self.agents}
+            return self._observations(), {a: {"t": ep.t, "seed": ep.seed} for a in self.agents}
 
     def _reset_rewards(self, ep: Episode) -> None:
         for i, r in enumerate(self._rewards):
@@ -178,7 +204,7 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         u = np.zeros((ep.N, 2))
         for i, a in enumerate(self.possible_agents):
             if a in actions:
-                u[i] = ep.commands(actions[a], f"step: {a}", (2,))
+                u[i] = velocities(ep.commands(actions[a], f"step: {a}", (2,)), ep.u_max)
         total = np.zeros(len(self._rewards))
         for _ in range(self.ticks):
             ep.step(u)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..episode import numerics
 from ..problem import Problem
 from .coverage import CoverageEnv
 from .parallel import ParallelCoverageEnv
@@ -16,9 +17,11 @@ class MethodPolicy:
 
     The method keeps state of its own (a lawnmower's lanes, gaps' information), so the policy
     holds its own instance, fed each new sample of the environment's episode and started again
-    when the episode is. Through the Gymnasium environment, its rollout is `simulate()` bit for
-    bit when `name` is the environment's method; with another method, the team covers this
-    method's target with the environment's model.
+    when the episode is. Its actions are the commands over u_max (the environments' unit);
+    through the Gymnasium environment, its rollout is `simulate()` bit for bit when `name` is
+    the environment's method and u_max a power of two (u_max (u / u_max) = u exactly; else
+    within a rounding of u); with another method, the team covers this method's target with
+    the environment's model.
     """
 
     def __init__(self, name: str, env):
@@ -49,17 +52,20 @@ class MethodPolicy:
         return self._method, self._mu, self._mu_k
 
     def commands(self) -> np.ndarray:
-        """The team's commands (N, 2) now."""
+        """The team's velocity commands (N, 2) now [m/s], computed as a run computes them (BLAS
+        on one thread)."""
         ep = self.ep
         if ep.j < 0:
             raise RuntimeError("MethodPolicy: reset the environment before asking for actions")
-        if self.own:
-            return ep.method.command(ep.x, ep.mu, ep.mu_k, ep.coverage, ep.model.owner)
-        method, mu, mu_k = self._sync()
-        return method.command(ep.x, mu, mu_k, ep.coverage, ep.model.owner)
+        with numerics():
+            if self.own:
+                return ep.method.command(ep.x, ep.mu, ep.mu_k, ep.coverage, ep.model.owner)
+            method, mu, mu_k = self._sync()
+            return method.command(ep.x, mu, mu_k, ep.coverage, ep.model.owner)
 
     def __call__(self, observation=None):
-        u = self.commands()
+        """The action: the commands over u_max, (N, 2), or each agent's (2,)."""
+        u = self.commands() / self.ep.u_max
         if isinstance(self.env, ParallelCoverageEnv):
             return {a: u[i] for i, a in enumerate(self.env.possible_agents)
                     if a in self.env.agents}
