@@ -9,8 +9,8 @@ import os
 # Off-screen rendering through EGL; it must be chosen before mujoco is first imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-# gymnasium.make("mtg_mujoco/Coverage-v0", scenario="moving", ...): the environment is imported
-# only when it is made.
+# gymnasium.make("mtg_mujoco/Coverage-v0", scenario="moving", ...) and make_vec(..., num_envs=B):
+# the environment is imported only when it is made.
 from gymnasium.envs.registration import register as _register  # noqa: E402
 
 from .problem import Problem  # noqa: E402
@@ -21,7 +21,8 @@ from .scenario import Scenario, ScenarioError, load_scenario  # noqa: E402
 from .sim import simulate  # noqa: E402
 from .version import __version__  # noqa: E402
 
-_register(id="mtg_mujoco/Coverage-v0", entry_point="mtg_mujoco.envs.coverage:CoverageEnv")
+_register(id="mtg_mujoco/Coverage-v0", entry_point="mtg_mujoco.envs.coverage:CoverageEnv",
+          vector_entry_point="mtg_mujoco.envs.vector:CoverageVectorEnv")
 
 __all__ = ["BACKENDS", "FIELDS", "FILTERS", "METHODS", "Problem", "Result", "Scenario",
            "ScenarioError", "load_run", "load_scenario", "simulate", "__version__"]

@@ -1,8 +1,11 @@
 """Environments over the Episode that learning libraries drive: Gymnasium (one agent, the team)
-and PettingZoo (one agent per robot), and the registered methods as baseline policies."""
+and PettingZoo (one agent per robot), Gymnasium's vector environment of B worlds, and the
+registered methods as baseline policies."""
 
 from .coverage import CoverageEnv
 from .parallel import ParallelCoverageEnv, parallel_env
 from .policy import MethodPolicy
+from .vector import CoverageVectorEnv
 
-__all__ = ["CoverageEnv", "MethodPolicy", "ParallelCoverageEnv", "parallel_env"]
+__all__ = ["CoverageEnv", "CoverageVectorEnv", "MethodPolicy", "ParallelCoverageEnv",
+           "parallel_env"]

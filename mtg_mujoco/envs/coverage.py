@@ -69,22 +69,36 @@ class CoverageEnv(Renders, gym.Env):
         check_choice("scale", scale, SCALES)
         check_choice("layout", layout, LAYOUTS)
         check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
-        check_int("grid", grid, 1, 256)
-        check_int("window", window, 1, 255)
+        grid, window = check_int("grid", grid, 1, 256), check_int("window", window, 1, 255)
         if window % 2 == 0:
             raise ScenarioError("environment keyword arguments", "window", "an odd number of "
                                 "cells (the robot's at its centre)", window)
-        self.ticks = check_int("ticks", ticks, 1, s.n_ticks)
-        self.p = Problem(s)
+        ticks = check_int("ticks", ticks, 1, s.n_ticks)
         if method is not None and method not in s.methods and method not in METHODS:
             raise ScenarioError("environment keyword arguments", "method", "a registered "
                                 "method (null: the scenario's first, " + repr(s.methods[0])
                                 + ")", method)
+        self._setup(Problem(s), method, reward, scale, grid, ticks, layout, window,
+                    render_mode)
+
+    def twin(self) -> CoverageEnv:
+        """A new environment of the same Problem and settings, with an episode of its own (a
+        vector environment's world: the Problem is built once)."""
+        env = CoverageEnv.__new__(CoverageEnv)
+        env._setup(self.p, *self._settings)
+        return env
+
+    def _setup(self, p: Problem, method: str | None, reward: str, scale: str, grid: int,
+               ticks: int, layout: str, window: int, render_mode: str | None) -> None:
+        s = p.scenario
+        self._settings = (method, reward, scale, grid, ticks, layout, window, render_mode)
+        self.p, self.ticks = p, int(ticks)
         self.episode = Episode(self.p, s.methods[0] if method is None else method)
         self.views = Views(self.p, grid)
         self.render_mode, self.layout, self.window = render_mode, layout, window
         self.reward = Reward(self.views, reward, scale)
-        self.metadata = {**self.metadata, "render_fps": 1.0 / (ticks * s.rates.control_dt)}
+        self.metadata = {**type(self).metadata,
+                         "render_fps": 1.0 / (self.ticks * s.rates.control_dt)}
         self.max_episode_steps = math.ceil(s.n_ticks / self.ticks)
         N = s.team.n_robots
         self.action_space = spaces.Box(-1.0, 1.0, (N, 2), np.float32)

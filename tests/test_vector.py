@@ -1,0 +1,100 @@
+"""The native vector environment: B worlds in one process, equal step for step to Gymnasium's
+SyncVectorEnv of B environments with the same seeds, in every autoreset mode."""
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import data_equivalence
+from gymnasium.vector import AutoresetMode
+
+import mtg_mujoco  # noqa: F401 - registers mtg_mujoco/Coverage-v0
+from mtg_mujoco.envs import CoverageVectorEnv
+from mtg_mujoco.scenario import ScenarioError
+
+ID = "mtg_mujoco/Coverage-v0"
+SMALL = {"scenario": "moving", "duration": 2.0, "dynamics.backend": "ideal"}
+
+
+def pair(B: int, mode=AutoresetMode.NEXT_STEP, **kw):
+    kw = {**SMALL, **kw}
+    native = gymnasium.make_vec(ID, num_envs=B, vectorization_mode="vector_entry_point",
+                                autoreset_mode=mode, **kw)
+    sync = gymnasium.make_vec(ID, num_envs=B, vectorization_mode="sync",
+                              vector_kwargs={"autoreset_mode": mode}, **kw)
+    return native, sync
+
+
+def same(a, b) -> bool:
+    return data_equivalence(a, b, exact=True)
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("extra", [{}, {"layout": "flat", "ticks": 3},
+                                   {"dynamics.backend": "mujoco", "reward": "coverage"}])
+def test_the_native_vector_env_is_sync_vector_env_step_for_step(mode, extra):
+    """45 steps of 20-step episodes (or 7 of 3 ticks): every world ends and is reset twice;
+    observations, rewards, flags and infos (final_obs included) are the same bits."""
+    native, sync = pair(3, mode, **extra)
+    assert isinstance(native.unwrapped, CoverageVectorEnv)
+    assert native.metadata["autoreset_mode"] == mode
+    assert native.observation_space == sync.observation_space
+    assert native.action_space == sync.action_space
+    assert same(native.reset(seed=11), sync.reset(seed=11))
+    native.action_space.seed(0)
+    ends = 0
+    for _ in range(45):
+        a = native.action_space.sample()
+        got, want = native.step(a), sync.step(a)
+        assert same(got, want)
+        ends += int(got[3].sum())
+    assert ends >= 6
+    assert same(native.reset(), sync.reset())  # unseeded: each world's generator draws
+    a = native.action_space.sample()
+    assert same(native.step(a), sync.step(a))
+
+
+def test_disabled_autoreset_resets_the_masked_worlds_as_sync_does():
+    native, sync = pair(2, AutoresetMode.DISABLED)
+    assert same(native.reset(seed=3), sync.reset(seed=3))
+    for _ in range(20):
+        a = native.action_space.sample()
+        got, want = native.step(a), sync.step(a)
+        assert same(got, want)
+    assert got[3].all()
+    with pytest.raises(RuntimeError, match="world 0 has ended"):
+        native.step(native.action_space.sample())
+    mask = np.array([True, False])
+    assert same(native.reset(options={"reset_mask": mask}),
+                sync.reset(options={"reset_mask": mask}))
+
+
+def test_an_unseeded_first_reset_gives_distinct_worlds_the_same_on_every_run():
+    envs = CoverageVectorEnv(num_envs=3, **SMALL)
+    obs, info = envs.reset()
+    assert list(info["seed"]) == [0, 1, 2]  # the scenario's seed + i
+    assert len({tuple(p.ravel()) for p in obs["positions"]}) == 3
+    again, _ = CoverageVectorEnv(num_envs=3, **SMALL).reset()
+    assert same(obs, again)
+    assert envs.envs[1].p is envs.envs[0].p  # one Problem for every world
+
+
+def test_make_vec_s_spec_has_the_episode_s_steps():
+    envs = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point",
+                              ticks=5, **SMALL)
+    assert envs.spec.max_episode_steps == 4
+
+
+@pytest.mark.parametrize("kwargs, key", [({"num_envs": 0}, "num_envs"),
+                                         ({"num_envs": 2.5}, "num_envs"),
+                                         ({"autoreset_mode": "later"}, "autoreset_mode"),
+                                         ({"layout": "grid"}, "layout")])
+def test_bad_keywords_are_one_line_naming_the_key(kwargs, key):
+    with pytest.raises(ScenarioError, match=f"{key}: expected"):
+        CoverageVectorEnv(**{"num_envs": 2, **SMALL, **kwargs})
+
+
+def test_a_list_of_seeds_has_one_per_world():
+    envs = CoverageVectorEnv(num_envs=2, **SMALL)
+    with pytest.raises(ValueError, match="a list of 2 seeds"):
+        envs.reset(seed=[1, 2, 3])
+    assert list(envs.reset(seed=[9, 4])[1]["seed"]) == [9, 4]
