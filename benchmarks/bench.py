@@ -5,15 +5,17 @@
 Prints wall time per method without video, simulated seconds per wall second, the cost per tick
 against the team's size, a run of each robot body against the point mass's (and its mj_step
 alone), the environments' steps per second (and against simulate's ticks, and two environments
-in an AsyncVectorEnv against one), microseconds per control tick (controller alone, model update
-alone), and the video pipeline's frames per second beside the bare renderer's (scene update +
-render + read-back of the same scene, same size), both measured here in one run. Best of
---repeat runs, since this machine is shared and noisy.
+in an AsyncVectorEnv against one), the vector environment's team-steps per second against its
+worlds B (and the memory a world adds), a stock PPO's steps per second on it, microseconds per
+control tick (controller alone, model update alone), and the video pipeline's frames per second
+beside the bare renderer's (scene update + render + read-back of the same scene, same size),
+both measured here in one run. Best of --repeat runs, since this machine is shared and noisy.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -110,7 +112,7 @@ def physics(p: Problem, steps: int = 20000) -> float:
     from mtg_mujoco.robots import MujocoTeam
 
     s = p.scenario
-    team = MujocoTeam(s)
+    team = MujocoTeam(p)
     team.reset(p.initial_positions())
     u = np.tile([s.team.u_max, 0.0], (s.team.n_robots, 1))
     for _ in range(round(1.0 / s.rates.control_dt)):
@@ -190,6 +192,66 @@ def envs(s, repeat: int, T: float = 60.0) -> None:
               f"{2 * n / two:.0f} steps/s = {2 * one / two:.2f}x one environment's {n / one:.0f}")
 
 
+def rss() -> int:
+    """This process's resident memory now [bytes]."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+WORLDS = (1, 16, 64, 256, 1024)
+
+
+def worlds(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
+    """Team-steps per second (one control tick of one team each) of the vector environment
+    against its number of worlds B, on each backend and for the unicycle, random actions drawn
+    before the clock, and the memory each world adds. Its worlds are stepped in turn on one
+    thread (so a second thread changes nothing yet)."""
+    import gymnasium
+
+    print("vector environment (make_vec vector_entry_point, 1 tick a step, one thread):")
+    print("  | body, backend | " + " | ".join(f"B = {B}" for B in counts) + " | MB / world |")
+    for label, kw in (("point, ideal", {"dynamics.backend": "ideal"}),
+                      ("point, mujoco", {"dynamics.backend": "mujoco"}),
+                      ("unicycle, mujoco", {"dynamics.backend": "mujoco",
+                                            "dynamics.robot": "unicycle"})):
+        cells, per = [], []
+        for B in counts:
+            steps = max(3, ticks // B)
+            before = rss()
+            envs = gymnasium.make_vec("mtg_mujoco/Coverage-v0", num_envs=B, scenario=s,
+                                      vectorization_mode="vector_entry_point", **kw)
+            envs.reset(seed=0)
+            per.append((rss() - before) / B / 1e6)
+            acts = np.random.default_rng(0).uniform(
+                -1.0, 1.0, (steps, *envs.action_space.shape)).astype(np.float32)
+            t = time.perf_counter()
+            for a in acts:
+                envs.step(a)
+            cells.append(f"{B * steps / (time.perf_counter() - t):.0f}")
+            envs.close()
+        print(f"  | {label} | " + " | ".join(cells) + f" | {per[-1]:.2f} |")
+
+
+def ppo(s, steps: int = 20000, B: int = 16) -> None:
+    """A stock PPO's end-to-end steps per second on the vector environment (examples/learn.py),
+    where the [learn] extra is installed."""
+    import importlib.util
+    import types
+
+    if importlib.util.find_spec("skrl") is None:
+        print("PPO: not measured (pip install -e '.[learn]')")
+        return
+    spec = importlib.util.spec_from_file_location(
+        "learn", Path(__file__).resolve().parents[1] / "examples" / "learn.py")
+    learn = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(learn)
+    args = types.SimpleNamespace(scenario=s, duration=60.0, backend="ideal", ticks=5, worlds=B,
+                                 steps=steps, rollouts=64, seed=0, progress=False)
+    _, rate = learn.train(args)
+    print(f"PPO (skrl, JAX on the CPU, {B} worlds, ideal, 5 ticks a step): {rate:.0f} steps/s "
+          "end to end")
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("scenario", nargs="?", default="moving")
@@ -208,6 +270,8 @@ def main() -> None:
     teams(s)
     bodies(s, args.repeat)
     envs(s, args.repeat)
+    worlds(s)
+    ppo(s)
     c, m = kernels(Problem(s), args.repeat)
     print(f"  controller (C_k + feedback law)    {c:7.1f} us / control tick")
     print(f"  model update (adapt, measure, mu_k) {m:7.1f} us / sample")
