@@ -232,6 +232,12 @@ class MujocoTeam:
         if self.steps is not None:
             self.steps.append(v.reshape(-1, self.n, 2).copy())
 
+    @property
+    def crashes(self) -> list:
+        """The robots that crashed since reset (bodies.base.Crash), in order."""
+        return list(self.driver.crashes)
+
     def warnings(self) -> list[str]:
         return [f"{mujoco.mjtWarning(i).name}: {w.number}x"
-                for i, w in enumerate(self.data.warning) if w.number > 0]
+                for i, w in enumerate(self.data.warning) if w.number > 0] + \
+            [f"dynamics.robot: {c}" for c in self.driver.crashes]

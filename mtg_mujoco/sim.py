@@ -129,6 +129,7 @@ class Recorder:
                                            p.u_max, team.totals)
         if self.poses is not None:  # what the body's own pose adds
             result.tracking.update(p.body.measures(self.poses, dt))
+        result.tracking["crashes"] = float(len(getattr(team, "crashes", ())))
         result.tracking.update(unreachable=lost / p.domain.area,
                                outside=float(np.mean(beyond > 0)),
                                outside_max=float(max(beyond.max(), 0.0)))

@@ -373,3 +373,35 @@ def test_loops_their_rates_cannot_keep_are_refused_and_an_unstable_run_fails(mon
     assert len(err.splitlines()) == 1 and "UnstableError: the quadrotor simulation went " \
         "unstable by t = " in err and "turned over" in err and "attitude_bandwidth" in err, err
     assert (tmp_path / "r.incomplete" / "INCOMPLETE").exists()
+
+
+def test_a_quadrotor_that_comes_down_crashes_on_the_floor_and_lies_there():
+    """The floor is physical: thrown at it (2 m/s down, 1 m up), a quadrotor's frame meets the
+    ground instead of passing through; it crashes, its motors go off, it stays where it fell
+    (no flying back up), and the run says so; its teammate flies on."""
+    s = scenario("static", **{"team.n_robots": 2, **BODY["quadrotor"]})
+    team = MujocoTeam(Problem(s))
+    team.reset(np.array([[5.0, 10.0], [12.0, 10.0]]))
+    _, v, _ = team.driver.views(team.data)
+    v[0, 2] = -6.0  # robot 0 thrown at the floor
+    z, x = [], []
+    for _ in range(30):
+        team.step(np.array([[0.5, 0.0], [0.5, 0.0]]))
+        z.append(team.poses[:, 2].copy())
+        x.append(team.positions[0].copy())
+    z, x = np.array(z), np.array(x)
+    assert z[:, 0].min() > -0.01  # never below the floor
+    assert [c.robot for c in team.crashes] == [0] and team.crashes[0].how == "it hit the floor"
+    assert team.crashes[0].speed > 1.0 and 0.0 < team.crashes[0].t < 1.0
+    assert z[-10:, 0].max() < 0.03  # on its frame, 15 mm high
+    assert np.abs(x[-10:] - x[-10]).max() < 1e-3  # and stays there, commanded or not
+    assert np.all(team.data.ctrl[:4] == 0.0)
+    assert np.abs(z[:, 1] - s.dynamics.quadrotor.altitude).max() < 0.03
+    assert any("robot 0 crashed at t = " in w for w in team.warnings())
+
+
+def test_a_run_counts_its_crashes_on_both_backends():
+    for backend in ("ideal", "mujoco"):
+        r = simulate(scenario("static", **{"duration": 2.0, "dynamics.backend": backend,
+                                           **BODY["quadrotor"]}), "uniform")
+        assert r.tracking["crashes"] == 0.0

@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -164,6 +164,20 @@ def _first(e: BaseException) -> str:
     return f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
 
 
+class Crash(NamedTuple):
+    """A robot that crashed: it stays where it fell, its motors off, for the rest of the run."""
+
+    robot: int
+    t: float  # [s] since reset
+    speed: float  # [m/s] at the impact
+    how: str  # what it met ("the floor", ...)
+
+    def __str__(self) -> str:
+        return (f"robot {self.robot} crashed at t = {self.t:.2f} s: {self.how} at "
+                f"{self.speed:.2f} m/s; its motors are off from then on and it lies where it "
+                "fell")
+
+
 class Driver:
     """The body's team in a compiled scene (robots prefixed r0_, r1_, ...), which the MuJoCo
     backend steps and the renderer places; a body's `driver(model)` makes one. The backend
@@ -178,6 +192,7 @@ class Driver:
     vadr: np.ndarray  # (N, k) its dof addresses
     act: np.ndarray  # (N, a) its actuator ids
     flags: np.ndarray  # (N, channels) bools: a limit its controller met at its last update
+    crashes: tuple[Crash, ...] | list[Crash] = ()  # the robots that crashed since reset
 
     def reset(self) -> None:
         """A new run: its controller's state (the flags: none at a limit)."""

@@ -14,7 +14,7 @@ from ..config import ConfigError, between, option
 from ..core import bodies
 from ..core.bodies import G
 from ..core.metrics import flight
-from .base import Body, BodyContext, FreeDriver, check_rate, whole
+from .base import Body, BodyContext, Crash, FreeDriver, check_rate, whole
 
 MASS = 0.027  # kg, the Crazyflie 2 of quadrotor.xml (its inertia scales with the mass)
 
@@ -127,10 +127,22 @@ class QuadrotorDriver(FreeDriver):
 
         mj = load()
         super().__init__(model, ctx.n_robots, ("thrust", "mx", "my", "mz"))
+        n = ctx.n_robots
+        # what the floor and a crash need: the ground, each geom's robot, each hull's contacts
+        self.ground = mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, "ground")
+        bodies_ = [mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, f"r{i}_robot") for i in range(n)]
+        of_body = np.full(model.nbody, -1)
+        of_body[bodies_] = np.arange(n)
+        self.robot_of = of_body[model.geom_bodyid]  # each geom's robot, -1 for none
+        touch = [mj.mj_name2id(model, mj.mjtObj.mjOBJ_SENSOR, f"r{i}_touch") for i in range(n)]
+        self.touch = model.sensor_adr[touch] if min(touch) >= 0 else None
+        # a robot's geoms reach the floor from this altitude down (its rotors, tilted)
+        self.low = 0.3 * ctx.radius / 0.25 + 0.05
         rng = model.actuator_ctrlrange[self.act]  # (N, 4, 2)
         self._top = np.where(rng[..., 1] > 0, rng[..., 1], -rng[..., 0]) * (1 - 1e-9)
         self.z_ref = c.altitude
         self.every = max(1, round(1.0 / (c.rate * ctx.physics_dt)))
+        self.rate = c.rate
         self.outer = max(1, round(c.rate / c.velocity_rate))  # attitude updates per outer one
         body = mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, "r0_robot")
         T = c.thrust_to_weight * c.mass * G
@@ -163,8 +175,12 @@ class QuadrotorDriver(FreeDriver):
         return v[..., :2]
 
     def reset(self) -> None:
-        self.flags = np.zeros((len(self.act), 1), bool)
+        n = len(self.act)
+        self.flags = np.zeros((n, 1), bool)
         self.updates = 0
+        self.down = np.zeros(n, bool)  # crashed: motors off for the rest of the run
+        self.crashes: list[Crash] = []
+        self._touched = np.full(n, -np.inf)  # the last attitude update its hull touched
 
     def limits(self, force: np.ndarray, flags: np.ndarray) -> np.ndarray:
         """Which robots had their thrust or a moment at its bound (the motors' forces
@@ -173,10 +189,36 @@ class QuadrotorDriver(FreeDriver):
         return (np.abs(force[:, self.act]) >= self._top).any(axis=2, keepdims=True) | flags
 
     def unstable(self, data) -> str | None:
-        tilt = bodies.tilt(self.quats(data)).max()
-        if tilt > 0.5 * np.pi:
-            return f"a quadrotor turned over (tilt {np.degrees(tilt):.0f} deg)"
+        """A quadrotor turned over with nothing touched in the last second: its loops lost it
+        (one that turned over after a contact crashed: see `command`)."""
+        tilt = bodies.tilt(self.quats(data))
+        over = (tilt > 0.5 * np.pi) & ~self.down
+        if not over.any():
+            return None
+        struck = over & (self.updates - self._touched <= self.rate)
+        for i in np.flatnonzero(struck):
+            self._crash(data, i, "it turned over after a contact")
+        if (over & ~struck).any():
+            worst = np.degrees(tilt[over & ~struck].max())
+            return f"a quadrotor turned over (tilt {worst:.0f} deg)"
         return None
+
+    def _crash(self, data, i: int, how: str) -> None:
+        v = data.qvel[self.vadr[i, :3]]
+        self.down[i] = True
+        self.crashes.append(Crash(int(i), self.updates / self.rate, float(np.linalg.norm(v)),
+                                  how))
+
+    def _landed(self, data, q: np.ndarray) -> None:
+        """Robots whose geoms touch the floor crash (a quadrotor does not land on purpose)."""
+        low = ~self.down & (q[:, 2] < self.low)
+        if not low.any() or data.ncon == 0:
+            return
+        g = data.contact.geom
+        other = np.concatenate([g[g[:, 0] == self.ground, 1], g[g[:, 1] == self.ground, 0]])
+        for i in np.unique(self.robot_of[other]):
+            if i >= 0 and low[i]:
+                self._crash(data, i, "it hit the floor")
 
     def command(self, data, u: np.ndarray) -> None:
         q, v, ctrl = self.views(data)
@@ -187,3 +229,9 @@ class QuadrotorDriver(FreeDriver):
             ctrl[:, 0] = c.thrust
         self.updates += 1
         c.inner(q[:, 3:], v[:, 3:], out=ctrl[:, 1:])
+        if self.touch is not None:
+            self._touched[data.sensordata[self.touch] > 0] = self.updates
+        self._landed(data, q)
+        if self.down.any():
+            ctrl[self.down] = 0.0
+            self.flags[self.down] = False

@@ -18,13 +18,19 @@
       <!-- The safety disc for robot and wall contact, not drawn. -->
       <geom name="hull" type="sphere" size="0.25" contype="1" conaffinity="1" condim="3"
             group="3"/>
-      <geom name="frame" type="cylinder" size="0.05 0.015"/>
+      <!-- The frame and the rotors meet the floor (contype 4: the ground's conaffinity under
+           gravity), and nothing else: a quadrotor that comes down crashes on it. -->
+      <geom name="frame" type="cylinder" size="0.05 0.015" contype="4" condim="3"/>
       <geom name="arm1" type="box" size="0.2 0.012 0.006" euler="0 0 45" rgba="0.2 0.2 0.2 1"/>
       <geom name="arm2" type="box" size="0.2 0.012 0.006" euler="0 0 -45" rgba="0.2 0.2 0.2 1"/>
-      <geom name="rotor1" type="cylinder" size="0.08 0.004" pos="0.141 0.141 0.012"/>
-      <geom name="rotor2" type="cylinder" size="0.08 0.004" pos="-0.141 0.141 0.012"/>
-      <geom name="rotor3" type="cylinder" size="0.08 0.004" pos="-0.141 -0.141 0.012"/>
-      <geom name="rotor4" type="cylinder" size="0.08 0.004" pos="0.141 -0.141 0.012"/>
+      <geom name="rotor1" type="cylinder" size="0.08 0.004" pos="0.141 0.141 0.012" contype="4"
+            condim="3"/>
+      <geom name="rotor2" type="cylinder" size="0.08 0.004" pos="-0.141 0.141 0.012" contype="4"
+            condim="3"/>
+      <geom name="rotor3" type="cylinder" size="0.08 0.004" pos="-0.141 -0.141 0.012" contype="4"
+            condim="3"/>
+      <geom name="rotor4" type="cylinder" size="0.08 0.004" pos="0.141 -0.141 0.012" contype="4"
+            condim="3"/>
       <geom name="nose" type="box" size="0.04 0.015 0.008" pos="0.08 0 0.02" rgba="1 1 1 1"/>
       <site name="thrust" pos="0 0 0"/>
     </body>
