@@ -8,7 +8,8 @@ from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import AutoresetMode
 
 import mtg_mujoco  # noqa: F401 - registers mtg_mujoco/Coverage-v0
-from mtg_mujoco.envs import CoverageVectorEnv
+from mtg_mujoco import simulate
+from mtg_mujoco.envs import CoverageVectorEnv, MethodPolicy
 from mtg_mujoco.scenario import ScenarioError
 
 ID = "mtg_mujoco/Coverage-v0"
@@ -98,3 +99,21 @@ def test_a_list_of_seeds_has_one_per_world():
     with pytest.raises(ValueError, match="a list of 2 seeds"):
         envs.reset(seed=[1, 2, 3])
     assert list(envs.reset(seed=[9, 4])[1]["seed"]) == [9, 4]
+
+
+def test_a_method_policy_drives_every_world_as_its_own_run():
+    """MethodPolicy over the vector environment: each world's rollout is simulate() of its
+    seed, bit for bit, and the actions stack to (B, N, 2)."""
+    from .conftest import scenario
+
+    envs = CoverageVectorEnv(num_envs=3, method="gaps", **SMALL)
+    policy = MethodPolicy("gaps", envs)
+    obs, _ = envs.reset(seed=4)
+    for _ in range(20):
+        a = policy(obs)
+        assert a.shape == (3, 4, 2)
+        obs, *_ = envs.step(a)
+    for i, env in enumerate(envs.envs):
+        want = simulate(scenario("moving", **{"duration": 2.0, "dynamics.backend": "ideal",
+                                              "seed": 4 + i}), "gaps")
+        np.testing.assert_array_equal(env.episode.x, want.positions[-1])

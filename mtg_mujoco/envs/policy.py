@@ -10,6 +10,7 @@ from ..episode import numerics
 from ..problem import Problem
 from .coverage import CoverageEnv
 from .parallel import ParallelCoverageEnv
+from .vector import CoverageVectorEnv
 
 
 class MethodPolicy:
@@ -26,9 +27,14 @@ class MethodPolicy:
 
     def __init__(self, name: str, env):
         base = getattr(env, "unwrapped", env)
+        if isinstance(base, CoverageVectorEnv):  # a policy per world, actions stacked (B, N, 2)
+            self.name, self.env = name, base
+            self.worlds = [MethodPolicy(name, e) for e in base.envs]
+            return
         if not isinstance(base, CoverageEnv | ParallelCoverageEnv):
             raise TypeError("MethodPolicy needs a mtg_mujoco environment, got "
                             f"{type(base).__name__}")
+        self.worlds = None
         self.name, self.env = name, base
         self.ep = base.episode
         self.own = name == self.ep.name  # the episode's own method: use its instance
@@ -54,6 +60,8 @@ class MethodPolicy:
     def commands(self) -> np.ndarray:
         """The team's velocity commands (N, 2) now [m/s], computed as a run computes them (BLAS
         on one thread)."""
+        if self.worlds is not None:
+            return np.stack([w.commands() for w in self.worlds])
         ep = self.ep
         if ep.j < 0:
             raise RuntimeError("MethodPolicy: reset the environment before asking for actions")
@@ -64,7 +72,10 @@ class MethodPolicy:
             return method.command(ep.x, mu, mu_k, ep.coverage, ep.model.owner)
 
     def __call__(self, observation=None):
-        """The action: the commands over u_max, (N, 2), or each agent's (2,)."""
+        """The action: the commands over u_max, (N, 2), each agent's (2,), or each world's
+        (B, N, 2)."""
+        if self.worlds is not None:
+            return np.stack([w() for w in self.worlds])
         u = self.commands() / self.ep.u_max
         if isinstance(self.env, ParallelCoverageEnv):
             return {a: u[i] for i, a in enumerate(self.env.possible_agents)
