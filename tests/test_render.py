@@ -105,3 +105,33 @@ def test_trails_shorten_for_large_teams_only():
     assert trail_length(scenario("static", **{"team.n_robots": 8})) == 30.0
     assert trail_length(scenario("static", **{"team.n_robots": 64})) == 240.0 / 64
     assert trail_length(scenario("static", **{"team.n_robots": 64, "video.trail": 2.0})) == 2.0
+
+
+@needs_egl
+def test_a_quadrotor_s_trail_ends_where_its_body_is_drawn():
+    """Under the perspective camera a body at 1 m altitude is drawn farther from the image's
+    centre than its ground point: the trail is projected at the body's recorded height, so it
+    ends under the drawn body, not beside it (18 px at 640 x 480, 1 m up, near a corner)."""
+    s = scenario("static", duration=1.0, **{"dynamics.backend": "mujoco", "team.n_robots": 1,
+                                            "dynamics.robot": "quadrotor",
+                                            "video.width": 640, "video.height": 480})
+    p = Problem(s)
+    res = simulate(p, "uniform")
+    r = Renderer(p)
+    try:
+        pose = res.poses[-1].copy()  # (1, 7)
+        k = s.n_ticks // s.ticks_per_sample
+        trail = Heatmap(p, res, "model").marks(s.n_ticks, k, r.project)[1][0]
+        here = r.project(pose[:, :2], pose[:, 2])[0]  # the last tick, at its height
+        assert np.linalg.norm(trail - here, axis=1).min() < 1e-9
+        pose[0, :2] = [2.0, 2.0]  # near a corner, where the perspective shows most
+        away = pose + [100.0, 100.0, 0, 0, 0, 0, 0]  # the robot out of the picture
+        blank, img = r.frame(away).astype(int), r.frame(pose).astype(int)
+        drawn = np.argwhere(np.abs(img - blank).sum(axis=2) > 60)  # the body's pixels
+        centre = drawn.mean(axis=0)[::-1]  # (col, row)
+        aloft = r.project(pose[:, :2], pose[:, 2])[0]
+        ground = r.project(pose[:, :2])[0]
+    finally:
+        r.close()
+    assert np.linalg.norm(aloft - centre) < 2.0
+    assert np.linalg.norm(ground - centre) > 5.0  # 7.9 px: the ground point is beside it

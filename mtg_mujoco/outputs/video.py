@@ -122,9 +122,11 @@ class Renderer:
         self._sub = self._base_level()
         self.discs = Discs(self.radius_px)
 
-    def project(self, points: np.ndarray) -> np.ndarray:
-        """Pixel (col, row) of ground points (P, 2) in m -> (P, 2) float."""
-        f = self.px_per_m / self.cam_pos[2]
+    def project(self, points: np.ndarray, z: np.ndarray | float = 0.0) -> np.ndarray:
+        """Pixel (col, row) of points (P, 2) in m at heights z (P,) or one height (the
+        ground's 0) -> (P, 2) float: the nearer the camera, the farther from the image's
+        centre."""
+        f = self.px_per_m / (self.cam_pos[2] - np.asarray(z, float))  # scalar, or (P,)
         w, h = self.rect.width, self.rect.height
         return np.c_[0.5 * w + f * (points[:, 0] - self.cam_pos[0]) - 0.5,
                      0.5 * h - f * (points[:, 1] - self.cam_pos[1]) - 0.5]
@@ -263,8 +265,9 @@ class Heatmap:
         the recent samples, then each robot's trail (narrower, so that samples show beside).
         Every position is projected once, on the first call."""
         s, r = self.p.scenario, self.r
-        if self._px is None:
-            ticks = project(r.positions.reshape(-1, 2)).reshape(r.positions.shape)
+        if self._px is None:  # trails where the bodies are (a quadrotor's at its altitude)
+            ticks = project(r.positions.reshape(-1, 2), heights(self.p, r)).reshape(
+                r.positions.shape)
             mid = 0.5 * (ticks[1:] + ticks[:-1])  # midpoints keep fast paths continuous
             self._px = (ticks, mid, project(r.samples.reshape(-1, 2)).reshape(r.samples.shape))
         ticks, mid, samples = self._px
@@ -276,6 +279,15 @@ class Heatmap:
         return [(dots, np.broadcast_to(SAMPLE_RGB, dots.shape[:1] + (3,)), 4),
                 (trails.reshape(-1, 2),
                  np.broadcast_to(self.colors, trails.shape[:2] + (3,)).reshape(-1, 3), 2)]
+
+
+def heights(p: Problem, r: Result, j: int | None = None) -> np.ndarray | float:
+    """The bodies' heights at every tick, flattened ((n + 1) N,), or at tick j (N,): a
+    flying body's recorded z, 0 for those on the ground."""
+    if r.poses is None or "z" not in p.body.pose:
+        return 0.0
+    z = r.poses[..., p.body.pose.index("z")]
+    return z.ravel() if j is None else z[j]
 
 
 def paint(img: np.ndarray, px: np.ndarray, colors: np.ndarray, size: int) -> None:
@@ -408,7 +420,7 @@ def frame_at(r: Renderer, maps: list[Heatmap], t: float, each: bool) -> np.ndarr
         pose = fl.r.positions[j] if fl.r.poses is None else fl.r.poses[j]  # with headings
         img = r.frame(pose, f"{fl.r.method}   t = {t:5.1f} s   NRMSE = "
                             f"{fl.r.metrics['nrmse'][k]:.3f}")
-        robots = r.project(pose[:, :2])  # the bodies' centres
+        robots = r.project(pose[:, :2], heights(r.p, fl.r, j))  # where the bodies are drawn
         kept = r.discs.keep(img, robots)
         for px, colors, size in fl.marks(j, k, r.project):
             paint(img, px, colors, size)
