@@ -4,6 +4,7 @@ from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
+import pytest
 
 from mtg_mujoco import Problem, simulate
 from mtg_mujoco.outputs.video import Heatmap, Renderer, frame_at
@@ -135,3 +136,29 @@ def test_a_quadrotor_s_trail_ends_where_its_body_is_drawn():
         r.close()
     assert np.linalg.norm(aloft - centre) < 2.0
     assert np.linalg.norm(ground - centre) > 5.0  # 7.9 px: the ground point is beside it
+
+
+def test_headings_tilts_and_crashes_are_marked_where_the_bodies_are_too_small_to_show_them():
+    from mtg_mujoco.outputs.video import body_marks
+
+    uni = Problem(scenario("static", **{"dynamics.robot": "unicycle"}))
+    centres = np.array([[100.0, 100.0], [200.0, 100.0]])
+    pose = np.array([[5.0, 5.0, 0.0], [8.0, 5.0, np.pi / 2]])
+    (stroke, _, _), = body_marks(uni, pose, centres, 5.0)
+    stroke = stroke.reshape(-1, 2, 2)  # (S, N, (col, row))
+    assert np.allclose(stroke[:, 0, 1], 100.0) and stroke[-1, 0, 0] == pytest.approx(112.5)
+    assert np.allclose(stroke[:, 1, 0], 200.0) and stroke[-1, 1, 1] == pytest.approx(87.5)
+    quad = Problem(scenario("static", **{"dynamics.robot": "quadrotor"}))
+    a = np.radians(35.0) / 2  # a 35 degree tilt about y: the thrust leans toward +x
+    pose = np.array([[5.0, 5.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+                     [8.0, 5.0, 1.0, np.cos(a), 0.0, np.sin(a), 0.0]])
+    marks = body_marks(quad, pose, centres, 5.0)
+    assert len(marks) == 1  # both aloft: no cross
+    stroke = marks[0][0].reshape(-1, 2, 2)
+    assert np.allclose(stroke[:, 0], centres[0])  # level: no lean
+    assert stroke[-1, 1, 0] - 200.0 == pytest.approx(40 * np.sin(np.radians(35.0)))
+    pose[1, 2] = 0.015  # on the floor
+    marks = body_marks(quad, pose, centres, 5.0)
+    cross = marks[1][0]
+    assert len(marks) == 2 and np.abs(cross - centres[1]).max() == pytest.approx(6.0)
+    assert body_marks(Problem(scenario("static")), pose[:, :2], centres, 5.0) == []
