@@ -53,6 +53,13 @@ class Observer(Protocol):
     def on_tick(self, ep: Episode, u: np.ndarray | None) -> None: ...  # u: None at the last tick
 
 
+def check_seed(seed) -> None:
+    """A run's seed: None (the scenario's) or an integer in [0, 2**63); else ValueError."""
+    if seed is not None and (isinstance(seed, bool | np.bool_)
+                             or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**63):
+        raise ValueError(f"reset: expected a seed, an integer in [0, 2**63), got {seed!r}")
+
+
 class Episode:
     """A run of `method` on problem `p`, one control tick per `step`.
 
@@ -114,9 +121,7 @@ class Episode:
 
     def _reset(self, seed: int | None) -> Episode:
         p = self.p
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
-                                 or not 0 <= seed < 2**63):
-            raise ValueError(f"reset: expected a seed, an integer in [0, 2**63), got {seed!r}")
+        check_seed(seed)
         self.j = -1  # no episode until this one is whole
         self.seed = p.scenario.seed if seed is None else int(seed)
         self.sensor = p.sensor(self.seed)
@@ -141,28 +146,28 @@ class Episode:
             raise
         return self
 
-    def step(self, u: np.ndarray | None = None) -> Episode:
+    def step(self, u: np.ndarray | None = None, who: str = "step(u)") -> Episode:
         """Hold u (N, 2) over one control period; None: the method's commands.
 
         A given u is clipped to |u_i| <= u_max; one of the wrong shape or not finite is refused
-        (CommandError), and so is a method's command that is not finite.
+        (CommandError, naming `who`), and so is a method's command that is not finite.
         """
         if self.j < 0:
             raise RuntimeError("call reset() before step()")
         if self.j >= self.n_ticks:
             raise RuntimeError(f"the episode ended at t = {self.t:g} s; call reset()")
         if active():  # inside simulate(), or an environment's step: numerics already hold
-            return self._step(u)
+            return self._step(u, who)
         with numerics():
-            return self._step(u)
+            return self._step(u, who)
 
-    def _step(self, u: np.ndarray | None) -> Episode:
+    def _step(self, u: np.ndarray | None, who: str = "step(u)") -> Episode:
         x = self.x
         if u is None:
             u = self.method.command(x, self.mu, self.mu_k, self.coverage, self.model.owner)
             u = self._bounded(u, self._who)
         else:
-            u = self._bounded(u, "step(u)")
+            u = self._bounded(u, who)
         if self.safety is not None:  # a filter's commands are held to what a method's are
             u = self._bounded(self.safety.filter(x, u), self._filter)
         u = np.array(u)  # the command held: observers see it, and none may change it
@@ -228,10 +233,14 @@ class Episode:
                                f"{u[np.argmax(bad)].tolist()}")
         with np.errstate(over="ignore"):
             speed = np.sqrt((u * u).sum(axis=1))
-        if not np.isfinite(speed).all():  # beyond 1e154 m/s: |u| without its square
-            speed = np.hypot(u[:, 0], u[:, 1])
+        huge = ~np.isfinite(speed)  # beyond 1e154 m/s: |u|^2 overflows, maybe |u| too
+        if huge.any():  # its direction at u_max, from the row over its largest component
+            d = u[huge] / np.abs(u[huge]).max(axis=1, keepdims=True)
+            u = u.copy()
+            u[huge] = d * (self.u_max / np.hypot(d[:, 0], d[:, 1]))[:, None]
+            speed = np.where(huge, self.u_max, speed)
         over = speed > self.u_max * (1 + SPEED_TOL)
-        if over.any():
+        if over.any() or huge.any():
             self.clipped += 1
             u = np.where(over[:, None], u * (self.u_max / np.where(over, speed, 1.0))[:, None],
                          u)

@@ -34,7 +34,7 @@ from .version import __version__
 
 FORMAT = 2  # bump when the layout below changes (and say in `_upgrade` how an older one reads)
 ARRAYS = ("t", "positions", "velocities", "commands", "t_s", "samples", "values", "a_hat")
-OPTIONAL = ("step_velocities", "headings", "poses")  # kept when a run has them
+OPTIONAL = ("step_velocities", "headings", "poses", "crashed")  # kept when a run has them
 
 
 class RecordError(ValueError):

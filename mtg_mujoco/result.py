@@ -32,6 +32,7 @@ class Result:
     step_velocities: np.ndarray | None = None  # (n * substeps, N, 2) if asked for
     headings: np.ndarray | None = None  # (n + 1, N) [rad] at the ticks, for bodies with one
     poses: np.ndarray | None = None  # (n + 1, N, P) the bodies' whole poses, for P > 2
+    crashed: np.ndarray | None = None  # (N,) [s] when each robot crashed (inf: never), if any did
     search: list[str] = field(default_factory=list)  # folders its plug-ins' modules were in
 
     def summary(self) -> dict:

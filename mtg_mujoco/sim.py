@@ -129,7 +129,12 @@ class Recorder:
                                            p.u_max, team.totals)
         if self.poses is not None:  # what the body's own pose adds
             result.tracking.update(p.body.measures(self.poses, dt))
-        result.tracking["crashes"] = float(len(getattr(team, "crashes", ())))
+        crashes = list(getattr(team, "crashes", ()))
+        result.tracking["crashes"] = float(len(crashes))
+        if crashes:
+            result.crashed = np.full(p.n_robots, np.inf)
+            for c in crashes:
+                result.crashed[c.robot] = c.t
         result.tracking.update(unreachable=lost / p.domain.area,
                                outside=float(np.mean(beyond > 0)),
                                outside_max=float(max(beyond.max(), 0.0)))

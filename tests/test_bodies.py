@@ -405,3 +405,17 @@ def test_a_run_counts_its_crashes_on_both_backends():
         r = simulate(scenario("static", **{"duration": 2.0, "dynamics.backend": backend,
                                            **BODY["quadrotor"]}), "uniform")
         assert r.tracking["crashes"] == 0.0
+
+
+def test_a_quadrotor_is_refused_below_the_altitude_its_rotors_clear_the_floor_at():
+    """At its tilt limit a rotor reaches (0.141 + 0.08) sin(tilt) below the centre (its drawing,
+    scaled to the safety disc): 0.19 m for the defaults; below, every robot crashed within
+    0.2 s."""
+    for altitude in (0.06, 0.15):
+        with pytest.raises(ScenarioError, match=r"dynamics.quadrotor.altitude: expected at "
+                                                r"least 0.192 m"):
+            scenario("static", **{**BODY["quadrotor"], "dynamics.quadrotor.altitude": altitude})
+    r = simulate(scenario("static", **{**BODY["quadrotor"], "duration": 3.0,
+                                       "dynamics.backend": "mujoco",
+                                       "dynamics.quadrotor.altitude": 0.2}), "uniform")
+    assert r.tracking["crashes"] == 0 and r.crashed is None

@@ -284,7 +284,7 @@ def test_the_spec_has_the_episode_s_steps():
 def test_observations_are_of_order_one_within_the_bounds_they_reach(scenario_name):
     """Positions over L, velocities over u_max, time over T, the model over its peak and the
     deficit over its value at the reset: a whole 60 s run of adaptive and of random actions
-    stays within the declared bounds with nothing clipped but the deficit's rare excursions."""
+    stays within the declared bounds, nothing clipped."""
     kw = {"duration": 60.0, "dynamics.backend": "ideal"}
     env = CoverageEnv(scenario_name, method="adaptive", **kw)
     for policy in (MethodPolicy("adaptive", env), lambda: env.action_space.sample()):
@@ -300,7 +300,8 @@ def test_observations_are_of_order_one_within_the_bounds_they_reach(scenario_nam
             v = np.array(v)
             space = env.observation_space[k]
             assert space.contains(v[-1]), k
-            assert np.abs(v).max() <= 1.0 + 1e-6 or k == "positions", (k, np.abs(v).max())
+            top = {"positions": 1.03, "deficit": 2.0}.get(k, 1.0)
+            assert np.abs(v).max() <= top + 1e-6, (k, np.abs(v).max())
         pos = np.array(seen["positions"])
         assert pos.min() > -0.03 and pos.max() < 1.03  # within the backstop of A
         assert np.abs(np.array(seen["phi_hat"])).max() == pytest.approx(1.0)
@@ -341,3 +342,54 @@ def test_actions_are_velocities_over_u_max_clipped_to_the_unit_disc():
     v = (env.episode.x - x) / 0.1
     np.testing.assert_allclose(v, [[1.0, 0.0], [1.2, 1.6], [np.sqrt(2), np.sqrt(2)],
                                    [0.0, -2.0]], atol=1e-9)
+
+
+def test_a_refused_or_numpy_seed_and_a_touched_generator_leave_resets_as_they_were():
+    want = [CoverageEnv("static", **SMALL) for _ in range(2)]
+    env = want[0]
+    env.np_random  # noqa: B018 - a user looking at the generator before the first reset
+    assert env.reset()[1]["seed"] == 0  # still the scenario's episode
+    ref = want[1]
+    ref.reset()
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=2**63)
+    assert env.reset()[1]["seed"] == ref.reset()[1]["seed"]  # the refusal changed nothing
+    assert env.reset(seed=np.int64(3))[1]["seed"] == 3
+
+
+def test_the_largest_finite_action_is_full_speed_in_its_direction():
+    env = CoverageEnv("static", **SMALL)
+    env.reset(seed=0)
+    x = env.episode.x.copy()
+    env.step(np.full((4, 2), np.finfo(float).max))
+    np.testing.assert_allclose((env.episode.x - x) / 0.1, np.sqrt(0.5), rtol=1e-12)
+    penv = parallel_env(scenario="static", **SMALL)
+    penv.reset(seed=0)
+    penv.step({"robot_0": np.full(2, np.finfo(float).max)})
+    from mtg_mujoco.episode import CommandError
+
+    with pytest.raises(CommandError, match="step: robot_2: a command that is not finite"):
+        penv.step({"robot_2": np.array([np.nan, 0.0])})
+    with pytest.raises(CommandError, match=r"step\(action\): a command that is not finite"):
+        env.step(np.where(np.eye(4, 2) > 0, np.nan, 0.0))
+
+
+def test_a_crash_is_in_the_environments_info():
+    kw = {"duration": 1.0, "dynamics.backend": "mujoco", "dynamics.robot": "quadrotor",
+          "team.n_robots": 2}
+    env = CoverageEnv("static", **kw)
+    env.reset(seed=0)
+    _, v, _ = env.episode.team.driver.views(env.episode.team.data)
+    v[1, 2] = -6.0  # robot 1 thrown at the floor
+    info = env.step(np.zeros((2, 2)))[4]
+    for _ in range(4):
+        info = env.step(np.zeros((2, 2)))[4]
+    assert info["crashes"] == 1
+    assert env.reset(seed=0)[1]["crashes"] == 0
+    penv = parallel_env(scenario="static", **kw)
+    penv.reset(seed=0)
+    _, v, _ = penv.episode.team.driver.views(penv.episode.team.data)
+    v[1, 2] = -6.0
+    for _ in range(5):
+        infos = penv.step({a: np.zeros(2) for a in penv.agents})[4]
+    assert [infos[a]["crashed"] for a in ("robot_0", "robot_1")] == [False, True]

@@ -157,8 +157,8 @@ def test_headings_tilts_and_crashes_are_marked_where_the_bodies_are_too_small_to
     stroke = marks[0][0].reshape(-1, 2, 2)
     assert np.allclose(stroke[:, 0], centres[0])  # level: no lean
     assert stroke[-1, 1, 0] - 200.0 == pytest.approx(40 * np.sin(np.radians(35.0)))
-    pose[1, 2] = 0.015  # on the floor
-    marks = body_marks(quad, pose, centres, 5.0)
+    assert len(body_marks(quad, pose, centres, 5.0, np.array([False, False]))) == 1
+    marks = body_marks(quad, pose, centres, 5.0, np.array([False, True]))  # robot 1 crashed
     cross = marks[1][0]
     assert len(marks) == 2 and np.abs(cross - centres[1]).max() == pytest.approx(6.0)
     assert body_marks(Problem(scenario("static")), pose[:, :2], centres, 5.0) == []

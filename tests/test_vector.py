@@ -117,3 +117,34 @@ def test_a_method_policy_drives_every_world_as_its_own_run():
         want = simulate(scenario("moving", **{"duration": 2.0, "dynamics.backend": "ideal",
                                               "seed": 4 + i}), "gaps")
         np.testing.assert_array_equal(env.episode.x, want.positions[-1])
+
+
+def test_a_step_limit_truncates_as_gymnasium_s_time_limit_does():
+    native, sync = pair(2, max_episode_steps=3)
+    assert same(native.reset(seed=1), sync.reset(seed=1))
+    for _ in range(8):
+        a = native.action_space.sample()
+        got, want = native.step(a), sync.step(a)
+        assert same(got, want)
+    assert native.spec.max_episode_steps == 3
+
+
+def test_bad_actions_and_seeds_are_refused_before_any_world_steps():
+    from mtg_mujoco.episode import CommandError
+
+    envs = CoverageVectorEnv(num_envs=3, autoreset_mode="same_step", **SMALL)
+    assert envs.autoreset_mode == AutoresetMode.SAME_STEP
+    envs.reset(seed=0)
+    with pytest.raises(CommandError, match=r"a row per world\), got \(2, 4, 2\)"):
+        envs.step(np.zeros((2, 4, 2)))
+    a = np.zeros((3, 4, 2))
+    a[2, 1, 0] = np.nan
+    with pytest.raises(CommandError, match="world 2's action is not finite"):
+        envs.step(a)
+    assert [e.episode.t for e in envs.envs] == [0.0, 0.0, 0.0]  # no world stepped
+    for bad in (True, 2.5, "3"):
+        with pytest.raises(ValueError, match="expected a seed"):
+            envs.reset(seed=bad)
+    with pytest.raises(ValueError, match="world 2's seed"):
+        envs.reset(seed=2**63 - 2)
+    assert list(envs.reset(seed=np.array([5, 6, 7]))[1]["seed"]) == [5, 6, 7]

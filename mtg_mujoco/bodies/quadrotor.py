@@ -54,6 +54,11 @@ class Quadrotor(Body):
 
     def __init__(self, ctx: BodyContext, cfg: QuadrotorConfig):
         super().__init__(ctx, cfg)
+        low = clearance(ctx.radius, cfg.tilt)
+        if cfg.altitude < low:
+            raise ConfigError("dynamics.quadrotor.altitude", f"at least {low:.3g} m: below it "
+                              f"a rotor, tilted to dynamics.quadrotor.tilt = {cfg.tilt:g} deg, "
+                              "meets the floor (and the quadrotor crashes)", cfg.altitude)
         if ctx.backend != "ideal":  # the ideal twin runs no loop at a rate
             check_rate(cfg.rate, "dynamics.quadrotor.rate", ctx)
             if not whole(1.0 / cfg.velocity_rate, 1.0 / cfg.rate):
@@ -93,6 +98,14 @@ class Quadrotor(Body):
 
     def measures(self, poses: np.ndarray, dt: float) -> dict[str, float]:
         return flight(poses, self.cfg.altitude)
+
+
+def clearance(radius: float, tilt: float) -> float:
+    """The lowest altitude [m] a quadrotor of `radius` flies at: its frame's half height and a
+    rotor's reach (its drawing, scaled to the safety disc) tilted to `tilt` [deg] above the
+    floor, and 5 cm for the altitude loop's dips."""
+    s = radius / 0.25
+    return s * (0.015 + (0.141 + 0.08) * math.sin(math.radians(tilt))) + 0.05
 
 
 SAMPLED = 0.5  # a loop's bandwidth times its period at most this (ZOH-stable below 1)

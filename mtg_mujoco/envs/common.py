@@ -25,10 +25,11 @@ def bounds(p: Problem) -> dict[str, tuple[float, float]]:
     backend keeps a robot's hull within dynamics.wall_margin of A, and the point it reads at most
     READ_AHEAD further; velocities over u_max (a command is at most u_max, only a push exceeds
     it: clipped at 2); time over T; a model over its own peak magnitude; the deficit over its
-    largest magnitude at the reset (the starts' coverage is the most concentrated it gets)."""
+    largest magnitude at the reset (the starts' coverage is about the most concentrated it
+    gets: a team driven into a corner reaches 1.37 times it; clipped at 2)."""
     m = (p.scenario.dynamics.wall_margin + READ_AHEAD) / min(p.size)
     return {"position": (-m, 1.0 + m), "velocity": (-2.0, 2.0), "offset": (-1.0 - 2 * m,
-            1.0 + 2 * m), "time": (0.0, 1.0), "value": (-1.0, 1.0), "deficit": (-1.0, 1.0),
+            1.0 + 2 * m), "time": (0.0, 1.0), "value": (-1.0, 1.0), "deficit": (-2.0, 2.0),
             "age": (-1.0, 1.0)}
 
 
@@ -109,7 +110,7 @@ def check_int(name: str, value: Any, lo: int, hi: int) -> int:
 
 
 def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
-    if value not in choices:
+    if not (value is None or isinstance(value, str)) or value not in choices:
         raise ScenarioError("environment keyword arguments", name,
                             "one of " + ", ".join(repr(c) for c in choices), value)
 

@@ -23,7 +23,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..config import ScenarioError
-from ..episode import Episode, numerics
+from ..episode import Episode, check_seed, numerics
 from ..problem import Problem
 from ..registry import METHODS
 from ..schema import Scenario
@@ -118,15 +118,18 @@ class CoverageEnv(Renders, gym.Env):
         else:
             w2 = window * window
             lo = np.concatenate([[b["position"][0]] * 2, [b["velocity"][0]] * 2, [0.0],
-                                 [b["offset"][0]] * 2 * (N - 1), [-1.0] * 2 * w2])
+                                 [b["offset"][0]] * 2 * (N - 1), [b["value"][0]] * w2,
+                                 [b["deficit"][0]] * w2])
             hi = np.concatenate([[b["position"][1]] * 2, [b["velocity"][1]] * 2, [1.0],
-                                 [b["offset"][1]] * 2 * (N - 1), [1.0] * 2 * w2])
+                                 [b["offset"][1]] * 2 * (N - 1), [b["value"][1]] * w2,
+                                 [b["deficit"][1]] * w2])
             self.observation_space = spaces.Box(np.tile(lo, (N, 1)).astype(np.float32),
                                                 np.tile(hi, (N, 1)).astype(np.float32),
                                                 dtype=np.float32)
         L = np.array(self.p.size, float)
         self._scale = {"positions": L, "velocities": self.p.u_max, "time": s.duration}
         self._deficit = 1.0  # the deficit's largest magnitude at the reset
+        self._reset_once = False
 
     # Gymnasium's make() sets the spec without a step limit; the episode has one
     @property
@@ -174,24 +177,27 @@ class CoverageEnv(Renders, gym.Env):
         return np.minimum(np.maximum(rows.astype(np.float32), lo), hi)
 
     def _info(self) -> dict[str, float]:
-        """t, the episode's seed, and the model's NRMSE against the truth at the latest sample
-        instant (as the metrics of a run: the model changes only there)."""
+        """t, the episode's seed, the model's NRMSE against the truth at the latest sample
+        instant (as the metrics of a run: the model changes only there) and the robots that
+        have crashed so far (a quadrotor that came down; its motors are off)."""
         ep = self.episode
         if self._nrmse[0] != ep.k:
             self._nrmse = (ep.k, self.views.nrmse(ep))
-        return {"t": ep.t, "seed": ep.seed, "nrmse": self._nrmse[1]}
+        return {"t": ep.t, "seed": ep.seed, "nrmse": self._nrmse[1],
+                "crashes": len(getattr(ep.team, "crashes", ()))}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """A new episode; `seed` sets the starts, the noise and the messages. Without one, the
         first reset is the scenario's own episode (its seed) and each later one a new episode
         drawn from the environment's generator (seeded by the last seed given)."""
-        if seed is None and self._np_random is None:
+        check_seed(seed)  # before the generator is touched: a refused seed changes nothing
+        if seed is None and not self._reset_once:
             seed = self.p.scenario.seed
-            super().reset(seed=seed)
-        elif seed is None:
+        if seed is None:
             seed = episode_seed(self.np_random)
         else:
-            super().reset(seed=seed)
+            super().reset(seed=int(seed))
+        self._reset_once = True
         with numerics():
             self.episode.reset(seed)
             self.reward.reset(self.episode)
@@ -205,7 +211,7 @@ class CoverageEnv(Renders, gym.Env):
         u, r = velocities(ep.commands(action, "step(action)"), ep.u_max), 0.0
         with numerics():
             for _ in range(self.ticks):
-                ep.step(u)
+                ep.step(u, "step(action)")
                 r += self.reward.step(ep)
                 if ep.done:
                     break

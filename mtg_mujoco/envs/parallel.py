@@ -24,7 +24,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from ..core.comm import disk
-from ..episode import CommandError, Episode, numerics
+from ..episode import CommandError, Episode, check_seed, numerics
 from ..problem import Problem
 from ..registry import METHODS
 from ..scenario import Scenario, ScenarioError
@@ -168,6 +168,7 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
     def reset(self, seed: int | None = None, options: dict | None = None):
         """A new episode, as CoverageEnv.reset: without a seed, the first is the scenario's
         own episode and each later one drawn from the environment's generator."""
+        check_seed(seed)
         if seed is None and self._rng is None:
             seed = self.p.scenario.seed
         given = seed is not None
@@ -179,7 +180,14 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
             if given:  # the generator of the seed, as Gymnasium's np_random
                 self._rng = np.random.default_rng(seed)
             self._reset_rewards(ep)
-            return self._observations(), {a: {"t": ep.t, "seed": ep.seed} for a in self.agents}
+            return self._observations(), self._infos(ep)
+
+    def _infos(self, ep: Episode) -> dict[str, dict]:
+        """Each agent's t, the episode's seed, and whether its robot has crashed (a quadrotor
+        that came down: its motors are off)."""
+        down = {c.robot for c in getattr(ep.team, "crashes", ())}
+        return {a: {"t": ep.t, "seed": ep.seed, "crashed": i in down}
+                for i, a in enumerate(self.possible_agents) if a in self.agents}
 
     def _reset_rewards(self, ep: Episode) -> None:
         for i, r in enumerate(self._rewards):
@@ -204,7 +212,11 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         u = np.zeros((ep.N, 2))
         for i, a in enumerate(self.possible_agents):
             if a in actions:
-                u[i] = velocities(ep.commands(actions[a], f"step: {a}", (2,)), ep.u_max)
+                a_i = ep.commands(actions[a], f"step: {a}", (2,))
+                if not np.isfinite(a_i).all():
+                    raise CommandError(f"step: {a}: a command that is not finite at t = "
+                                       f"{ep.t:g} s: {a_i.tolist()}")
+                u[i] = velocities(a_i, ep.u_max)
         total = np.zeros(len(self._rewards))
         for _ in range(self.ticks):
             ep.step(u)
@@ -218,7 +230,7 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
         done = ep.done
         terminations = dict.fromkeys(self.agents, False)
         truncations = dict.fromkeys(self.agents, done)
-        infos = {a: {"t": ep.t} for a in self.agents}
+        infos = self._infos(ep)
         if done:
             self.agents = []
         return obs, rewards, terminations, truncations, infos

@@ -292,15 +292,12 @@ def heights(p: Problem, r: Result, j: int | None = None) -> np.ndarray | float:
 
 HEADING_RGB = np.array([255, 255, 255], np.uint8)
 CRASH_RGB = np.array([255, 255, 255], np.uint8)
-DOWN = 0.1  # [m] a flying body this low lies on the floor: it crashed (bodies.quadrotor)
-
-
-def body_marks(p: Problem, pose: np.ndarray, centres: np.ndarray, radius_px: float
-               ) -> list[tuple[np.ndarray, np.ndarray, int]]:
+def body_marks(p: Problem, pose: np.ndarray, centres: np.ndarray, radius_px: float,
+               down: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray, int]]:
     """What the rendered bodies are too small to show at a video's size, as white strokes from
     each body's centre: a unicycle's heading (at least 10 px long), a quadrotor's tilt (toward
     where its thrust leans, 40 px at 90 degrees: 23 px at its 35 degree limit); and a cross
-    on a flying body that lies on the floor (crashed)."""
+    on each robot that has crashed (`down` (N,) bools: the run's record of its crashes)."""
     names, out = p.body.pose, []
     if "theta" in names:
         angle = pose[:, names.index("theta")]
@@ -315,7 +312,7 @@ def body_marks(p: Problem, pose: np.ndarray, centres: np.ndarray, radius_px: flo
     d = np.stack([np.cos(angle), -np.sin(angle)], axis=1)  # (col, row): rows grow down
     stroke = (centres[None] + s * d[None]).reshape(-1, 2)
     out.append((stroke, np.broadcast_to(HEADING_RGB, stroke.shape[:1] + (3,)), 2))
-    if "z" in names and (down := pose[:, names.index("z")] < DOWN).any():
+    if down is not None and down.any():
         a = np.linspace(-1.0, 1.0, 9)[:, None] * 1.2 * max(radius_px, 5.0)
         arms = np.concatenate([np.c_[a, a], np.c_[a, -a]])  # (18, 2)
         cross = (centres[down][:, None, :] + arms[None]).reshape(-1, 2)
@@ -458,7 +455,8 @@ def frame_at(r: Renderer, maps: list[Heatmap], t: float, each: bool) -> np.ndarr
         for px, colors, size in fl.marks(j, k, r.project):
             paint(img, px, colors, size)
         r.discs.restore(img, robots, kept)
-        for px, colors, size in body_marks(r.p, pose, robots, r.radius_px):
+        down = None if fl.r.crashed is None else fl.r.crashed <= fl.r.t[j]
+        for px, colors, size in body_marks(r.p, pose, robots, r.radius_px, down):
             paint(img, px, colors, size)
         panels.append(img)
     return panels[0] if len(panels) == 1 else np.hstack(panels)
