@@ -76,7 +76,7 @@ def video(s, frames: int, repeat: int) -> tuple[float, float]:
     r = simulate(p, "adaptive")
 
     def bare():
-        ren = Renderer(short)
+        ren = Renderer(p)
         for x in r.positions[:: max(1, len(r.positions) // frames)][:frames]:
             ren.bare(x)
         ren.close()

@@ -141,6 +141,22 @@ def test_the_tracking_study_loads_and_its_trace_fits_a_shorter_run():
     assert all(s.scenario.duration == 20.0 for s in sw.settings)
 
 
+def test_every_run_of_the_tracking_study_and_its_ideal_twin_is_a_valid_scenario():
+    # the twin of a unicycle or quadrotor setting drops the body's own section (a point body
+    # does not read it, and a scenario that sets it is refused)
+    from mtg_mujoco.studies.sweep import _plan
+
+    sw = load_sweep(SCENARIOS / "tracking.yaml", overrides=[("duration", 20.0)])
+    runs, plan, labels = _plan(sw)
+    twins = [s for s, _, _ in runs.values() if s.dynamics.backend == "ideal"]
+    assert {s.dynamics.robot for s in twins} == {"point"}
+    bodies = {st.scenario.dynamics.robot for st, *_ in plan}
+    assert bodies == {"point", "unicycle", "quadrotor"}
+    assert all(tks is not None and set(ks) | set(tks) <= set(runs) for _, _, ks, tks in plan)
+    # the low-level settings share their twin: one per control period and seed
+    assert len(twins) == len({s.rates.control_dt for s in twins}) * len(sw.seeds) == 50
+
+
 def test_a_trace_past_the_end_of_a_shorter_run_is_drawn(tmp_path):
     text = SMALL + "trace: {robot: 0, window: [100.0, 110.0], settings: [tau=0.5]}\n"
     out = tmp_path / "out"

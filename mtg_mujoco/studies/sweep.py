@@ -201,7 +201,12 @@ def ideal_twin(s: Scenario, base: Scenario) -> Scenario:
     """The same high-level settings on the ideal integrator x_dot = u (the ideal backend of the
     point body: what the method assumes of any body; it has no low-level keys, so the twins of
     settings that differ only in those are one run)."""
-    return sc.replace(s, **{"dynamics.backend": "ideal", "dynamics.robot": "point"})
+    data = s.data()
+    for sec, _ in s.dynamics.bodies:  # a body's own section: the point body reads none
+        data["dynamics"].pop(sec, None)
+    data["dynamics"]["robot"] = "point"
+    return sc.replace(sc.from_dict(data, "<the ideal twin>"), "<the ideal twin>",
+                      **{"dynamics.backend": "ideal"})
 
 
 def run_key(s: Scenario, method: str, traced: bool = False) -> str:
