@@ -12,6 +12,8 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 _BLAS: list | None = None  # this process's BLAS libraries (threadpoolctl's controllers)
+# a run's floating-point errors (underflow to zero is the Gaussians' normal tails)
+ERRORS = dict(over="raise", divide="raise", invalid="raise", under="ignore")
 _depth = 0  # numerics() scopes open: an inner one changes nothing and costs nothing
 
 
@@ -45,7 +47,7 @@ def numerics() -> Iterator[None]:
     with one_thread():
         _depth += 1
         try:
-            with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+            with np.errstate(**ERRORS):
                 yield
         finally:
             _depth -= 1

@@ -25,7 +25,7 @@ LAYERS = [
     "bodies.base", "bodies.point", "bodies.unicycle", "bodies.quadrotor", "starts", "cache",
     "problem", "scenario",
     # a run, and what it leaves
-    "scene", "robots", "episode", "result", "sim", "record",
+    "scene", "robots", "episode", "batch", "result", "sim", "record",
     "outputs.__init__", "outputs.style", "outputs.files", "outputs.figures", "outputs.video",
     "outputs.rerun",
     # what is made of runs

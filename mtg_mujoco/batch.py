@@ -1,0 +1,482 @@
+"""B worlds of one problem stepped together: the episode's cycle with a leading batch axis.
+
+A `Batch` is B `Episode`s of one Problem and method, each with its own seed and its own tick,
+held as arrays (B, N, ...) and stepped in one call. Each world equals its own Episode with the
+same seed, bit for bit: every batched kernel does, world by world, the arithmetic the Episode
+does (numpy's stacked matmul, eigh and reductions call the same routines per slice as the
+Episode's 2-D ones; tests/test_batch.py holds them to it on every method, body and backend).
+
+What batches (one call for all the worlds that are at the same point of their cycle):
+
+    coverage  C_k (B, K, K) by the trapezoid rule; the SMC law for the ergodic methods
+    model     the pooled or per-robot EnvModel: Gamma (B, M, m, m), its exact step (a stacked
+              eigh), lambda, a_hat and phi_hat
+    target    mu and mu_k for the methods with a target of phi_hat alone (adaptive, uniform)
+    team      the point mass's ideal twin on the empty rectangle (x_dot = u, the backstop)
+
+What runs per world inside the batch, on the batch's arrays: a method with state of its own
+(gaps, hedac, voronoi, the lawnmower, ...: its `measure` and `command` see the world's own
+coverage, a view of the batch's C_k), a model with balanced cells or over a network, a safety
+filter, the sensor's noise (each world's own generator), and every other team (a MuJoCo world,
+a unicycle, walls: each world's own backend).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from .bodies.base import IdealPoint
+from .config import ConfigError
+from .core.ergodic import SMC
+from .core.methods import Adaptive, Base, Ergodic, Uniform
+from .core.model import EnvModel, exact_step, innovations
+from .core.sensor import Sample
+from .episode import SPEED_TOL, CommandError, check_seed
+from .numerics import ERRORS, active, numerics
+from .problem import Problem
+from .registry import METHODS
+from .schema import Scenario
+
+MAX_WORLDS = 4096
+CHUNK = 8  # the fewest worlds a thread takes a share of the model's update for
+
+
+def _threads(threads) -> int:
+    if threads is None:
+        return len(os.sched_getaffinity(0))
+    if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
+        raise ValueError(f"Batch: expected a number of threads >= 1, got {threads!r}")
+    return int(threads)
+
+
+class WorldSMC(SMC):
+    """One world's coverage: views of the batch's arrays, so that a per-world method reads
+    (and the law of SMC computes) exactly what the world's own Episode would."""
+
+    def __init__(self, smc: SMC, C_k: np.ndarray, mu_int: np.ndarray):
+        self.__dict__.update({k: v for k, v in smc.__dict__.items()})
+        self.C_k, self._mu_int = C_k, mu_int
+
+
+class Batch:
+    """B worlds of `method` on problem `p`, one control tick each per `step`.
+
+    `reset(seeds)` starts the worlds (all, or those of `mask`) from their seeded starts; each
+    `step(u)` holds u (B, N, 2) (None: the method's commands) over one control period in every
+    world that has not ended. Each world keeps its own tick `j[b]`, so worlds reset at other
+    times sample at other ticks, as their own Episodes would.
+    """
+
+    def __init__(self, p: Problem | Scenario, method: str, B: int, threads: int | None = None):
+        """`threads`: how many share the model's update (the cores by default; 1: none)."""
+        if isinstance(p, Scenario):
+            p = Problem(p)
+        if not isinstance(p, Problem):
+            raise TypeError(f"Batch: expected a Problem or a Scenario, got {type(p).__name__}")
+        if method not in METHODS:
+            raise ValueError(f"unknown method {method!r}; expected {METHODS.choices()}")
+        if isinstance(B, bool) or not isinstance(B, int | np.integer) or not \
+                1 <= B <= MAX_WORLDS:
+            raise ValueError(f"Batch: expected a number of worlds in [1, {MAX_WORLDS}], "
+                             f"got {B!r}")
+        self.p, self.name, self.B = p, method, int(B)
+        self.N, self.u_max, self.dt, self.dts = p.n_robots, p.u_max, p.dt, p.dts
+        self.n_ticks, self.every = p.n_ticks, p.every
+        self._s2_max = (self.u_max * (1 + SPEED_TOL)) ** 2
+        self.basis, self.rbf = p.basis, p.rbf
+        s = p.scenario
+        cls = METHODS.get(method)
+        # The batched paths: each is taken only where the world's Episode does the same
+        # arithmetic in the same order (see the module's doc).
+        self.ergodic = (issubclass(cls, Ergodic) and cls.command is Ergodic.command
+                        and cls.measure is Base.measure)
+        self.targets = cls.density in (Adaptive.density, Uniform.density)
+        probe = p.model(s.seed)
+        self.pooled_model = isinstance(probe, EnvModel) and probe.cells is None
+        self.M = probe.M_max
+        self.owner = probe.owner
+        self.filtered = s.filtered
+        if s.team.comm.coverage == "exchanged":
+            raise ConfigError("team.comm.coverage", "'shared' in a batch (coverage exchanged "
+                              "over the network runs in an Episode of its own)", "exchanged")
+        team = p.team()
+        self.ideal = type(team) is IdealPoint and team.confine.region is None
+        if self.ideal:
+            self._lo, self._hi = team.confine.lo, team.confine.hi
+        self.teams = None if self.ideal else [team] + [p.team() for _ in range(self.B - 1)]
+        self.threads = _threads(threads)
+        self._pool = None
+        if self.threads > 1 and self.pooled_model and self.B >= 2 * CHUNK:
+            self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="batch")
+        self._arrays(probe)
+
+    def _arrays(self, probe) -> None:
+        """The worlds' state: arrays with a leading batch axis, and each world's own stages."""
+        B, N, M, p = self.B, self.N, self.M, self.p
+        self.j = np.full(B, -1)  # each world's tick; -1: not reset yet
+        shape = (B, *self.basis.shape)
+        self.C_k, self._f_prev = np.zeros(shape), np.zeros(shape)
+        self._mu_int = np.zeros((B, M, *self.basis.shape))
+        self.x = np.zeros((B, N, 2))
+        self.velocities = np.zeros((B, N, 2))
+        self.seeds: list = [None] * B
+        self.sensors: list = [None] * B
+        self.methods: list = [None] * B
+        self.models: list = [None] * B
+        self.filters: list = [None] * B
+        self.smcs: list = [None] * B
+        self.samples: list = [None] * B
+        self.clipped = np.zeros(B, int)
+        m, G = self.rbf.m, p.grid.G
+        if self.pooled_model:
+            self.alpha, self.rho = probe.alpha, probe.rho
+            self._integrate = probe._step
+            self.Gamma = np.zeros((B, M, m, m))
+            self.lam = np.zeros((B, M, m))
+            self.a_hat = np.zeros((B, M, m))
+        self.phi_hat = np.zeros((B, M, G, G))
+        self.mu = np.zeros((B, M, G, G))
+        self.mu_k = np.zeros((B, M, *self.basis.shape))
+
+    # -- state ------------------------------------------------------------------------------
+
+    @property
+    def t(self) -> np.ndarray:
+        """Each world's time (B,)."""
+        return np.maximum(self.j, 0) * self.dt
+
+    @property
+    def done(self) -> np.ndarray:
+        """Which worlds have ended (B,)."""
+        return self.j >= self.n_ticks
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.x
+
+    def world(self, b: int) -> dict:
+        """World b's state, as its Episode holds it (for tests and observers)."""
+        return dict(t=float(self.t[b]), x=self.x[b], phi_hat=self.phi_hat[b], mu=self.mu[b],
+                    mu_k=self.mu_k[b], C_k=self.C_k[b], sample=self.samples[b],
+                    a_hat=self.a_hat[b] if self.pooled_model else self.models[b].a_hat,
+                    totals=None if self.teams is None else self.teams[b].totals)
+
+    # -- the cycle --------------------------------------------------------------------------
+
+    def reset(self, seeds: Sequence[int | None] | None = None,
+              mask: np.ndarray | None = None) -> Batch:
+        """Start the worlds of `mask` (all if None) anew; `seeds`: one per world (None: the
+        scenario's seed + b for world b)."""
+        s = self.p.scenario
+        if seeds is None:
+            seeds = [s.seed + b for b in range(self.B)]
+        seeds = list(seeds)
+        if len(seeds) != self.B:
+            raise ValueError(f"reset: expected {self.B} seeds (one per world), got "
+                             f"{len(seeds)}")
+        for b, seed in enumerate(seeds):
+            try:
+                check_seed(seed)
+            except ValueError as e:
+                raise ValueError(f"reset: world {b}'s seed: {e}") from None
+        mask = np.ones(self.B, bool) if mask is None else np.asarray(mask, bool)
+        if mask.shape != (self.B,):
+            raise ValueError(f"reset: expected a mask of shape ({self.B},), got {mask.shape}")
+        idx = np.flatnonzero(mask)
+        if not len(idx):
+            return self
+        with numerics():
+            self._reset(idx, seeds)
+        return self
+
+    def _reset(self, idx: np.ndarray, seeds: list) -> None:
+        p = self.p
+        self.j[idx] = -1  # no episode in these worlds until each is whole
+        for b in idx:
+            seed = p.scenario.seed if seeds[b] is None else int(seeds[b])
+            self.seeds[b] = seed
+            self.sensors[b] = p.sensor(seed)
+            self.methods[b] = p.method(self.name, seed=seed)
+            model = p.model(seed)
+            self.models[b] = None if self.pooled_model else model
+            self.filters[b] = p.filter()
+            smc = p.coverage()
+            self.smcs[b] = WorldSMC(smc, self.C_k[b], self._mu_int[b])
+            self.x[b] = p.initial_positions(seed)
+            self.velocities[b] = 0.0
+            if self.teams is not None:
+                self.teams[b].reset(self.x[b])
+                self.x[b] = self.teams[b].positions
+        self.C_k[idx] = 0.0
+        self._mu_int[idx] = 0.0
+        self.clipped[idx] = 0
+        if self.pooled_model:
+            self.Gamma[idx] = 0.0
+            self.lam[idx] = 0.0
+            self.a_hat[idx] = 0.0
+        self._retarget(idx)
+        self.j[idx] = 0
+        self._arrive(idx)
+
+    def step(self, u: np.ndarray | None = None) -> Batch:
+        """Hold u (B, N, 2) over one control period in every world that has not ended (None:
+        the method's commands); a given u is clipped to |u_i| <= u_max, one not finite is
+        refused (CommandError naming the world)."""
+        if (self.j < 0).any():
+            raise RuntimeError(f"call reset() before step(): world {int(np.argmax(self.j < 0))} "
+                               "has no episode")
+        live = np.flatnonzero(~self.done)
+        if not len(live):
+            raise RuntimeError("every world has ended; call reset()")
+        if active():
+            return self._step(live, u)
+        with numerics():
+            return self._step(live, u)
+
+    def _step(self, live: np.ndarray, u: np.ndarray | None) -> Batch:
+        if u is None:
+            u = self._commands(live)
+            u = self._bounded(u, live, f"method {self.name!r}")
+        else:
+            u = self._given(u)[live]
+            u = self._bounded(u, live, "step(u)")
+        if self.filtered:
+            u = np.stack([self.filters[b].filter(self.x[b], u[i]) for i, b in enumerate(live)])
+            u = self._bounded(u, live, f"safety filter {self.p.scenario.safety.kind!r}")
+        self._move(live, u)
+        self.j[live] += 1
+        self._arrive(live)
+        return self
+
+    def _given(self, u) -> np.ndarray:
+        try:
+            a = np.asarray(u)
+            if a.dtype.kind not in "biuf":
+                raise TypeError
+            a = a.astype(float, copy=False)
+        except (TypeError, ValueError):
+            raise CommandError(f"step(u): expected a ({self.B}, {self.N}, 2) array of real "
+                               "numbers") from None
+        if a.shape != (self.B, self.N, 2):
+            raise CommandError(f"step(u): expected commands of shape ({self.B}, {self.N}, 2), "
+                               f"got {a.shape}")
+        return a
+
+    def _commands(self, live: np.ndarray) -> np.ndarray:
+        """The method's u (L, N, 2) for the live worlds."""
+        if not self.ergodic:
+            return np.stack([self.methods[b].command(self.x[b], self.mu[b], self.mu_k[b],
+                                                     self.smcs[b], self.owner) for b in live])
+        x, mu_k = self.x[live], self.mu_k[live]
+        W = self.basis.Lambda_k * (self.C_k[live][:, None] - self._owed(live, mu_k))
+        if self.M == 1:
+            B = self._feedback(x, W[:, 0])
+        else:  # one set of weights per robot: the world's own einsum
+            B = np.stack([self.basis.feedback(x[i], W[i][self.owner])
+                          for i in range(len(live))])
+        norm = np.sqrt((B * B).sum(axis=2, keepdims=True))
+        u = -self.u_max * B / np.where(norm > 0, norm, np.inf)
+        smc = self.smcs[live[0]]
+        if smc.boundary != "reflect":
+            return u
+        out = ((x < 0) & (u < 0)) | ((x > smc.size) & (u > 0))
+        return np.where(out, -u, u)
+
+    def _owed(self, live: np.ndarray, mu_k: np.ndarray) -> np.ndarray:
+        """SMC.owed for each live world (L, M, K, K), in its order of operations."""
+        if self.smcs[live[0]].s_k == "integral":
+            return self.N * self._mu_int[live]
+        return (self.N * self.t[live])[:, None, None, None] * mu_k
+
+    def _feedback(self, x: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """basis.feedback for each world's positions x (L, N, 2) and weights W (L, K, K)."""
+        bs = self.basis
+        if not hasattr(bs, "wx"):  # a basis without the separable form: the world's own
+            return np.stack([bs.feedback(x[i], W[i]) for i in range(len(x))])
+        cx, sx = np.cos(x[..., :1] * bs.wx), np.sin(x[..., :1] * bs.wx)
+        cy, sy = np.cos(x[..., 1:] * bs.wy), np.sin(x[..., 1:] * bs.wy)
+        Wh = W / bs.h_k
+        dx, dy = bs.wx * sx, bs.wy * sy
+        B = np.empty((*x.shape[:2], 2))
+        B[..., 0] = -((dx @ Wh) * cy).sum(2)
+        B[..., 1] = -((cx @ Wh) * dy).sum(2)
+        return B
+
+    def _bounded(self, u: np.ndarray, live: np.ndarray, who: str) -> np.ndarray:
+        """u (L, N, 2) finite and within u_max, as Episode._bounded holds each world's."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            s2 = np.einsum("bij,bij->bi", u, u)
+        if (s2 <= self._s2_max).all():
+            return u
+        bad = ~np.isfinite(u).all(axis=2)
+        if bad.any():
+            i, r = np.argwhere(bad)[0]
+            raise CommandError(f"{who}: a command that is not finite for robot {r} of world "
+                               f"{live[i]} at t = {self.t[live[i]]:g} s: {u[i, r].tolist()}")
+        with np.errstate(over="ignore"):
+            speed = np.sqrt((u * u).sum(axis=2))
+        huge = ~np.isfinite(speed)
+        if huge.any():
+            d = u[huge] / np.abs(u[huge]).max(axis=1, keepdims=True)
+            u = u.copy()
+            u[huge] = d * (self.u_max / np.hypot(d[:, 0], d[:, 1]))[:, None]
+            speed = np.where(huge, self.u_max, speed)
+        over = speed > self.u_max * (1 + SPEED_TOL)
+        self.clipped[live] += (over | huge).any(axis=1)
+        return np.where(over[..., None],
+                        u * (self.u_max / np.where(over, speed, 1.0))[..., None], u)
+
+    def _move(self, live: np.ndarray, u: np.ndarray) -> None:
+        """The teams hold u over the control period."""
+        if self.teams is not None:
+            for i, b in enumerate(live):
+                team = self.teams[b]
+                team.step(u[i])
+                self.x[b], self.velocities[b] = team.positions, team.velocities
+            return
+        x = self.x[live]
+        new = x + self.dt * u
+        outside = ((new < self._lo) | (new > self._hi)).any(axis=(1, 2))
+        if outside.any():  # the backstop holds a world's robots as its IdealPoint does
+            held = np.clip(new[outside], self._lo, self._hi)
+            v = u.copy()
+            v[outside] = (held - x[outside]) / self.dt
+            new[outside] = held
+            u = v
+        self.x[live], self.velocities[live] = new, u
+
+    def _arrive(self, idx: np.ndarray) -> None:
+        """The tick's coverage, and for the worlds at a sampling instant: measure, adapt,
+        retarget."""
+        tt = self.t
+        x, t = self.x[idx], tt[idx]
+        f = self._values_sum(x)
+        first = self.j[idx] == 0
+        # t - t_prev as SMC.accumulate takes it: j dt - (j - 1) dt, not dt itself
+        dt = (t - np.maximum(self.j[idx] - 1, 0) * self.dt)[:, None, None]
+        old = self._f_prev[idx]
+        grow = np.flatnonzero(~first)
+        if len(grow):  # C_k += dt/2 (f_prev + f), as SMC.accumulate adds it
+            g = idx[grow]
+            self.C_k[g] += 0.5 * dt[grow] * (old[grow] + f[grow])
+            self._mu_int[g] = self._mu_int[g] + dt[grow][:, None] * self.mu_k[g]
+        self._f_prev[idx] = f
+        if not self.ergodic:  # the per-world methods read their world's own coverage
+            for b in idx:
+                self.smcs[b].t = tt[b]
+        at = idx[self.j[idx] % self.every == 0]
+        if len(at):
+            self._sample(at)
+
+    def _sel(self, idx: np.ndarray) -> np.ndarray | slice:
+        """idx, or a slice where it is every world (a view: no copy of the batch's arrays)."""
+        return slice(None) if len(idx) == self.B else idx
+
+    def _values_sum(self, x: np.ndarray) -> np.ndarray:
+        bs = self.basis
+        if not hasattr(bs, "wx"):
+            return np.stack([bs.values_sum(xi) for xi in x])
+        return (np.cos(x[..., :1] * bs.wx).transpose(0, 2, 1) @ np.cos(x[..., 1:] * bs.wy)) \
+            / bs.h_k
+
+    def _sample(self, at: np.ndarray) -> None:
+        x = self.x[at]
+        adapt = at[self.j[at] > 0]
+        if self.pooled_model:
+            if len(adapt):  # a_hat over (t - dts, t], Gamma and lambda held
+                self._adapt(self._sel(adapt))
+        else:
+            for b in adapt:
+                self.models[b].adapt(self.dts)
+        K = self.rbf.features(x.reshape(-1, 2)).reshape(len(at), self.N, -1)
+        tt = self.t
+        for i, b in enumerate(at):
+            values, truth = self.sensors[b].measure(x[i], float(tt[b]))
+            a_hat = self.a_hat[b] if self.pooled_model else self.models[b].a_hat
+            owner = self.owner if self.pooled_model else self.models[b].owner
+            r = innovations(self.rbf, a_hat, owner, x[i], values, K[i])
+            self.samples[b] = Sample(float(tt[b]), x[i].copy(), values, K[i], r, truth)
+            if not self.pooled_model:
+                self.models[b].measure(x[i], values, K=K[i], r=r)
+        if self.pooled_model:
+            self._fold(at, K, np.stack([self.samples[b].phi for b in at]))
+        for b in at:
+            self.methods[b].measure(self.samples[b])
+        self._phi_hat(at)
+        retarget = at if self.methods[at[0]].adaptive else at[:0]
+        if len(retarget):
+            self._retarget(retarget)
+
+    def _fold(self, at: np.ndarray, K: np.ndarray, phi: np.ndarray) -> None:
+        """Gamma <- rho Gamma + dts sum_i K K^T and lambda likewise, for the worlds `at`."""
+        rho, dts = self.rho, self.dts
+        at = self._sel(at)
+        G, lam = self.Gamma[at], self.lam[at]
+        G *= rho
+        lam *= rho
+        if self.M == 1:
+            KT = K.transpose(0, 2, 1)
+            G[:, 0] += (dts * KT) @ K  # as fold's `dts * Kx.T @ Kx` groups it
+            lam[:, 0] += ((dts * KT) @ phi[..., None])[..., 0]
+        else:
+            G += dts * K[..., :, None] * K[..., None, :]
+            lam += dts * K * phi[..., None]
+        self.Gamma[at], self.lam[at] = G, lam
+
+    def _adapt(self, sel: np.ndarray | slice) -> None:
+        """The exact (or the scenario's) step of the adaptation law for the worlds `sel`:
+        a stacked eigh per world, split over the batch's threads (LAPACK releases the GIL; each
+        world's arithmetic is the same whichever thread does it)."""
+        a, G, lam = self.a_hat[sel], self.Gamma[sel], self.lam[sel]
+        n = len(a)
+        if self._pool is None or n < 2 * CHUNK:
+            self.a_hat[sel] = self._integrate(a, G, lam, self.alpha, self.dts)
+            return
+        parts = np.array_split(np.arange(n), min(self.threads, n // CHUNK))
+
+        def run(c: np.ndarray) -> np.ndarray:
+            with np.errstate(**ERRORS):  # a thread starts with numpy's default handling
+                return self._integrate(a[c], G[c], lam[c], self.alpha, self.dts)
+
+        self.a_hat[sel] = np.concatenate(list(self._pool.map(run, parts)))
+
+    def close(self) -> None:
+        """Stop the batch's threads (a batch without threads has nothing to stop)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def _phi_hat(self, idx: np.ndarray) -> None:
+        if self.pooled_model:
+            idx = self._sel(idx)
+            self.phi_hat[idx] = self.rbf.evaluate(self.a_hat[idx])
+        else:
+            for b in idx:
+                self.phi_hat[b] = self.models[b].phi_hat()
+
+    def _retarget(self, idx: np.ndarray) -> None:
+        """mu and mu_k for the worlds idx from their phi_hat."""
+        if self.j[idx[0]] < 0:  # at reset: a_hat = 0
+            self._phi_hat(idx)
+        if self.targets:
+            mu = self.methods[idx[0]].density(self.phi_hat[idx])
+        else:
+            mu = np.stack([self.methods[b].density(self.phi_hat[b]) for b in idx])
+        idx = self._sel(idx)
+        self.mu[idx] = mu
+        self.mu_k[idx] = self.basis.project(mu)
+
+
+def simulate(p: Problem | Scenario, method: str, seeds: Sequence[int]) -> Batch:
+    """Run the worlds of `seeds` to their end with the method's own commands."""
+    batch = Batch(p, method, len(seeds)).reset(seeds)
+    while not batch.done.all():
+        batch.step()
+    return batch
+
+
+__all__ = ["Batch", "MAX_WORLDS", "WorldSMC", "exact_step", "simulate"]
