@@ -54,12 +54,88 @@ def _threads(threads) -> int:
 
 
 class WorldSMC(SMC):
-    """One world's coverage: views of the batch's arrays, so that a per-world method reads
-    (and the law of SMC computes) exactly what the world's own Episode would."""
+    """One world's coverage: views of the batch's arrays (and its time), so that a per-world
+    method reads (and the law of SMC computes) exactly what the world's own Episode would."""
 
-    def __init__(self, smc: SMC, C_k: np.ndarray, mu_int: np.ndarray):
-        self.__dict__.update({k: v for k, v in smc.__dict__.items()})
-        self.C_k, self._mu_int = C_k, mu_int
+    def __init__(self, smc: SMC, batch: Batch, b: int):
+        self.__dict__.update({k: v for k, v in smc.__dict__.items() if k != "t"})
+        self.C_k, self._mu_int = batch.C_k[b], batch._mu_int[b]
+        self._batch, self._b = batch, b
+
+    @property
+    def t(self) -> float:
+        return self._batch.j[self._b] * self._batch.dt
+
+    @t.setter
+    def t(self, value: float) -> None:  # the batch keeps the time: SMC's own setting is moot
+        pass
+
+
+class World:
+    """World b of a batch as an Episode shows itself to those who observe it (an
+    environment's observations, rewards and infos): its state, read from the batch's arrays,
+    and `reset(seed)`, which starts that world alone anew. It is stepped with the batch."""
+
+    def __init__(self, batch: Batch, b: int):
+        self.batch, self.b = batch, b
+        self.p, self.N, self.u_max = batch.p, batch.N, batch.u_max
+        self.dt, self.every, self.n_ticks = batch.dt, batch.every, batch.n_ticks
+        self.team = _Team(batch, b)
+        self.model = None
+
+    def reset(self, seed: int | None = None) -> World:
+        seeds = [None] * self.batch.B
+        seeds[self.b] = seed
+        mask = np.zeros(self.batch.B, bool)
+        mask[self.b] = True
+        self.batch.reset(seeds, mask)
+        # a model object per episode: observers cache by it, as by an Episode's model
+        self.model = self.batch.models[self.b] if not self.batch.pooled_model else \
+            _Model(self.batch, self.b)
+        return self
+
+    name = property(lambda self: self.batch.name)
+    method = property(lambda self: self.batch.methods[self.b])
+    coverage = property(lambda self: self.batch.smcs[self.b])  # no exchange in a batch
+    j = property(lambda self: int(self.batch.j[self.b]))
+    t = property(lambda self: self.j * self.dt)
+    k = property(lambda self: self.j // self.every)
+    done = property(lambda self: self.j >= self.n_ticks)
+    seed = property(lambda self: self.batch.seeds[self.b])
+    x = property(lambda self: self.batch.x[self.b])
+    phi_hat = property(lambda self: self.batch.phi_hat[self.b])
+    mu = property(lambda self: self.batch.mu[self.b])
+    mu_k = property(lambda self: self.batch.mu_k[self.b])
+    smc = property(lambda self: self.batch.smcs[self.b])
+    sample = property(lambda self: self.batch.samples[self.b])
+    clipped = property(lambda self: int(self.batch.clipped[self.b]))
+
+
+class _Model:
+    """A world's pooled model as its Episode's EnvModel shows it (a_hat, Gamma, lam, owner)."""
+
+    def __init__(self, batch: Batch, b: int):
+        self._batch, self._b, self.owner = batch, b, batch.owner
+
+    a_hat = property(lambda self: self._batch.a_hat[self._b])
+    Gamma = property(lambda self: self._batch.Gamma[self._b])
+    lam = property(lambda self: self._batch.lam[self._b])
+
+
+class _Team:
+    """A world's team as observers read it: its velocities and crashes."""
+
+    def __init__(self, batch: Batch, b: int):
+        self._batch, self._b = batch, b
+
+    @property
+    def velocities(self) -> np.ndarray:
+        return self._batch.velocities[self._b]
+
+    @property
+    def crashes(self) -> list:
+        teams = self._batch.teams
+        return [] if teams is None else list(getattr(teams[self._b], "crashes", []))
 
 
 class Batch:
@@ -158,6 +234,10 @@ class Batch:
     def positions(self) -> np.ndarray:
         return self.x
 
+    def view(self, b: int) -> World:
+        """World b as an Episode shows itself to observers (see World)."""
+        return World(self, b)
+
     def world(self, b: int) -> dict:
         """World b's state, as its Episode holds it (for tests and observers)."""
         return dict(t=float(self.t[b]), x=self.x[b], phi_hat=self.phi_hat[b], mu=self.mu[b],
@@ -204,13 +284,13 @@ class Batch:
             model = p.model(seed)
             self.models[b] = None if self.pooled_model else model
             self.filters[b] = p.filter()
-            smc = p.coverage()
-            self.smcs[b] = WorldSMC(smc, self.C_k[b], self._mu_int[b])
+            self.smcs[b] = WorldSMC(p.coverage(), self, b)
             self.x[b] = p.initial_positions(seed)
             self.velocities[b] = 0.0
             if self.teams is not None:
                 self.teams[b].reset(self.x[b])
-                self.x[b] = self.teams[b].positions
+                self.x[b], self.velocities[b] = self.teams[b].positions, \
+                    self.teams[b].velocities
         self.C_k[idx] = 0.0
         self._mu_int[idx] = 0.0
         self.clipped[idx] = 0
@@ -222,55 +302,62 @@ class Batch:
         self.j[idx] = 0
         self._arrive(idx)
 
-    def step(self, u: np.ndarray | None = None) -> Batch:
-        """Hold u (B, N, 2) over one control period in every world that has not ended (None:
-        the method's commands); a given u is clipped to |u_i| <= u_max, one not finite is
-        refused (CommandError naming the world)."""
-        if (self.j < 0).any():
-            raise RuntimeError(f"call reset() before step(): world {int(np.argmax(self.j < 0))} "
-                               "has no episode")
-        live = np.flatnonzero(~self.done)
+    def step(self, u: np.ndarray | None = None, mask: np.ndarray | None = None,
+             who: str = "step(u)") -> Batch:
+        """Hold u (B, N, 2) over one control period in every world that has not ended (or
+        those of `mask`; None: the method's commands); a given u is clipped to |u_i| <= u_max,
+        one not finite is refused (CommandError naming `who` and the world)."""
+        on = np.ones(self.B, bool) if mask is None else np.asarray(mask, bool)
+        if on.shape != (self.B,):
+            raise ValueError(f"step: expected a mask of shape ({self.B},), got {on.shape}")
+        if (self.j[on] < 0).any():
+            raise RuntimeError(f"call reset() before step(): world "
+                               f"{int(np.argmax(on & (self.j < 0)))} has no episode")
+        live = np.flatnonzero(on & ~self.done)
         if not len(live):
             raise RuntimeError("every world has ended; call reset()")
         if active():
-            return self._step(live, u)
+            return self._step(live, u, who)
         with numerics():
-            return self._step(live, u)
+            return self._step(live, u, who)
 
-    def _step(self, live: np.ndarray, u: np.ndarray | None) -> Batch:
+    def _step(self, live: np.ndarray, u: np.ndarray | None, who: str) -> Batch:
         if u is None:
             u = self._commands(live)
             u = self._bounded(u, live, f"method {self.name!r}")
         else:
-            u = self._given(u)[live]
-            u = self._bounded(u, live, "step(u)")
+            u = self._given(u, who)[live]
+            u = self._bounded(u, live, who)
         if self.filtered:
-            u = np.stack([self.filters[b].filter(self.x[b], u[i]) for i, b in enumerate(live)])
+            u = np.stack([self.filters[b].filter(self.x[b].copy(), u[i])
+                          for i, b in enumerate(live)])
             u = self._bounded(u, live, f"safety filter {self.p.scenario.safety.kind!r}")
         self._move(live, u)
         self.j[live] += 1
         self._arrive(live)
         return self
 
-    def _given(self, u) -> np.ndarray:
+    def _given(self, u, who: str) -> np.ndarray:
         try:
             a = np.asarray(u)
             if a.dtype.kind not in "biuf":
                 raise TypeError
             a = a.astype(float, copy=False)
         except (TypeError, ValueError):
-            raise CommandError(f"step(u): expected a ({self.B}, {self.N}, 2) array of real "
+            raise CommandError(f"{who}: expected a ({self.B}, {self.N}, 2) array of real "
                                "numbers") from None
         if a.shape != (self.B, self.N, 2):
-            raise CommandError(f"step(u): expected commands of shape ({self.B}, {self.N}, 2), "
+            raise CommandError(f"{who}: expected commands of shape ({self.B}, {self.N}, 2), "
                                f"got {a.shape}")
         return a
 
     def _commands(self, live: np.ndarray) -> np.ndarray:
         """The method's u (L, N, 2) for the live worlds."""
         if not self.ergodic:
-            return np.stack([self.methods[b].command(self.x[b], self.mu[b], self.mu_k[b],
-                                                     self.smcs[b], self.owner) for b in live])
+            # each its own copy of x, as an Episode's (a method may keep it)
+            return np.stack([self.methods[b].command(self.x[b].copy(), self.mu[b],
+                                                     self.mu_k[b], self.smcs[b], self.owner)
+                             for b in live])
         x, mu_k = self.x[live], self.mu_k[live]
         W = self.basis.Lambda_k * (self.C_k[live][:, None] - self._owed(live, mu_k))
         if self.M == 1:
@@ -365,9 +452,6 @@ class Batch:
             self.C_k[g] += 0.5 * dt[grow] * (old[grow] + f[grow])
             self._mu_int[g] = self._mu_int[g] + dt[grow][:, None] * self.mu_k[g]
         self._f_prev[idx] = f
-        if not self.ergodic:  # the per-world methods read their world's own coverage
-            for b in idx:
-                self.smcs[b].t = tt[b]
         at = idx[self.j[idx] % self.every == 0]
         if len(at):
             self._sample(at)
@@ -479,4 +563,4 @@ def simulate(p: Problem | Scenario, method: str, seeds: Sequence[int]) -> Batch:
     return batch
 
 
-__all__ = ["Batch", "MAX_WORLDS", "WorldSMC", "exact_step", "simulate"]
+__all__ = ["Batch", "MAX_WORLDS", "World", "WorldSMC", "exact_step", "simulate"]

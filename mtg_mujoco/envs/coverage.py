@@ -81,19 +81,22 @@ class CoverageEnv(Renders, gym.Env):
         self._setup(Problem(s), method, reward, scale, grid, ticks, layout, window,
                     render_mode)
 
-    def twin(self) -> CoverageEnv:
+    def twin(self, episode=None) -> CoverageEnv:
         """A new environment of the same Problem and settings, with an episode of its own (a
-        vector environment's world: the Problem is built once)."""
+        vector environment's world: the Problem is built once); `episode`: one made for it
+        (a batch's world), else a new Episode."""
         env = CoverageEnv.__new__(CoverageEnv)
-        env._setup(self.p, *self._settings)
+        env._setup(self.p, *self._settings, episode=episode)
         return env
 
     def _setup(self, p: Problem, method: str | None, reward: str, scale: str, grid: int,
-               ticks: int, layout: str, window: int, render_mode: str | None) -> None:
+               ticks: int, layout: str, window: int, render_mode: str | None,
+               episode=None) -> None:
         s = p.scenario
         self._settings = (method, reward, scale, grid, ticks, layout, window, render_mode)
         self.p, self.ticks = p, int(ticks)
-        self.episode = Episode(self.p, s.methods[0] if method is None else method)
+        self._method = s.methods[0] if method is None else method
+        self.episode = Episode(self.p, self._method) if episode is None else episode
         self.views = Views(self.p, grid)
         self.render_mode, self.layout, self.window = render_mode, layout, window
         self.reward = Reward(self.views, reward, scale)

@@ -3,9 +3,11 @@
     envs = gymnasium.make_vec("mtg_mujoco/Coverage-v0", num_envs=16, scenario="moving",
                               vectorization_mode="vector_entry_point")
 
-Its worlds are CoverageEnv's over one Problem (built once, not B times), stepped in turn in
-this process: no pipes, no copies between processes. Each step equals a SyncVectorEnv of B
-CoverageEnv's step for step, with the same seeds and the same autoreset mode (Gymnasium's
+Its worlds are the worlds of one batched episode (mtg_mujoco.batch.Batch) over one Problem
+(built once, not B times), stepped together in this process: no pipes, no copies between
+processes; each world's observations and rewards are a CoverageEnv's, read from its world of
+the batch. Each step equals a SyncVectorEnv of B CoverageEnv's step for step, bit for bit,
+with the same seeds and the same autoreset mode (Gymnasium's
 NEXT_STEP by default: a world that ended is reset by the next step, which ignores its action
 and returns its first observation with reward 0). `reset(seed=s)` seeds world i with s + i, as
 SyncVectorEnv does; the first `reset()` without a seed gives world i the scenario's seed + i
@@ -19,11 +21,13 @@ from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space, concatenate, create_empty_array, iterate
+from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
+from ..batch import Batch
 from ..config import ScenarioError
 from ..episode import CommandError, check_seed
-from .common import check_int
+from ..numerics import numerics
+from .common import check_int, velocities
 from .coverage import CoverageEnv
 
 MAX_ENVS = 4096
@@ -44,7 +48,8 @@ def autoreset(mode: Any) -> AutoresetMode:
 
 
 class CoverageVectorEnv(VectorEnv):
-    """B CoverageEnv worlds behind Gymnasium's VectorEnv (their states: `envs[i].episode`)."""
+    """B CoverageEnv worlds of one Batch behind Gymnasium's VectorEnv (the batch: `batch`;
+    world i's state as an Episode shows it: `envs[i].episode`)."""
 
     def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode =
                  AutoresetMode.NEXT_STEP, **kwargs: Any):
@@ -58,8 +63,11 @@ class CoverageVectorEnv(VectorEnv):
             limit = check_int("max_episode_steps", limit, 1, 2**62)
         self._limit = None if limit == -1 else limit
         first = CoverageEnv(**kwargs)
-        self.envs = [first] + [first.twin() for _ in range(self.num_envs - 1)]
         self.p = first.p
+        self.batch = Batch(self.p, first._method, self.num_envs)
+        self.envs = [first.twin(self.batch.view(i)) for i in range(self.num_envs)]
+        first.close()
+        self._ticks = first.ticks
         self.render_mode = first.render_mode
         self.metadata = {**first.metadata, "autoreset_mode": self.autoreset_mode}
         self.max_episode_steps = first.max_episode_steps if self._limit is None else \
@@ -124,8 +132,9 @@ class CoverageVectorEnv(VectorEnv):
         return deepcopy(self._obs), infos
 
     def step(self, actions):
-        """Every world one step (or reset, with next_step autoreset, where it ended). Every
-        world's action is checked before any world steps."""
+        """Every world one step (or reset, with next_step autoreset, where it ended): the
+        worlds that step hold their actions over `ticks` control ticks of the batch together.
+        Every world's action is checked before any world steps."""
         try:
             a = np.asarray(actions, float)
         except (TypeError, ValueError):
@@ -138,33 +147,56 @@ class CoverageVectorEnv(VectorEnv):
         if bad.any():
             raise CommandError(f"step(actions): world {int(np.argmax(bad))}'s action is not "
                                "finite")
+        # the worlds that ended at the last step (same_step: reset already, they step on)
+        ended = self._autoreset & (self.autoreset_mode != AutoresetMode.SAME_STEP)
+        if self.autoreset_mode == AutoresetMode.DISABLED and ended.any():
+            raise RuntimeError(f"step: world {int(np.argmax(ended))} has ended; with "
+                               "autoreset_mode disabled, reset it first (options="
+                               "{'reset_mask': ...})")
         infos: dict[str, Any] = {}
-        for i, action in enumerate(iterate(self.action_space, actions)):
+        for i in np.flatnonzero(ended):  # next_step: the step that resets, its action ignored
+            self._each[i], info = self.envs[i].reset()
+            self._steps[i] = 0
+            self._rewards[i], self._terminations[i], self._truncations[i] = 0.0, False, False
+            infos = self._add_info(infos, info, i)
+        rewards = self._hold(a, ~ended)
+        for i in np.flatnonzero(~ended):
             env = self.envs[i]
-            if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._autoreset[i]:
+            with numerics():  # as CoverageEnv.step observes
+                self._each[i], info = env._obs(), env._info()
+            self._rewards[i] = rewards[i]
+            self._terminations[i], self._truncations[i] = False, env.episode.done
+            self._steps[i] += 1
+            if self._limit is not None and self._steps[i] >= self._limit:
+                self._truncations[i] = True  # as TimeLimit truncates
+            if self.autoreset_mode == AutoresetMode.SAME_STEP and (
+                    self._terminations[i] or self._truncations[i]):
+                infos = self._add_info(infos, {"final_obs": self._each[i],
+                                               "final_info": info}, i)
                 self._each[i], info = env.reset()
                 self._steps[i] = 0
-                self._rewards[i], self._terminations[i], self._truncations[i] = 0.0, False, False
-            elif self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset[i]:
-                raise RuntimeError(f"step: world {i} has ended; with autoreset_mode disabled, "
-                                   "reset it first (options={'reset_mask': ...})")
-            else:
-                (self._each[i], self._rewards[i], self._terminations[i], self._truncations[i],
-                 info) = env.step(action)
-                self._steps[i] += 1
-                if self._limit is not None and self._steps[i] >= self._limit:
-                    self._truncations[i] = True  # as TimeLimit truncates
-                if self.autoreset_mode == AutoresetMode.SAME_STEP and (
-                        self._terminations[i] or self._truncations[i]):
-                    infos = self._add_info(infos, {"final_obs": self._each[i],
-                                                   "final_info": info}, i)
-                    self._each[i], info = env.reset()
-                    self._steps[i] = 0
             infos = self._add_info(infos, info, i)
         self._obs = concatenate(self.single_observation_space, self._each, self._obs)
         self._autoreset = self._terminations | self._truncations
         return (deepcopy(self._obs), self._rewards.copy(), self._terminations.copy(),
                 self._truncations.copy(), infos)
+
+    def _hold(self, a: np.ndarray, on: np.ndarray) -> list[float]:
+        """The worlds `on` hold their actions a (B, N, 2) over the step's ticks, stepped as one
+        batch; each world's reward, summed over its ticks as its CoverageEnv sums them."""
+        b, rewards = self.batch, [0.0] * self.num_envs
+        if not on.any():
+            return rewards
+        u = velocities(a, self.p.u_max)
+        with numerics():
+            for _ in range(self._ticks):
+                live = on & ~b.done
+                if not live.any():
+                    break
+                b.step(u, live, "step(action)")
+                for i in np.flatnonzero(live):
+                    rewards[i] += self.envs[i].reward.step(self.envs[i].episode)
+        return rewards
 
     def render(self):
         return tuple(env.render() for env in self.envs)
