@@ -39,6 +39,7 @@ from .episode import SPEED_TOL, CommandError, check_seed
 from .numerics import ERRORS, active, numerics
 from .problem import Problem
 from .registry import METHODS
+from .robots import MujocoTeam, MujocoWorlds
 from .schema import Scenario
 
 MAX_WORLDS = 4096
@@ -179,12 +180,16 @@ class Batch:
         if s.team.comm.coverage == "exchanged":
             raise ConfigError("team.comm.coverage", "'shared' in a batch (coverage exchanged "
                               "over the network runs in an Episode of its own)", "exchanged")
+        self.threads = _threads(threads)
         team = p.team()
         self.ideal = type(team) is IdealPoint and team.confine.region is None
         if self.ideal:
             self._lo, self._hi = team.confine.lo, team.confine.hi
-        self.teams = None if self.ideal else [team] + [p.team() for _ in range(self.B - 1)]
-        self.threads = _threads(threads)
+        self.worlds = None  # MuJoCo worlds stepped in C, where the body allows it
+        if isinstance(team, MujocoTeam) and team.direct:
+            self.worlds = MujocoWorlds(p, self.B, self.threads)
+        self.teams = None if self.ideal else self.worlds.teams if self.worlds else \
+            [team] + [p.team() for _ in range(self.B - 1)]
         self._pool = None
         if self.threads > 1 and self.pooled_model and self.B >= 2 * CHUNK:
             self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="batch")
@@ -287,7 +292,11 @@ class Batch:
             self.smcs[b] = WorldSMC(p.coverage(), self, b)
             self.x[b] = p.initial_positions(seed)
             self.velocities[b] = 0.0
-            if self.teams is not None:
+            if self.worlds is not None:
+                self.worlds.reset(b, self.x[b])
+                self.x[b], self.velocities[b] = self.worlds.positions(b), \
+                    self.worlds.velocities(b)
+            elif self.teams is not None:
                 self.teams[b].reset(self.x[b])
                 self.x[b], self.velocities[b] = self.teams[b].positions, \
                     self.teams[b].velocities
@@ -419,6 +428,11 @@ class Batch:
 
     def _move(self, live: np.ndarray, u: np.ndarray) -> None:
         """The teams hold u over the control period."""
+        if self.worlds is not None:
+            self.worlds.step(live, u)
+            self.x[live] = self.worlds.positions(live)
+            self.velocities[live] = self.worlds.velocities(live)
+            return
         if self.teams is not None:
             for i, b in enumerate(live):
                 team = self.teams[b]

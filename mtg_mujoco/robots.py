@@ -241,3 +241,126 @@ class MujocoTeam:
         return [f"{mujoco.mjtWarning(i).name}: {w.number}x"
                 for i, w in enumerate(self.data.warning) if w.number > 0] + \
             [f"dynamics.robot: {c}" for c in self.driver.crashes]
+
+
+
+class MujocoWorlds:
+    """B MJCF teams of a body without a controller of its own (the point mass), each control
+    period stepped in C by `mujoco.rollout` on a pool of threads: no Python per physics step.
+
+    Each world is its own MujocoTeam's bit for bit. The rollout starts each world from its
+    full physics state and its warm start; the model is the team's with sensors added that
+    change nothing in the dynamics and give, at each step, what MujocoTeam reads from MjData:
+    each robot's linear acceleration (the slide joints' qacc, which MuJoCo keeps as the next
+    step's warm start), the contacts (all, and those with the world body: the walls, the
+    nearest of them) and the servos' forces. A hold in which MuJoCo met a state it cannot
+    integrate (BADQPOS, BADQVEL, BADQACC: it resets the state) stops the run, naming the world.
+    """
+
+    def __init__(self, p: Problem, B: int, threads: int):
+        from mujoco import rollout
+
+        spec = scene.build_spec(p)
+        self.n, self.B = p.n_robots, B
+        for i in range(self.n):
+            spec.add_sensor(name=f"r{i}_acc", type=mujoco.mjtSensor.mjSENS_FRAMELINACC,
+                            objtype=mujoco.mjtObj.mjOBJ_BODY, objname=f"r{i}_robot")
+        found = spec.add_sensor(name="contacts", type=mujoco.mjtSensor.mjSENS_CONTACT)
+        found.intprm[:3] = [1, 0, 1]  # "found": the number of contacts, of any geoms
+        walls = spec.add_sensor(name="walls", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                                reftype=mujoco.mjtObj.mjOBJ_BODY, refname="world")
+        walls.intprm[:3] = [1 | 1 << 3, 1, 1]  # found and dist, the nearest (mindist)
+        for k, a in enumerate(spec.actuators):  # the servos' forces, in actuator order
+            spec.add_sensor(name=f"force{k}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=a.name)
+        self.model = spec.compile()
+        self.teams = [MujocoTeam(p, self.model) for _ in range(B)]
+        t0 = self.teams[0]
+        if not t0.direct or self.model.nv != 2 * self.n:
+            raise ValueError("MujocoWorlds: a body with a controller of its own, or other "
+                             "joints than the robots' slides, steps in a MujocoTeam per world")
+        m = self.model
+        for f in ("r0_acc", "contacts", "walls"):
+            setattr(self, f"_{f[:3]}", m.sensor_adr[mujoco.mj_name2id(
+                m, mujoco.mjtObj.mjOBJ_SENSOR, f)])
+        for i in range(self.n):  # the robots' accelerations in dof order
+            assert m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR,
+                                                  f"r{i}_acc")] == self._r0_ + 3 * i
+        self._acc = (self._r0_ + 3 * np.arange(self.n)[:, None] + np.arange(2)).ravel()
+        first = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "force0")]
+        self._frc = first + np.arange(m.nu)
+        self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        size = lambda s: mujoco.mj_stateSize(m, s)  # noqa: E731
+        self.nstate = size(self.spec)
+        self._qpos = size(mujoco.mjtState.mjSTATE_TIME)
+        self._qvel = self._qpos + m.nq
+        self.state = np.zeros((B, self.nstate))
+        self.warm = np.zeros((B, m.nv))
+        self.threads = threads
+        self.pool = rollout.Rollout(nthread=threads if threads > 1 else 0)
+        self.datas = [mujoco.MjData(m) for _ in range(max(threads, 1))]
+        self.substeps, self.h, self.dt = t0.substeps, t0.h, t0.dt
+        self.ctrl = np.zeros((B, m.nu))
+        # the robots' dofs in [x, y] order
+        self._v = self._qvel + t0.driver.vadr.ravel()
+        self._x = self._qpos + t0.driver.qadr
+        self._dofs = self._qvel + t0.driver.vadr
+
+    def reset(self, b: int, x0: np.ndarray) -> None:
+        team = self.teams[b]
+        team.reset(x0)
+        mujoco.mj_getState(self.model, team.data, self.state[b], self.spec)
+        self.warm[b] = team.data.qacc_warmstart
+
+    def positions(self, idx) -> np.ndarray:
+        return self.state[idx][..., self._x]
+
+    def velocities(self, idx) -> np.ndarray:
+        return self.state[idx][..., self._dofs]
+
+    def step(self, live: np.ndarray, u: np.ndarray) -> None:
+        """The worlds `live` hold u (L, N, 2) over one control period."""
+        act = self.teams[0].driver.act.ravel()
+        ctrl = self.ctrl[live]
+        ctrl[:, act] = u.reshape(len(live), -1)
+        start = self.state[live, 0]  # the worlds' times before the hold
+        states, sensed = self.pool.rollout(
+            self.model, self.datas, self.state[live], ctrl[:, None, :].repeat(self.substeps, 1),
+            nstep=self.substeps, initial_warmstart=self.warm[live])
+        self.state[live] = states[:, -1]
+        self.warm[live] = sensed[:, -1, self._acc]
+        for i, b in enumerate(live):
+            self._account(b, start[i], states[i], sensed[i], ctrl[i, act])
+
+    def _account(self, b: int, start: float, states: np.ndarray, sensed: np.ndarray,
+                 ctrl: np.ndarray) -> None:
+        """World b's totals over the hold, as its MujocoTeam keeps them, and MuJoCo's checks:
+        a state it could not integrate is reset (its time to 0), and a rollout stops there
+        (the steps after it repeat it), so a hold whose time did not advance at every step
+        met one."""
+        team, h = self.teams[b], self.h
+        t = states[:, 0]
+        if not (t[0] > start and (np.diff(t) > 0).all()):
+            raise UnstableError(f"the {type(team.body).__name__.lower()} simulation went "
+                                f"unstable in world {b} by t = {(team.ticks + 1) * self.dt:g} s "
+                                f"(MuJoCo met a state it cannot integrate and reset it); look "
+                                f"at {team.body.unstable_keys}")
+            raise UnstableError(f"the {type(team.body).__name__.lower()} simulation went "
+                                f"unstable in world {b} by t = {(team.ticks + 1) * self.dt:g} s "
+                                f"(a state MuJoCo cannot integrate); look at "
+                                f"{team.body.unstable_keys}")
+        ncon = sensed[:, self._con].astype(int)
+        if team._wall is not None:
+            walls = sensed[:, self._wal].astype(int)
+            ncon = ncon - walls
+            on = walls > 0
+            team.totals.wall_contact_time += np.count_nonzero(walls) * h
+            if on.any():
+                depth = team.margin - float(sensed[on, self._wal + 1].min())
+                team.totals.wall_depth = max(team.totals.wall_depth, depth)
+        # C order, as MujocoTeam's own copy: einsum's order of summation follows the layout
+        team._totals(np.ascontiguousarray(states[:, self._v]), ctrl, ncon)
+        if team._frc is not None:
+            team.totals.saturated_time += np.count_nonzero(
+                np.abs(sensed[:, self._frc]) >= team._limit) * h
+        team.ticks += 1

@@ -133,6 +133,18 @@ def simulate_threads(p: Problem, threads: int) -> Batch:
     return b
 
 
+def test_mujoco_worlds_are_stepped_in_c_and_a_world_that_goes_bad_is_named():
+    from mtg_mujoco.robots import MujocoWorlds, UnstableError
+
+    p = problem(T=3.0)
+    b = Batch(p, "adaptive", 3, threads=2).reset()
+    assert isinstance(b.worlds, MujocoWorlds)
+    b.step()
+    b.worlds.state[1, b.worlds._qvel] = 1e11  # beyond what MuJoCo integrates: it resets
+    with pytest.raises(UnstableError, match="unstable in world 1 by t = 0.2 s"):
+        b.step()
+
+
 def test_bad_input_is_refused_naming_what_and_where():
     p = problem(T=2.0, **{"dynamics.backend": "ideal"})
     for B in (0, -1, 5000, 2.0, True):
