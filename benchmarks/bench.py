@@ -6,10 +6,11 @@ Prints wall time per method without video, simulated seconds per wall second, th
 against the team's size, a run of each robot body against the point mass's (and its mj_step
 alone), the environments' steps per second (and against simulate's ticks, and two environments
 in an AsyncVectorEnv against one), the vector environment's team-steps per second against its
-worlds B (and the memory a world adds), a stock PPO's steps per second on it, microseconds per
-control tick (controller alone, model update alone), and the video pipeline's frames per second
-beside the bare renderer's (scene update + render + read-back of the same scene, same size),
-both measured here in one run. Best of --repeat runs, since this machine is shared and noisy.
+worlds B (and the memory a world adds), the batched episode's against B on one thread and on
+every core, a stock PPO's steps per second on the vector environment, microseconds per control
+tick (controller alone, model update alone), and the video pipeline's frames per second beside
+the bare renderer's (scene update + render + read-back of the same scene, same size), both
+measured here in one run. Best of --repeat runs, since this machine is shared and noisy.
 """
 
 from __future__ import annotations
@@ -204,11 +205,11 @@ WORLDS = (1, 16, 64, 256, 1024)
 def worlds(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
     """Team-steps per second (one control tick of one team each) of the vector environment
     against its number of worlds B, on each backend and for the unicycle, random actions drawn
-    before the clock, and the memory each world adds. Its worlds are stepped in turn on one
-    thread (so a second thread changes nothing yet)."""
+    before the clock, and the memory each world adds. Its worlds are one batched episode, on
+    every core."""
     import gymnasium
 
-    print("vector environment (make_vec vector_entry_point, 1 tick a step, one thread):")
+    print("vector environment (make_vec vector_entry_point, 1 tick a step, every core):")
     print("  | body, backend | " + " | ".join(f"B = {B}" for B in counts) + " | MB / world |")
     for label, kw in (("point, ideal", {"dynamics.backend": "ideal"}),
                       ("point, mujoco", {"dynamics.backend": "mujoco"}),
@@ -216,7 +217,7 @@ def worlds(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
                                             "dynamics.robot": "unicycle"})):
         cells, per = [], []
         for B in counts:
-            steps = max(3, ticks // B)
+            steps = max(10, ticks // B)  # two sample periods at least: their model updates
             before = rss()
             envs = gymnasium.make_vec("mtg_mujoco/Coverage-v0", num_envs=B, scenario=s,
                                       vectorization_mode="vector_entry_point", **kw)
@@ -230,6 +231,42 @@ def worlds(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
             cells.append(f"{B * steps / (time.perf_counter() - t):.0f}")
             envs.close()
         print(f"  | {label} | " + " | ".join(cells) + f" | {per[-1]:.2f} |")
+
+
+def batched(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
+    """Team-steps per second of the batched episode (mtg_mujoco.batch) against its worlds B, the
+    method's own commands, on one thread and on every core, beside a loop of Episodes; and where
+    a world's time goes (the model's exact update, the rest)."""
+    from mtg_mujoco.batch import Batch
+    from mtg_mujoco.episode import Episode
+    from mtg_mujoco.numerics import numerics
+
+    cores = len(os.sched_getaffinity(0))
+    method = s.methods[0]
+    print(f"batched episode ({method}, team-steps/s; one thread / {cores} threads):")
+    print("  | backend | Episode | " + " | ".join(f"B = {B}" for B in counts) + " |")
+    for backend in ("ideal", "mujoco"):
+        p = Problem(replace(s, **{"dynamics.backend": backend}))
+        n = min(ticks, p.n_ticks)
+        ep = Episode(p, method).reset()
+        with numerics():
+            t = time.perf_counter()
+            for _ in range(n):
+                ep.step()
+            cells = [f"{n / (time.perf_counter() - t):.0f}"]
+        for B in counts:
+            rates = []
+            for threads in (1, cores):
+                b = Batch(p, method, B, threads=threads).reset()
+                steps = min(p.n_ticks, max(10, ticks // B))
+                with numerics():
+                    t = time.perf_counter()
+                    for _ in range(steps):
+                        b.step()
+                    rates.append(B * steps / (time.perf_counter() - t))
+                b.close()
+            cells.append(" / ".join(f"{r:.0f}" for r in rates))
+        print(f"  | {backend} | " + " | ".join(cells) + " |")
 
 
 def ppo(s, steps: int = 20000, B: int = 16) -> None:
@@ -271,6 +308,7 @@ def main() -> None:
     bodies(s, args.repeat)
     envs(s, args.repeat)
     worlds(s)
+    batched(s)
     ppo(s)
     c, m = kernels(Problem(s), args.repeat)
     print(f"  controller (C_k + feedback law)    {c:7.1f} us / control tick")
