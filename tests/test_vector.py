@@ -148,3 +148,18 @@ def test_bad_actions_and_seeds_are_refused_before_any_world_steps():
     with pytest.raises(ValueError, match="world 2's seed"):
         envs.reset(seed=2**63 - 2)
     assert list(envs.reset(seed=np.array([5, 6, 7]))[1]["seed"]) == [5, 6, 7]
+
+
+def test_the_batch_threads_change_no_bit_and_bad_counts_are_refused():
+    kw = dict(num_envs=20, vectorization_mode="vector_entry_point", **SMALL)
+    one, two = gymnasium.make_vec(ID, threads=1, **kw), gymnasium.make_vec(ID, threads=2, **kw)
+    assert one.unwrapped.batch.threads == 1 and two.unwrapped.batch.threads == 2
+    assert same(one.reset(seed=3), two.reset(seed=3))
+    a = np.random.default_rng(0).uniform(-1, 1, one.action_space.shape)
+    for _ in range(12):  # across two sample instants: the threads share the model's update
+        assert same(one.step(a), two.step(a))
+    one.close(), two.close()
+    assert two.unwrapped.batch._pool is None
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ScenarioError, match="threads"):
+            gymnasium.make_vec(ID, threads=bad, **kw)

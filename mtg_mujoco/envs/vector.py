@@ -52,8 +52,9 @@ class CoverageVectorEnv(VectorEnv):
     world i's state as an Episode shows it: `envs[i].episode`)."""
 
     def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode =
-                 AutoresetMode.NEXT_STEP, **kwargs: Any):
+                 AutoresetMode.NEXT_STEP, threads: int | None = None, **kwargs: Any):
         """`num_envs`: the worlds B; `autoreset_mode`: next_step, same_step or disabled;
+        `threads`: the batch's (the cores if None; the numbers do not depend on it);
         `kwargs`: CoverageEnv's (the scenario, its dotted keys, reward, layout, ...)."""
         self.num_envs = check_int("num_envs", num_envs, 1, MAX_ENVS)
         self.autoreset_mode = autoreset(autoreset_mode)
@@ -64,7 +65,9 @@ class CoverageVectorEnv(VectorEnv):
         self._limit = None if limit == -1 else limit
         first = CoverageEnv(**kwargs)
         self.p = first.p
-        self.batch = Batch(self.p, first._method, self.num_envs)
+        if threads is not None:
+            threads = check_int("threads", threads, 1, 256)
+        self.batch = Batch(self.p, first._method, self.num_envs, threads)
         self.envs = [first.twin(self.batch.view(i)) for i in range(self.num_envs)]
         first.close()
         self._ticks = first.ticks
@@ -204,3 +207,4 @@ class CoverageVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:
             env.close()
+        self.batch.close()
