@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from .bodies.base import MODELS, contact_margin
+from .bodies.base import MODELS, WALL, contact_margin
 from .colors import robot_color
 from .core.bodies import G
 from .gl import mujoco as _mujoco
@@ -82,7 +82,6 @@ def build_spec(p: Problem) -> mujoco.MjSpec:
     return spec
 
 
-WALL = "wall"  # the prefix of the walls' geom names
 WALL_RGBA = [0.32, 0.32, 0.36, 1.0]
 def _walls(spec: mujoco.MjSpec, p: Problem) -> None:
     """Static boxes where the domain is occupied (cells merged into rectangles) and a rim about

@@ -158,6 +158,49 @@ def test_the_quadrotor_holds_its_altitude_and_lags_as_its_velocity_loop():
     assert not team.warnings()
 
 
+@pytest.mark.parametrize("speed", [1.0, 3.0, 5.0])
+def test_a_quadrotor_driven_into_a_wall_brakes_and_stops_short_of_it(speed):
+    """Straight at the rim (its face 0.75 m beyond A) from 5 m away: with the brake the hull
+    never enters the wall's contact margin and comes to rest near its reach; without it, the
+    quadrotor presses into the wall (as it did before the brake)."""
+    def push(brake: bool):
+        s = scenario("static", duration=10.0, **{
+            "team.n_robots": 1, "team.u_max": speed, "team.initial_positions": [[15.0, 10.0]],
+            **BODY["quadrotor"], "dynamics.quadrotor.brake": brake})
+        p = Problem(s)
+        team = MujocoTeam(p)
+        team.reset(np.array([[15.0, 10.0]]))
+        xs = []
+        for _ in range(p.n_ticks):
+            team.step(np.array([[speed, 0.0]]))
+            xs.append(team.positions[0, 0])
+        return p, team, np.array(xs)
+
+    p, team, xs = push(True)
+    face = p.size[0] + p.scenario.dynamics.wall_margin + p.radius
+    reach = team.driver.brake.reach
+    assert team.totals.wall_contact_time == 0 and team.totals.wall_depth == 0
+    assert xs.max() <= face - reach + 0.005  # critically damped: no overshoot
+    assert xs[-1] >= face - reach - (0.05 if speed > 1 else 0.15)  # and it got there
+    assert not team.crashes and not team.warnings()
+    _, loose, _ = push(False)
+    assert loose.totals.wall_contact_time > 0.05
+
+
+def test_the_brake_cuts_only_the_speed_toward_a_wall():
+    from mtg_mujoco.bodies.quadrotor import Brake
+
+    # a wall x in [10, 11], y in [0, 20]; reach 0.3 m, lag 0.25 s: T = 1 s
+    b = Brake(np.array([[10.5, 10.0]]), np.array([[0.5, 10.0]]), 0.3, 0.25, 2.0)
+    x = np.array([[9.0, 5.0], [9.0, 5.0], [5.0, 5.0], [9.5, 5.0]])
+    u = np.array([[2.0, 1.0], [-2.0, 1.0], [2.0, 0.0], [1.0, 0.0]])
+    out = b(x, u)
+    assert out[0] == pytest.approx([0.7, 1.0])  # gap 1 - 0.3: 0.7 / T toward it; y kept
+    assert np.array_equal(out[1:3], u[1:3])  # going away, and too far to cut
+    assert out[3] == pytest.approx([0.2, 0.0])
+    assert b(np.array([[9.8, 5.0]]), np.array([[1.0, 0.0]]))[0] == pytest.approx([0.0, 0.0])
+
+
 @pytest.mark.parametrize("robot", ["point", "unicycle", "quadrotor"])
 def test_every_body_compiles_and_steps_random_commands_without_a_warning(robot):
     s = scenario("static", **{"dynamics.robot": robot, "team.n_robots": 8})

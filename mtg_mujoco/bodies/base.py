@@ -31,6 +31,7 @@ from ..dynamics import MujocoConfig
 MODELS = Path(str(resources.files("mtg_mujoco") / "models"))
 IMPACT = 0.01  # s: the walls' contact margin per m/s of u_max (see contact_margin)
 WIDEST = 0.2  # the widest contact margin, in robot radii (starts are 1.25 radii clear)
+WALL = "wall"  # the prefix of the walls' geom names in a built scene
 
 
 def contact_margin(u_max: float, radius: float) -> float:

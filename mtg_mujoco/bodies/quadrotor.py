@@ -14,7 +14,7 @@ from ..config import ConfigError, between, option
 from ..core import bodies
 from ..core.bodies import G
 from ..core.metrics import flight
-from .base import Body, BodyContext, Crash, FreeDriver, check_rate, whole
+from .base import WALL, Body, BodyContext, Crash, FreeDriver, check_rate, contact_margin, whole
 
 MASS = 0.027  # kg, the Crazyflie 2 of quadrotor.xml (its inertia scales with the mass)
 
@@ -41,6 +41,9 @@ class QuadrotorConfig:
     mass: float = option(MASS, between(1e-3, 100, "a number of kg"), "[kg]")
     thrust_to_weight: float = option(2.25, between(1.05, 20, "a number"),
                                      "largest total thrust over m g")
+    brake: bool = option(True, None, "near a wall, cut the speed toward it to what the "
+                         "velocity loop can stop within the gap (its lag, and the acceleration "
+                         "the tilt limit gives)")
 
 
 class Quadrotor(Body):
@@ -108,6 +111,55 @@ def clearance(radius: float, tilt: float) -> float:
     return s * (0.015 + (0.141 + 0.08) * math.sin(math.radians(tilt))) + 0.05
 
 
+BRAKE_CLEAR = 0.02  # m: where a braking quadrotor stops, beyond its contact margin
+
+
+def lag(c: QuadrotorConfig) -> float:
+    """The time the horizontal velocity takes to follow a command [s]: the velocity loop's
+    time constant, the attitude loop's lag (2 / w for a critically damped loop) and the velocity
+    loop's hold (one period)."""
+    return c.velocity_tau + 2.0 / c.attitude_bandwidth + 1.0 / c.velocity_rate
+
+
+class Brake:
+    """A quadrotor's speed toward each wall cut to s / (4 tau): s the gap from its hull (at
+    `reach` = radius + contact margin + a clearance) to the wall's face, tau the lag of its
+    horizontal velocity (`lag`). Under a first-order lag tau, a command proportional to the gap
+    with time constant T makes tau s'' + s' + s / T = 0, critically damped at T = 4 tau: the
+    robot comes to rest at the reach without passing it, and decelerates at most u / (4 tau)
+    (within the tilt's g tan(tilt) up to u = 4 tau g tan(tilt), 7.4 m/s at the defaults). Only
+    the component toward a wall is cut: along it the robot keeps its command. The walls are
+    the scene's boxes (the domain's and the rim about A), each (centre, half sizes) in the
+    plane."""
+
+    def __init__(self, centres: np.ndarray, halves: np.ndarray, reach: float, tau: float,
+                 u_max: float):
+        self.lo, self.hi = centres - halves, centres + halves
+        self.reach, self.T = reach, 4.0 * tau
+        self.near = reach + u_max * self.T  # beyond this no command is cut
+
+    def allowed(self, s: np.ndarray) -> np.ndarray:
+        """The speed toward a wall allowed at gap s (0 where s <= 0)."""
+        return np.maximum(s, 0.0) / self.T
+
+    def __call__(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """u (N, 2) with its speed toward every wall near x (N, 2) cut to the allowed one."""
+        nearest = np.clip(x[:, None], self.lo, self.hi)  # (N, walls, 2)
+        d = nearest - x[:, None]
+        gap = np.hypot(d[..., 0], d[..., 1])
+        near = (gap < self.near) & (gap > 0)
+        if not near.any():
+            return u
+        u = np.array(u, float)
+        for i, w in zip(*np.nonzero(near)):  # the few walls within reach
+            n = d[i, w] / gap[i, w]
+            toward = u[i] @ n
+            cap = float(self.allowed(gap[i, w] - self.reach))
+            if toward > cap:
+                u[i] -= (toward - cap) * n
+        return u
+
+
 SAMPLED = 0.5  # a loop's bandwidth times its period at most this (ZOH-stable below 1)
 
 
@@ -162,6 +214,14 @@ class QuadrotorDriver(FreeDriver):
         self.cascade = bodies.Cascade(c.mass, model.body_inertia[body].copy(), c.altitude,
                                       c.velocity_tau, c.attitude_bandwidth,
                                       c.altitude_bandwidth, math.radians(c.tilt), T)
+        self.brake = None
+        if c.brake:
+            walls = [i for i in range(model.ngeom) if (mj.mj_id2name(
+                model, mj.mjtObj.mjOBJ_GEOM, i) or "").startswith(WALL)]
+            if walls:
+                self.brake = Brake(model.geom_pos[walls, :2], model.geom_size[walls, :2],
+                                   ctx.radius + contact_margin(ctx.u_max, ctx.radius)
+                                   + BRAKE_CLEAR, lag(c), ctx.u_max)
 
     def place(self, data, poses: np.ndarray) -> None:
         """At poses (N, 2) level at the flight altitude, or (N, 7) as recorded."""
@@ -237,6 +297,8 @@ class QuadrotorDriver(FreeDriver):
         q, v, ctrl = self.views(data)
         c = self.cascade
         if self.updates % self.outer == 0:  # the velocity and altitude loops
+            if self.brake is not None:
+                u = self.brake(q[:, :2], u)
             c.outer(q[:, :3], v[:, :3], q[:, 3:], u)
             self.flags = c.tilted[:, None]
             ctrl[:, 0] = c.thrust
