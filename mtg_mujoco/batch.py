@@ -10,15 +10,18 @@ What batches (one call for all the worlds that are at the same point of their cy
 
     coverage  C_k (B, K, K) by the trapezoid rule; the SMC law for the ergodic methods
     model     the pooled or per-robot EnvModel: Gamma (B, M, m, m), its exact step (a stacked
-              eigh), lambda, a_hat and phi_hat
+              eigh, shared over the batch's threads from 2 CHUNK worlds on), lambda, a_hat and
+              phi_hat
     target    mu and mu_k for the methods with a target of phi_hat alone (adaptive, uniform)
-    team      the point mass's ideal twin on the empty rectangle (x_dot = u, the backstop)
+    team      the point mass's ideal twin on the empty rectangle (x_dot = u, the backstop), and
+              the point mass on MuJoCo: every world stepped in C by mujoco.rollout on the
+              batch's threads (robots.MujocoWorlds)
 
 What runs per world inside the batch, on the batch's arrays: a method with state of its own
 (gaps, hedac, voronoi, the lawnmower, ...: its `measure` and `command` see the world's own
 coverage, a view of the batch's C_k), a model with balanced cells or over a network, a safety
-filter, the sensor's noise (each world's own generator), and every other team (a MuJoCo world,
-a unicycle, walls: each world's own backend).
+filter, the sensor's noise (each world's own generator), and the other teams (the ideal twins
+with walls, the unicycle and the quadrotor on both backends: each world's own backend).
 """
 
 from __future__ import annotations
@@ -46,12 +49,28 @@ MAX_WORLDS = 4096
 CHUNK = 8  # the fewest worlds a thread takes a share of the model's update for
 
 
+MAX_THREADS = 256
+
+
 def _threads(threads) -> int:
     if threads is None:
         return len(os.sched_getaffinity(0))
-    if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
-        raise ValueError(f"Batch: expected a number of threads >= 1, got {threads!r}")
+    if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or \
+            not 1 <= threads <= MAX_THREADS:
+        raise ValueError(f"Batch: expected a number of threads in [1, {MAX_THREADS}], got "
+                         f"{threads!r}")
     return int(threads)
+
+
+def _mask(mask, B: int, who: str) -> np.ndarray:
+    """A boolean array of shape (B,) (None: every world), or ValueError naming `who`."""
+    if mask is None:
+        return np.ones(B, bool)
+    m = np.asarray(mask)
+    if m.dtype != np.bool_ or m.shape != (B,):
+        raise ValueError(f"{who}: expected a mask, a boolean array of shape ({B},), got "
+                         f"{mask!r}")
+    return m
 
 
 class WorldSMC(SMC):
@@ -82,18 +101,21 @@ class World:
         self.p, self.N, self.u_max = batch.p, batch.N, batch.u_max
         self.dt, self.every, self.n_ticks = batch.dt, batch.every, batch.n_ticks
         self.team = _Team(batch, b)
-        self.model = None
 
     def reset(self, seed: int | None = None) -> World:
+        """This world anew (None: the scenario's seed + b), the others as they were."""
         seeds = [None] * self.batch.B
         seeds[self.b] = seed
         mask = np.zeros(self.batch.B, bool)
         mask[self.b] = True
         self.batch.reset(seeds, mask)
-        # a model object per episode: observers cache by it, as by an Episode's model
-        self.model = self.batch.models[self.b] if not self.batch.pooled_model else \
-            _Model(self.batch, self.b)
         return self
+
+    @property
+    def model(self):
+        """The world's model, one object per episode (observers cache by it, as by an
+        Episode's)."""
+        return self.batch.model(self.b)
 
     name = property(lambda self: self.batch.name)
     method = property(lambda self: self.batch.methods[self.b])
@@ -149,7 +171,8 @@ class Batch:
     """
 
     def __init__(self, p: Problem | Scenario, method: str, B: int, threads: int | None = None):
-        """`threads`: how many share the model's update (the cores by default; 1: none)."""
+        """`threads`: how many share the model's update and MuJoCo's stepping (the cores by
+        default, at most MAX_THREADS; the numbers do not depend on it)."""
         if isinstance(p, Scenario):
             p = Problem(p)
         if not isinstance(p, Problem):
@@ -212,6 +235,7 @@ class Batch:
         self.smcs: list = [None] * B
         self.samples: list = [None] * B
         self.clipped = np.zeros(B, int)
+        self._views: list = [None] * B  # each world's model view, per episode
         m, G = self.rbf.m, p.grid.G
         if self.pooled_model:
             self.alpha, self.rho = probe.alpha, probe.rho
@@ -239,12 +263,29 @@ class Batch:
     def positions(self) -> np.ndarray:
         return self.x
 
+    def _index(self, b, who: str) -> int:
+        if isinstance(b, bool) or not isinstance(b, int | np.integer) or not 0 <= b < self.B:
+            raise ValueError(f"{who}: expected a world, an integer in [0, {self.B}), got {b!r}")
+        return int(b)
+
     def view(self, b: int) -> World:
         """World b as an Episode shows itself to observers (see World)."""
-        return World(self, b)
+        return World(self, self._index(b, "view"))
+
+    def model(self, b: int):
+        """World b's model as its Episode's shows itself: a view of the batch's arrays (the
+        same object through the episode), or the world's own model."""
+        if not self.pooled_model:
+            return self.models[b]
+        if self._views[b] is None:
+            self._views[b] = _Model(self, b)
+        return self._views[b]
 
     def world(self, b: int) -> dict:
         """World b's state, as its Episode holds it (for tests and observers)."""
+        b = self._index(b, "world")
+        if self.j[b] < 0:
+            raise RuntimeError(f"world {b} has no episode yet: call reset() first")
         return dict(t=float(self.t[b]), x=self.x[b], phi_hat=self.phi_hat[b], mu=self.mu[b],
                     mu_k=self.mu_k[b], C_k=self.C_k[b], sample=self.samples[b],
                     a_hat=self.a_hat[b] if self.pooled_model else self.models[b].a_hat,
@@ -254,24 +295,30 @@ class Batch:
 
     def reset(self, seeds: Sequence[int | None] | None = None,
               mask: np.ndarray | None = None) -> Batch:
-        """Start the worlds of `mask` (all if None) anew; `seeds`: one per world (None: the
-        scenario's seed + b for world b)."""
+        """Start the worlds of `mask` (a boolean array; all if None) anew. `seeds`: one per
+        world (a None in it: the scenario's seed + b for world b), or an integer s (world b:
+        s + b), or None (the scenario's seed + b)."""
         s = self.p.scenario
         if seeds is None:
-            seeds = [s.seed + b for b in range(self.B)]
-        seeds = list(seeds)
+            seeds = [None] * self.B
+        elif isinstance(seeds, int | np.integer) and not isinstance(seeds, bool | np.bool_):
+            seeds = [int(seeds) + b for b in range(self.B)]
+        try:
+            seeds = list(seeds)
+        except TypeError:
+            raise ValueError(f"reset: expected {self.B} seeds (one per world), an integer or "
+                             f"None, got {seeds!r}") from None
         if len(seeds) != self.B:
             raise ValueError(f"reset: expected {self.B} seeds (one per world), got "
                              f"{len(seeds)}")
+        seeds = [s.seed + b if seed is None else seed for b, seed in enumerate(seeds)]
         for b, seed in enumerate(seeds):
             try:
                 check_seed(seed)
             except ValueError as e:
-                raise ValueError(f"reset: world {b}'s seed: {e}") from None
-        mask = np.ones(self.B, bool) if mask is None else np.asarray(mask, bool)
-        if mask.shape != (self.B,):
-            raise ValueError(f"reset: expected a mask of shape ({self.B},), got {mask.shape}")
-        idx = np.flatnonzero(mask)
+                raise ValueError(f"reset: world {b}'s seed: "
+                                 f"{str(e).removeprefix('reset: ')}") from None
+        idx = np.flatnonzero(_mask(mask, self.B, "reset"))
         if not len(idx):
             return self
         with numerics():
@@ -282,8 +329,9 @@ class Batch:
         p = self.p
         self.j[idx] = -1  # no episode in these worlds until each is whole
         for b in idx:
-            seed = p.scenario.seed if seeds[b] is None else int(seeds[b])
+            seed = int(seeds[b])
             self.seeds[b] = seed
+            self._views[b] = None  # a new episode: a new model object
             self.sensors[b] = p.sensor(seed)
             self.methods[b] = p.method(self.name, seed=seed)
             model = p.model(seed)
@@ -316,15 +364,14 @@ class Batch:
         """Hold u (B, N, 2) over one control period in every world that has not ended (or
         those of `mask`; None: the method's commands); a given u is clipped to |u_i| <= u_max,
         one not finite is refused (CommandError naming `who` and the world)."""
-        on = np.ones(self.B, bool) if mask is None else np.asarray(mask, bool)
-        if on.shape != (self.B,):
-            raise ValueError(f"step: expected a mask of shape ({self.B},), got {on.shape}")
+        on = _mask(mask, self.B, "step")
         if (self.j[on] < 0).any():
             raise RuntimeError(f"call reset() before step(): world "
                                f"{int(np.argmax(on & (self.j < 0)))} has no episode")
         live = np.flatnonzero(on & ~self.done)
         if not len(live):
-            raise RuntimeError("every world has ended; call reset()")
+            raise RuntimeError("every world has ended; call reset()" if mask is None else
+                               "step: the mask selects no world that has not ended")
         if active():
             return self._step(live, u, who)
         with numerics():
@@ -543,10 +590,12 @@ class Batch:
         self.a_hat[sel] = np.concatenate(list(self._pool.map(run, parts)))
 
     def close(self) -> None:
-        """Stop the batch's threads (a batch without threads has nothing to stop)."""
+        """Stop the batch's threads: the model update's and MuJoCo's rollout's."""
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+        if self.worlds is not None:
+            self.worlds.close()
 
     def _phi_hat(self, idx: np.ndarray) -> None:
         if self.pooled_model:
@@ -570,10 +619,16 @@ class Batch:
 
 
 def simulate(p: Problem | Scenario, method: str, seeds: Sequence[int]) -> Batch:
-    """Run the worlds of `seeds` to their end with the method's own commands."""
+    """Run the worlds of `seeds` (a list, one per world) to their end with the method's own
+    commands; the batch comes back closed (its state kept, its threads stopped)."""
+    if isinstance(seeds, int | np.integer) or not hasattr(seeds, "__len__"):
+        raise ValueError(f"simulate: expected a list of seeds (one per world), got {seeds!r}")
     batch = Batch(p, method, len(seeds)).reset(seeds)
-    while not batch.done.all():
-        batch.step()
+    try:
+        while not batch.done.all():
+            batch.step()
+    finally:
+        batch.close()
     return batch
 
 

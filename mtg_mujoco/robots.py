@@ -297,6 +297,7 @@ class MujocoWorlds:
         self.state = np.zeros((B, self.nstate))
         self.warm = np.zeros((B, m.nv))
         self.threads = threads
+        self._rollout = rollout
         self.pool = rollout.Rollout(nthread=threads if threads > 1 else 0)
         self.datas = [mujoco.MjData(m) for _ in range(max(threads, 1))]
         self.substeps, self.h, self.dt = t0.substeps, t0.h, t0.dt
@@ -324,31 +325,39 @@ class MujocoWorlds:
         ctrl = self.ctrl[live]
         ctrl[:, act] = u.reshape(len(live), -1)
         start = self.state[live, 0]  # the worlds' times before the hold
+        if self.pool is None:  # closed, and stepped again
+            self.pool = self._rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         states, sensed = self.pool.rollout(
             self.model, self.datas, self.state[live], ctrl[:, None, :].repeat(self.substeps, 1),
             nstep=self.substeps, initial_warmstart=self.warm[live])
-        self.state[live] = states[:, -1]
-        self.warm[live] = sensed[:, -1, self._acc]
-        for i, b in enumerate(live):
-            self._account(b, start[i], states[i], sensed[i], ctrl[i, act])
-
-    def _account(self, b: int, start: float, states: np.ndarray, sensed: np.ndarray,
-                 ctrl: np.ndarray) -> None:
-        """World b's totals over the hold, as its MujocoTeam keeps them, and MuJoCo's checks:
-        a state it could not integrate is reset (its time to 0), and a rollout stops there
-        (the steps after it repeat it), so a hold whose time did not advance at every step
-        met one."""
-        team, h = self.teams[b], self.h
-        t = states[:, 0]
-        if not (t[0] > start and (np.diff(t) > 0).all()):
+        # MuJoCo resets a state it cannot integrate (its time to 0) and a rollout stops there
+        # (the steps after it repeat it): a hold whose time did not advance at every step met
+        # one. Checked before any world's state or totals change, so that the batch stands
+        # where it stood, and the worlds reset anew can go on.
+        t = np.concatenate([start[:, None], states[:, :, 0]], axis=1)
+        bad = ~(np.diff(t, axis=1) > 0).all(axis=1)
+        if bad.any():
+            b = live[int(np.argmax(bad))]
+            team = self.teams[b]
             raise UnstableError(f"the {type(team.body).__name__.lower()} simulation went "
                                 f"unstable in world {b} by t = {(team.ticks + 1) * self.dt:g} s "
                                 f"(MuJoCo met a state it cannot integrate and reset it); look "
-                                f"at {team.body.unstable_keys}")
-            raise UnstableError(f"the {type(team.body).__name__.lower()} simulation went "
-                                f"unstable in world {b} by t = {(team.ticks + 1) * self.dt:g} s "
-                                f"(a state MuJoCo cannot integrate); look at "
-                                f"{team.body.unstable_keys}")
+                                f"at {team.body.unstable_keys}; no world moved (reset it to go on)")
+        self.state[live] = states[:, -1]
+        self.warm[live] = sensed[:, -1, self._acc]
+        for i, b in enumerate(live):
+            self._account(b, states[i], sensed[i], ctrl[i, act])
+
+    def close(self) -> None:
+        """Stop the rollout's threads."""
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
+
+    def _account(self, b: int, states: np.ndarray, sensed: np.ndarray,
+                 ctrl: np.ndarray) -> None:
+        """World b's totals over the hold, as its MujocoTeam keeps them."""
+        team, h = self.teams[b], self.h
         ncon = sensed[:, self._con].astype(int)
         if team._wall is not None:
             walls = sensed[:, self._wal].astype(int)

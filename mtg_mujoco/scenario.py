@@ -51,6 +51,10 @@ def load_scenario(
     seed, and validate."""
     path = resolve_path(path)
     data = read_yaml(path)
+    if isinstance(data, dict) and "study" in data:  # a sweep of scenarios, not one
+        raise ScenarioError(str(path), "study", "a scenario, and this file is a study of "
+                            "several (run it with python -m mtg_mujoco.run FILE; "
+                            "mtg_mujoco.studies.sweep.load_sweep reads it)", data["study"])
     data.setdefault("name", path.stem)
     registry.search(path.parent, Path.cwd())  # where its fields' and methods' modules live
     absolute_files(data, path.parent)  # the file's paths are relative to the file

@@ -134,15 +134,32 @@ def simulate_threads(p: Problem, threads: int) -> Batch:
 
 
 def test_mujoco_worlds_are_stepped_in_c_and_a_world_that_goes_bad_is_named():
+    """A world MuJoCo cannot integrate is named, and no world moves: the others, with the bad
+    one reset, go on as their Episodes."""
+    import threading
+
     from mtg_mujoco.robots import MujocoWorlds, UnstableError
 
     p = problem(T=3.0)
+    before = threading.active_count()
     b = Batch(p, "adaptive", 3, threads=2).reset()
     assert isinstance(b.worlds, MujocoWorlds)
     b.step()
+    x, state, totals = b.x.copy(), b.worlds.state.copy(), [t.totals for t in b.teams]
     b.worlds.state[1, b.worlds._qvel] = 1e11  # beyond what MuJoCo integrates: it resets
-    with pytest.raises(UnstableError, match="unstable in world 1 by t = 0.2 s"):
+    with pytest.raises(UnstableError, match="unstable in world 1 by t = 0.2 s.*no world moved"):
         b.step()
+    assert np.array_equal(b.x, x) and np.array_equal(b.worlds.state[[0, 2]], state[[0, 2]])
+    assert [t.totals for t in b.teams] == totals and list(b.j) == [1, 1, 1]
+    b.reset([None, 1, None], mask=np.array([False, True, False]))
+    while not b.done.all():
+        b.step()
+    b.close()
+    for i in (0, 2):
+        ep = episodes(p, "adaptive", [i])[0]
+        assert_same(ep, b, i)
+        assert b.teams[i].totals == ep.team.totals
+    assert threading.active_count() <= before + 1  # the rollout's threads are not Python's
 
 
 def test_bad_input_is_refused_naming_what_and_where():
@@ -152,16 +169,33 @@ def test_bad_input_is_refused_naming_what_and_where():
             Batch(p, "adaptive", B)
     with pytest.raises(ValueError, match="unknown method"):
         Batch(p, "nope", 2)
-    with pytest.raises(ValueError, match="threads"):
-        Batch(p, "adaptive", 2, threads=0)
+    for threads in (0, 10**6, 1.5, True):
+        with pytest.raises(ValueError, match=r"threads in \[1, 256\]"):
+            Batch(p, "adaptive", 2, threads=threads)
     b = Batch(p, "adaptive", 2)
     with pytest.raises(RuntimeError, match="reset"):
         b.step()
+    with pytest.raises(RuntimeError, match="world 0 has no episode"):
+        b.world(0)
     with pytest.raises(ValueError, match="2 seeds"):
         b.reset([1])
-    with pytest.raises(ValueError, match="world 1's seed"):
+    with pytest.raises(ValueError, match="world 1's seed: expected a seed, an integer"):
         b.reset([1, -3])
-    b.reset()
+    for mask in ([0, 1], np.array([1, 0]), np.array([0.5, 0.0]), np.array([True])):
+        with pytest.raises(ValueError, match=r"a boolean array of shape \(2,\)"):
+            b.reset([1, 2], mask=mask)
+    assert b.reset(7).seeds == [7, 8]  # an integer s: world i gets s + i
+    assert b.reset([None, None]).seeds == [0, 1]  # None: the scenario's seed + i
+    assert b.reset().seeds == [0, 1]
+    for bad in (5, "ab"):
+        with pytest.raises(ValueError):
+            simulate(p, "adaptive", bad) if bad == 5 else b.reset(bad)
+    for i in (2, -1, "a"):
+        with pytest.raises(ValueError, match=r"expected a world, an integer in \[0, 2\)"):
+            b.view(i)
+    assert b.view(1).model.a_hat is not None  # a world reset by the batch shows its model
+    with pytest.raises(RuntimeError, match="the mask selects no world"):
+        b.step(mask=np.zeros(2, bool))
     with pytest.raises(CommandError, match=r"shape \(2, 4, 2\)"):
         b.step(np.zeros((4, 2)))
     u = np.zeros((2, 4, 2))

@@ -306,3 +306,17 @@ def test_a_multi_line_failure_is_still_one_line(tmp_path, capsys, monkeypatch):
                  "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err.strip()
     assert code == 1 and len(err.splitlines()) == 1 and "repeated name" in err
+
+
+def test_the_run_table_says_what_ran_the_body_backend_and_filter(tmp_path, capsys):
+    args = ["moving", "--set", "duration=2", "--set", "dynamics.contact=false",
+            "--set", "safety.kind=cbf", "--no-video", "--quiet", "--out", str(tmp_path / "o")]
+    assert main(args) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[1] == "point robots on mujoco, safety filter cbf"
+    rows = [line.split() for line in out if line.startswith(("adaptive", " uniform"))]
+    assert rows and all(r[7] == "off" for r in rows)  # contacts switched off, not "0.000"
+    import json
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert (summary["robot"], summary["backend"], summary["filter"], summary["contact"]) == \
+        ("point", "mujoco", "cbf", False)

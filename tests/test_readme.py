@@ -50,10 +50,25 @@ def test_every_relative_link_leads_to_a_file(doc):
     assert bad == []
 
 
-def test_long_docs_have_a_table_of_contents():
+def test_every_long_doc_has_a_table_of_contents_that_links_its_sections():
+    from mtg_mujoco.studies.reports import anchor
+
     for doc in sorted((ROOT / "docs").glob("*.md")):
-        text = doc.read_text()
-        if doc.name.isupper() or doc.stem.isupper():  # a report made by its command
+        lines = doc.read_text().splitlines()
+        if len(lines) <= 100:
             continue
-        if len(text.splitlines()) > 120:
-            assert re.search(r"^- \[.+\]\(#", text, re.M), f"{doc.name} has no contents"
+        heads = [ln.lstrip("#").strip() for ln in lines if ln.startswith(("## ", "### "))]
+        first = next(i for i, ln in enumerate(lines) if ln.startswith("## "))
+        links = set(re.findall(r"\]\((#[^)]+)\)", "\n".join(lines[:first])))
+        assert links and links <= {anchor(h) for h in heads}, (doc.name, links - {
+            anchor(h) for h in heads})
+
+
+def test_a_reports_contents_are_made_once_and_remade_when_it_grows():
+    from mtg_mujoco.studies.reports import contents
+
+    page = "# R\n\nMade by x.\n\n## A b\n\ntext\n\n## `c` d, e\n\nmore\n"
+    once = contents(page)
+    assert "- [A b](#a-b)\n- [`c` d, e](#c-d-e)\n" in once and contents(once) == once
+    grown = contents(once + "\n## F\n\nlast\n")
+    assert grown.count("<!-- contents -->") == 1 and "- [F](#f)" in grown

@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode
 import mtg_mujoco  # noqa: F401 - registers mtg_mujoco/Coverage-v0
 from mtg_mujoco import simulate
 from mtg_mujoco.envs import CoverageVectorEnv, MethodPolicy
+from mtg_mujoco.episode import CommandError
 from mtg_mujoco.scenario import ScenarioError
 
 ID = "mtg_mujoco/Coverage-v0"
@@ -163,3 +164,18 @@ def test_the_batch_threads_change_no_bit_and_bad_counts_are_refused():
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ScenarioError, match="threads"):
             gymnasium.make_vec(ID, threads=bad, **kw)
+
+
+def test_an_ended_worlds_action_is_ignored_whatever_it_holds_and_complex_is_refused():
+    native, sync = pair(2, duration=1.0)  # 10 steps an episode
+    a = np.zeros(native.action_space.shape, np.float32)
+    assert same(native.reset(seed=0), sync.reset(seed=0))
+    for _ in range(10):
+        assert same(native.step(a), sync.step(a))
+    nan = a.copy()
+    nan[0] = np.nan  # world 0 ended: this step resets it and ignores its action
+    assert same(native.step(nan), sync.step(nan))
+    with pytest.raises(CommandError, match="world 0's action is not finite"):
+        native.step(nan)  # now it steps
+    with pytest.raises(CommandError, match="real numbers"):
+        native.step(np.zeros(native.action_space.shape, complex))

@@ -115,7 +115,8 @@ class CoverageVectorEnv(VectorEnv):
             try:
                 check_seed(s)
             except ValueError as e:
-                raise ValueError(f"reset: world {i}'s seed: {e}") from None
+                raise ValueError(f"reset: world {i}'s seed: "
+                                 f"{str(e).removeprefix('reset: ')}") from None
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is None:
@@ -139,19 +140,23 @@ class CoverageVectorEnv(VectorEnv):
         worlds that step hold their actions over `ticks` control ticks of the batch together.
         Every world's action is checked before any world steps."""
         try:
-            a = np.asarray(actions, float)
+            a = np.asarray(actions)
+            if a.dtype.kind not in "biuf":  # complex, text, objects: no velocity
+                raise TypeError
+            a = a.astype(float, copy=False)
         except (TypeError, ValueError):
             raise CommandError(f"step(actions): expected a {self.action_space.shape} array of "
                                "real numbers") from None
         if a.shape != self.action_space.shape:
             raise CommandError(f"step(actions): expected a {self.action_space.shape} array "
                                f"(a row per world), got {a.shape}")
-        bad = ~np.isfinite(a.reshape(self.num_envs, -1)).all(axis=1)
+        # the worlds that ended at the last step (same_step: reset already, they step on);
+        # their actions are ignored, as SyncVectorEnv ignores them, whatever they hold
+        ended = self._autoreset & (self.autoreset_mode != AutoresetMode.SAME_STEP)
+        bad = ~np.isfinite(a.reshape(self.num_envs, -1)).all(axis=1) & ~ended
         if bad.any():
             raise CommandError(f"step(actions): world {int(np.argmax(bad))}'s action is not "
                                "finite")
-        # the worlds that ended at the last step (same_step: reset already, they step on)
-        ended = self._autoreset & (self.autoreset_mode != AutoresetMode.SAME_STEP)
         if self.autoreset_mode == AutoresetMode.DISABLED and ended.any():
             raise RuntimeError(f"step: world {int(np.argmax(ended))} has ended; with "
                                "autoreset_mode disabled, reset it first (options="

@@ -91,6 +91,10 @@ def summary(s: Scenario, results: Sequence[Result], wall_time: float,
         "scenario": s.name,
         "seed": s.seed,
         "target_floor": s.target.floor,
+        "robot": s.dynamics.robot,
+        "backend": s.dynamics.backend,
+        "filter": s.safety.kind,
+        "contact": s.dynamics.contact,
         "methods": methods,
         "oracle": {"final": first["final"]["oracle"],
                          "window_mean": first["window_mean"]["oracle"]},
@@ -111,14 +115,19 @@ def run_table(summary: dict) -> str:
         rows.append((name, _g(f["nrmse"], ".4f"), _g(w["nrmse"], ".4f"),
                      _g(w["nrmse_hi"], ".4f"), _g(w["erg_true"], ".3g"),
                      _g(f["efficiency"], ".3f"), _g(tr["tracking_rms"], ".3f"),
-                     _g(tr["contact"], ".3f"), _g(tr.get("min_distance"), ".2f"),
+                     _g(tr["contact"], ".3f") if summary.get("contact", True) else "off",
+                     _g(tr.get("min_distance"), ".2f"),
                      _g(m["wall_time_s"], ".1f")))
     oracle = summary["oracle"]["final"]
     title = (f"scenario {summary['scenario']}  seed {summary['seed']}  target floor "
              f"{summary['target_floor']}  oracle nrmse {_g(oracle, '.4f')}")
+    if "robot" in summary:  # what ran: the body, its backend, the filter between them
+        title += (f"\n{summary['robot']} robots on {summary['backend']}, safety filter "
+                  f"{summary['filter']}")
     lo, hi = metrics.WINDOW
-    return text_table(head, rows, title, f"~ = mean over [{lo:g} T, {hi:g} T]; contact = "
-                      "fraction of time in robot-robot contact; min d = closest centres [m]; "
+    return text_table(head, rows, title, f"~ = mean over [{lo:g} T, {hi:g} T]; track rms = "
+                      "RMS of |u - v| over the run; contact = fraction of time in robot-robot "
+                      "contact (off: contacts switched off); min d = closest centres [m]; "
                       "run s = the method's compute time")
 
 

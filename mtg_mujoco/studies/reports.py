@@ -29,8 +29,8 @@ def paper_report(plan, done, out: Path, args, sw, cmd: str, start: float, reused
         write_outputs(out / "sensitivity", sw, srows, traces, failures, 0.0, args.format)
         sens = ex.sensitivity_text(srows, sw, shown(sw.source))
     wall = time.perf_counter() - start  # runs, sensitivity study and figures
-    (out / "results.md").write_text(ex.results_md(cmd, plan, done, table_md, measured, fig_names,
-                                                  "", sens, wall, reused))
+    (out / "results.md").write_text(contents(ex.results_md(
+        cmd, plan, done, table_md, measured, fig_names, "", sens, wall, reused)))
     if args.docs is not None:  # the same figures beside the repository's RESULTS.md
         img = args.docs / "results"
         img.mkdir(parents=True, exist_ok=True)
@@ -38,8 +38,8 @@ def paper_report(plan, done, out: Path, args, sw, cmd: str, start: float, reused
 
         with resolution(100):  # lighter copies for the repository
             ex.experiment_figures(img, plan, done, args.format)
-        (args.docs / "RESULTS.md").write_text(ex.results_md(
-            cmd, plan, done, table_md, measured, fig_names, "results/", sens, wall, reused))
+        (args.docs / "RESULTS.md").write_text(contents(ex.results_md(
+            cmd, plan, done, table_md, measured, fig_names, "results/", sens, wall, reused)))
     return measured
 
 
@@ -58,8 +58,8 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
     wall = time.perf_counter() - start
     title = {} if args.report == "METHODS" else {
         "title": f"{args.report}: every method and variant across seeds"}
-    (out / f"{args.report}.md").write_text(bm.methods_md(cmd, plan, rows, values, table, names,
-                                                         "", wall, reused, done, **title))
+    (out / f"{args.report}.md").write_text(contents(bm.methods_md(
+        cmd, plan, rows, values, table, names, "", wall, reused, done, **title)))
     if args.docs is not None:
         from ..outputs.style import resolution
 
@@ -78,15 +78,41 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
             # the test family's comparisons also stand in METHODS.md, with this page's name
             cite = [f"From `{cmd}` ({args.report}.md has its ranking and figures)."]
             curves = [""] + [f"![{n}]({folder}/{n})" for n in names if n.startswith("pareto")]
-            methods.write_text(bm.splice(methods.read_text(), bm.UNSEEN_HEADING,
-                                         unseen[:3] + cite + unseen[2:] + curves + [""]))
+            methods.write_text(contents(bm.splice(methods.read_text(), bm.UNSEEN_HEADING,
+                                                  unseen[:3] + cite + unseen[2:] + curves
+                                                  + [""])))
         elif page == methods and not unseen and methods.exists():  # keep the unseen section
             kept = bm.section(methods.read_text(), bm.UNSEEN_HEADING)
             if kept:
                 text = bm.splice(text, bm.UNSEEN_HEADING, kept)
-        page.write_text(text)
+        page.write_text(contents(text))
     return [s.replace("**", "") for s in bm.findings(rows, order)] + \
         [s for b in plan.backends for s in bm.gaps_against_uniform(values, b)]
+
+
+TOC = ("<!-- contents -->", "<!-- /contents -->")
+
+
+def anchor(heading: str) -> str:
+    """The link GitHub's markdown gives a heading: lower case, spaces to '-', punctuation
+    other than '-' and '_' dropped."""
+    kept = "".join(c for c in heading.strip().lower() if c.isalnum() or c in " -_")
+    return "#" + kept.replace(" ", "-")
+
+
+def contents(text: str) -> str:
+    """A report page with a table of contents of its sections (its `## ` headings) before the
+    first of them; an earlier one is replaced (a page spliced and written again)."""
+    if TOC[0] in text:
+        a, b = text.index(TOC[0]), text.index(TOC[1]) + len(TOC[1])
+        text = text[:a].rstrip("\n") + "\n\n" + text[b:].lstrip("\n")
+    lines = text.split("\n")
+    heads = [ln[3:] for ln in lines if ln.startswith("## ")]
+    if len(heads) < 2:
+        return text
+    first = lines.index("## " + heads[0])
+    toc = [TOC[0], *(f"- [{h}]({anchor(h)})" for h in heads), TOC[1], ""]
+    return "\n".join(lines[:first] + toc + lines[first:])
 
 
 def shown(path: str | Path) -> str:
