@@ -245,8 +245,11 @@ def batched(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
     method = s.methods[0]
     print(f"batched episode ({method}, team-steps/s; one thread / {cores} threads):")
     print("  | backend | Episode | " + " | ".join(f"B = {B}" for B in counts) + " |")
-    for backend in ("ideal", "mujoco"):
-        p = Problem(replace(s, **{"dynamics.backend": backend}))
+    for label, kw in (("ideal", {"dynamics.backend": "ideal"}),
+                      ("mujoco", {"dynamics.backend": "mujoco"}),
+                      ("unicycle, mujoco", {"dynamics.backend": "mujoco",
+                                            "dynamics.robot": "unicycle"})):
+        p = Problem(replace(s, **kw))
         n = min(ticks, p.n_ticks)
         ep = Episode(p, method).reset()
         with numerics():
@@ -266,7 +269,7 @@ def batched(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
                     rates.append(B * steps / (time.perf_counter() - t))
                 b.close()
             cells.append(" / ".join(f"{r:.0f}" for r in rates))
-        print(f"  | {backend} | " + " | ".join(cells) + " |")
+        print(f"  | {label} | " + " | ".join(cells) + " |")
 
 
 def ppo(s, steps: int = 20000, B: int = 16) -> None:

@@ -218,9 +218,17 @@ def test_no_robot_centre_is_ever_in_a_wall(backend, method):
 def test_a_robot_driven_into_a_wall_stops_within_its_contact_margin(robot, u_max):
     """Head-on into a wall at u_max, then pressing on: MuJoCo's soft contact lets the hull in
     by about v / (e omega) (7.5 mm at 1 m/s for the point mass, omega = 51 rad/s at the default
-    solref), inside the margin of 10 mm per m/s; at rest the disc stays clear of the wall."""
+    solref), inside the margin of 10 mm per m/s; at rest the disc stays clear of the wall. (A
+    quadrotor brakes short of the wall: here without its brake; with it, it never touches.)"""
+    brake = {"dynamics.quadrotor.brake": False} if robot == "quadrotor" else {}
     s = scenario("office", **{"team.n_robots": 1, "team.u_max": u_max, "dynamics.robot": robot,
-                              "dynamics.backend": "mujoco"})
+                              "dynamics.backend": "mujoco", **brake})
+    if robot == "quadrotor":
+        braked = Problem(replace(s, **{"dynamics.quadrotor.brake": True})).team()
+        braked.reset(np.array([[2.0, 8.0]]))
+        for _ in range(round(4.0 / s.rates.control_dt)):
+            braked.step(np.array([[0.0, u_max]]))
+        assert braked.totals.wall_contact_time == 0 and braked.totals.wall_depth == 0
     team = Problem(s).team()
     team.reset(np.array([[2.0, 8.0]]))  # a wall along y = 9.8 for x in [0, 4]
     for _ in range(round(4.0 / s.rates.control_dt)):  # 1.8 m to go, at 1.2 m/s at most (unicycle)

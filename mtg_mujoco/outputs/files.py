@@ -94,7 +94,8 @@ def summary(s: Scenario, results: Sequence[Result], wall_time: float,
         "robot": s.dynamics.robot,
         "backend": s.dynamics.backend,
         "filter": s.safety.kind,
-        "contact": s.dynamics.contact,
+        # robot-robot contact: a MuJoCo backend's setting (None where there is none)
+        "contact": getattr(s.dynamics.own, "contact", None),
         "methods": methods,
         "oracle": {"final": first["final"]["oracle"],
                          "window_mean": first["window_mean"]["oracle"]},
@@ -115,7 +116,8 @@ def run_table(summary: dict) -> str:
         rows.append((name, _g(f["nrmse"], ".4f"), _g(w["nrmse"], ".4f"),
                      _g(w["nrmse_hi"], ".4f"), _g(w["erg_true"], ".3g"),
                      _g(f["efficiency"], ".3f"), _g(tr["tracking_rms"], ".3f"),
-                     _g(tr["contact"], ".3f") if summary.get("contact", True) else "off",
+                     _g(tr["contact"], ".3f") if summary.get("contact") is not False
+                     else "off",
                      _g(tr.get("min_distance"), ".2f"),
                      _g(m["wall_time_s"], ".1f")))
     oracle = summary["oracle"]["final"]
