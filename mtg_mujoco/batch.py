@@ -209,7 +209,7 @@ class Batch:
         if self.ideal:
             self._lo, self._hi = team.confine.lo, team.confine.hi
         self.worlds = None  # MuJoCo worlds stepped in C, where the body allows it
-        if isinstance(team, MujocoTeam) and team.direct:
+        if isinstance(team, MujocoTeam) and MujocoWorlds.fits(team):
             self.worlds = MujocoWorlds(p, self.B, self.threads)
         self.teams = None if self.ideal else self.worlds.teams if self.worlds else \
             [team] + [p.team() for _ in range(self.B - 1)]

@@ -257,6 +257,16 @@ class MujocoWorlds:
     integrate (BADQPOS, BADQVEL, BADQACC: it resets the state) stops the run, naming the world.
     """
 
+    @staticmethod
+    def fits(team: MujocoTeam) -> bool:
+        """Can the team's worlds be rolled out exactly? A body without a controller of its own
+        whose only joints are its robots' slides (their qacc is what sensors read exactly),
+        each robot the body `r{i}_robot`."""
+        m = team.model
+        return team.direct and m.nv == 2 * team.n and all(
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"r{i}_robot") >= 0
+            for i in range(team.n))
+
     def __init__(self, p: Problem, B: int, threads: int):
         from mujoco import rollout
 
@@ -276,7 +286,7 @@ class MujocoWorlds:
         self.model = spec.compile()
         self.teams = [MujocoTeam(p, self.model) for _ in range(B)]
         t0 = self.teams[0]
-        if not t0.direct or self.model.nv != 2 * self.n:
+        if not self.fits(t0):
             raise ValueError("MujocoWorlds: a body with a controller of its own, or other "
                              "joints than the robots' slides, steps in a MujocoTeam per world")
         m = self.model

@@ -157,3 +157,21 @@ def test_a_filter_of_ones_own_runs_in_two_workers_with_its_key_checked(geofence,
     with pytest.raises(ScenarioError, match=r"safety\.gamma: expected to be left out unless "
                                             r"safety\.kind is cbf"):
         scenario("static", **{"safety.kind": "geofence", "safety.gamma": 1.0})
+
+
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+def test_the_fourth_body_and_the_users_filter_run_in_a_batch_each_world_its_episode(
+        omni, geofence, backend):
+    from mtg_mujoco.batch import simulate as batched
+
+    s = scenario("static", **{**OMNI, "dynamics.backend": backend, "duration": 4.0,
+                              "safety.kind": "geofence"})
+    p = Problem(s)
+    b = batched(p, "adaptive", [0, 3])
+    assert b.worlds is None  # a body with a loop of its own: each world its own team
+    for i, seed in enumerate([0, 3]):
+        ep = Episode(p, "adaptive").reset(seed)
+        while not ep.done:
+            ep.step()
+        assert np.array_equal(b.x[i], ep.x) and np.array_equal(b.a_hat[i], ep.model.a_hat)
+        assert b.teams[i].totals == ep.team.totals
