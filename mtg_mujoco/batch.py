@@ -523,10 +523,9 @@ class Batch:
 
     def _values_sum(self, x: np.ndarray) -> np.ndarray:
         bs = self.basis
-        if not hasattr(bs, "wx"):
+        if not hasattr(bs, "wx"):  # a basis of its own: each world's call
             return np.stack([bs.values_sum(xi) for xi in x])
-        return (np.cos(x[..., :1] * bs.wx).transpose(0, 2, 1) @ np.cos(x[..., 1:] * bs.wy)) \
-            / bs.h_k
+        return bs.values_sum(x)  # the cosine basis takes a leading axis
 
     def _sample(self, at: np.ndarray) -> None:
         x = self.x[at]

@@ -80,8 +80,10 @@ class CosineBasis:
         return cx[:, :, None] * cy[:, None, :] / self.h_k
 
     def values_sum(self, x: np.ndarray) -> np.ndarray:
-        """sum_i f_k(x_i) for positions x (N, 2) -> (K, K), without the (N, K, K) array."""
-        return (np.cos(x[:, :1] * self.wx).T @ np.cos(x[:, 1:] * self.wy)) / self.h_k
+        """sum_i f_k(x_i) for positions x (..., N, 2) -> (..., K, K), without the (N, K, K)
+        array (a leading axis: a batch of teams, each summed as a team alone)."""
+        return (np.swapaxes(np.cos(x[..., :1] * self.wx), -1, -2)
+                @ np.cos(x[..., 1:] * self.wy)) / self.h_k
 
     def gradients(self, x: np.ndarray) -> np.ndarray:
         """grad f_k at positions x (N, 2) -> (N, K, K, 2)."""
