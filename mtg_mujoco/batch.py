@@ -38,7 +38,7 @@ from .core.ergodic import SMC
 from .core.methods import Adaptive, Base, Ergodic, Uniform
 from .core.model import EnvModel, exact_step, innovations
 from .core.sensor import Sample
-from .episode import SPEED_TOL, CommandError, check_seed
+from .episode import SPEED_TOL, CommandError, check_seeds, problem_of, real
 from .numerics import ERRORS, active, numerics
 from .problem import Problem
 from .registry import METHODS
@@ -173,12 +173,7 @@ class Batch:
     def __init__(self, p: Problem | Scenario, method: str, B: int, threads: int | None = None):
         """`threads`: how many share the model's update and MuJoCo's stepping (the cores by
         default, at most MAX_THREADS; the numbers do not depend on it)."""
-        if isinstance(p, Scenario):
-            p = Problem(p)
-        if not isinstance(p, Problem):
-            raise TypeError(f"Batch: expected a Problem or a Scenario, got {type(p).__name__}")
-        if method not in METHODS:
-            raise ValueError(f"unknown method {method!r}; expected {METHODS.choices()}")
+        p = problem_of(p, method, "Batch")
         if isinstance(B, bool) or not isinstance(B, int | np.integer) or not \
                 1 <= B <= MAX_WORLDS:
             raise ValueError(f"Batch: expected a number of worlds in [1, {MAX_WORLDS}], "
@@ -312,12 +307,7 @@ class Batch:
             raise ValueError(f"reset: expected {self.B} seeds (one per world), got "
                              f"{len(seeds)}")
         seeds = [s.seed + b if seed is None else seed for b, seed in enumerate(seeds)]
-        for b, seed in enumerate(seeds):
-            try:
-                check_seed(seed)
-            except ValueError as e:
-                raise ValueError(f"reset: world {b}'s seed: "
-                                 f"{str(e).removeprefix('reset: ')}") from None
+        check_seeds(seeds)
         idx = np.flatnonzero(_mask(mask, self.B, "reset"))
         if not len(idx):
             return self
@@ -394,18 +384,7 @@ class Batch:
         return self
 
     def _given(self, u, who: str) -> np.ndarray:
-        try:
-            a = np.asarray(u)
-            if a.dtype.kind not in "biuf":
-                raise TypeError
-            a = a.astype(float, copy=False)
-        except (TypeError, ValueError):
-            raise CommandError(f"{who}: expected a ({self.B}, {self.N}, 2) array of real "
-                               "numbers") from None
-        if a.shape != (self.B, self.N, 2):
-            raise CommandError(f"{who}: expected commands of shape ({self.B}, {self.N}, 2), "
-                               f"got {a.shape}")
-        return a
+        return real(u, who, (self.B, self.N, 2))
 
     def _commands(self, live: np.ndarray) -> np.ndarray:
         """The method's u (L, N, 2) for the live worlds."""

@@ -60,6 +60,44 @@ def check_seed(seed) -> None:
         raise ValueError(f"reset: expected a seed, an integer in [0, 2**63), got {seed!r}")
 
 
+def check_seeds(seeds: list) -> None:
+    """A seed per world (see check_seed); else ValueError naming the world."""
+    for i, seed in enumerate(seeds):
+        try:
+            check_seed(seed)
+        except ValueError as e:
+            raise ValueError(f"reset: world {i}'s seed: "
+                             f"{str(e).removeprefix('reset: ')}") from None
+
+
+def real(u, who: str, shape: tuple[int, ...], what: str | None = None) -> np.ndarray:
+    """u as a float array of `shape`, or CommandError naming `who` (complex numbers, text and
+    objects are no velocity); `what`: what was expected, said when the shape differs."""
+    try:
+        a = np.asarray(u)
+        if a.dtype.kind not in "biuf":
+            raise TypeError
+        a = a.astype(float, copy=False)
+    except (TypeError, ValueError):
+        raise CommandError(f"{who}: expected a {shape} array of real numbers") from None
+    if a.shape != shape:
+        what = f"commands of shape {shape}" if what is None else what
+        raise CommandError(f"{who}: expected {what}, got {a.shape}")
+    return a
+
+
+def problem_of(p: Problem | Scenario, method: str, who: str) -> Problem:
+    """The Problem a run of `method` is built on (`p` itself, or built from a Scenario);
+    TypeError or ValueError naming `who`."""
+    if isinstance(p, Scenario):
+        p = Problem(p)
+    if not isinstance(p, Problem):
+        raise TypeError(f"{who}: expected a Problem or a Scenario, got {type(p).__name__}")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected {METHODS.choices()}")
+    return p
+
+
 class Episode:
     """A run of `method` on problem `p`, one control tick per `step`.
 
@@ -69,12 +107,7 @@ class Episode:
     """
 
     def __init__(self, p: Problem | Scenario, method: str, record_steps: bool = False):
-        if isinstance(p, Scenario):
-            p = Problem(p)
-        if not isinstance(p, Problem):
-            raise TypeError(f"Episode: expected a Problem or a Scenario, got {type(p).__name__}")
-        if method not in METHODS:
-            raise ValueError(f"unknown method {method!r}; expected {METHODS.choices()}")
+        p = problem_of(p, method, "Episode")
         self.p, self.name = p, method
         self.N, self.u_max, self.dt, self.dts = p.n_robots, p.u_max, p.dt, p.dts
         self.n_ticks, self.every = p.n_ticks, p.every
@@ -207,17 +240,7 @@ class Episode:
 
     def commands(self, u, who: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
         """u as a float array of `shape` ((N, 2) by default), or CommandError naming `who`."""
-        shape = (self.N, 2) if shape is None else shape
-        try:
-            a = np.asarray(u)
-            if a.dtype.kind not in "biuf":  # complex, text, objects: no velocity
-                raise TypeError
-            u = a.astype(float, copy=False)
-        except (TypeError, ValueError):
-            raise CommandError(f"{who}: expected a {shape} array of real numbers") from None
-        if u.shape != shape:
-            raise CommandError(f"{who}: expected commands of shape {shape}, got {u.shape}")
-        return u
+        return real(u, who, (self.N, 2) if shape is None else shape)
 
     def _bounded(self, u, who: str) -> np.ndarray:
         """u as an (N, 2) float array, finite, with |u_i| <= u_max."""

@@ -25,7 +25,7 @@ from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from ..batch import Batch
 from ..config import ScenarioError
-from ..episode import CommandError, check_seed
+from ..episode import CommandError, check_seeds, real
 from ..numerics import numerics
 from .common import check_int, velocities
 from .coverage import CoverageEnv
@@ -111,12 +111,7 @@ class CoverageVectorEnv(VectorEnv):
         else:
             raise ValueError(f"reset: expected a seed (an integer: world i gets seed + i) or a "
                              f"list of {B} seeds, got {seed!r}")
-        for i, s in enumerate(seeds):
-            try:
-                check_seed(s)
-            except ValueError as e:
-                raise ValueError(f"reset: world {i}'s seed: "
-                                 f"{str(e).removeprefix('reset: ')}") from None
+        check_seeds(seeds)
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is None:
@@ -139,17 +134,8 @@ class CoverageVectorEnv(VectorEnv):
         """Every world one step (or reset, with next_step autoreset, where it ended): the
         worlds that step hold their actions over `ticks` control ticks of the batch together.
         Every world's action is checked before any world steps."""
-        try:
-            a = np.asarray(actions)
-            if a.dtype.kind not in "biuf":  # complex, text, objects: no velocity
-                raise TypeError
-            a = a.astype(float, copy=False)
-        except (TypeError, ValueError):
-            raise CommandError(f"step(actions): expected a {self.action_space.shape} array of "
-                               "real numbers") from None
-        if a.shape != self.action_space.shape:
-            raise CommandError(f"step(actions): expected a {self.action_space.shape} array "
-                               f"(a row per world), got {a.shape}")
+        shape = self.action_space.shape
+        a = real(actions, "step(actions)", shape, f"a {shape} array (a row per world)")
         # the worlds that ended at the last step (same_step: reset already, they step on);
         # their actions are ignored, as SyncVectorEnv ignores them, whatever they hold
         ended = self._autoreset & (self.autoreset_mode != AutoresetMode.SAME_STEP)
