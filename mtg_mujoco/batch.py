@@ -36,7 +36,7 @@ from .bodies.base import IdealPoint
 from .config import ConfigError
 from .core.ergodic import SMC
 from .core.methods import Adaptive, Base, Ergodic, Uniform
-from .core.model import EnvModel, exact_step, innovations
+from .core.model import EnvModel, innovations
 from .core.sensor import Sample
 from .episode import SPEED_TOL, CommandError, check_seeds, problem_of, real
 from .numerics import ERRORS, active, numerics
@@ -46,10 +46,8 @@ from .robots import MujocoTeam, MujocoWorlds
 from .schema import Scenario
 
 MAX_WORLDS = 4096
-CHUNK = 8  # the fewest worlds a thread takes a share of the model's update for
-
-
 MAX_THREADS = 256
+CHUNK = 8  # the fewest worlds a thread takes a share of the model's update for
 
 
 def _threads(threads) -> int:
@@ -253,10 +251,6 @@ class Batch:
     def done(self) -> np.ndarray:
         """Which worlds have ended (B,)."""
         return self.j >= self.n_ticks
-
-    @property
-    def positions(self) -> np.ndarray:
-        return self.x
 
     def _index(self, b, who: str) -> int:
         if isinstance(b, bool) or not isinstance(b, int | np.integer) or not 0 <= b < self.B:
@@ -610,4 +604,4 @@ def simulate(p: Problem | Scenario, method: str, seeds: Sequence[int]) -> Batch:
     return batch
 
 
-__all__ = ["Batch", "MAX_WORLDS", "World", "WorldSMC", "exact_step", "simulate"]
+__all__ = ["Batch", "MAX_THREADS", "MAX_WORLDS", "World", "WorldSMC", "simulate"]

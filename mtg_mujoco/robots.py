@@ -243,7 +243,6 @@ class MujocoTeam:
             [f"dynamics.robot: {c}" for c in self.driver.crashes]
 
 
-
 class MujocoWorlds:
     """B MJCF teams of a body without a controller of its own (the point mass), each control
     period stepped in C by `mujoco.rollout` on a pool of threads: no Python per physics step.
@@ -306,14 +305,12 @@ class MujocoWorlds:
         self._qvel = self._qpos + m.nq
         self.state = np.zeros((B, self.nstate))
         self.warm = np.zeros((B, m.nv))
-        self.threads = threads
-        self._rollout = rollout
-        self.pool = rollout.Rollout(nthread=threads if threads > 1 else 0)
+        self.threads, self._rollout = threads, rollout
+        self.pool = self._pool()
         self.datas = [mujoco.MjData(m) for _ in range(max(threads, 1))]
         self.substeps, self.h, self.dt = t0.substeps, t0.h, t0.dt
         self.ctrl = np.zeros((B, m.nu))
-        # the robots' dofs in [x, y] order
-        self._v = self._qvel + t0.driver.vadr.ravel()
+        # the robots' coordinates in the state, in [x, y] order
         self._x = self._qpos + t0.driver.qadr
         self._dofs = self._qvel + t0.driver.vadr
 
@@ -336,7 +333,7 @@ class MujocoWorlds:
         ctrl[:, act] = u.reshape(len(live), -1)
         start = self.state[live, 0]  # the worlds' times before the hold
         if self.pool is None:  # closed, and stepped again
-            self.pool = self._rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
+            self.pool = self._pool()
         states, sensed = self.pool.rollout(
             self.model, self.datas, self.state[live], ctrl[:, None, :].repeat(self.substeps, 1),
             nstep=self.substeps, initial_warmstart=self.warm[live])
@@ -358,6 +355,10 @@ class MujocoWorlds:
         for i, b in enumerate(live):
             self._account(b, states[i], sensed[i], ctrl[i, act])
 
+    def _pool(self):
+        """A rollout's pool of threads (none with one thread: it runs on the caller's)."""
+        return self._rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
+
     def close(self) -> None:
         """Stop the rollout's threads."""
         if self.pool is not None:
@@ -378,7 +379,7 @@ class MujocoWorlds:
                 depth = team.margin - float(sensed[on, self._wal + 1].min())
                 team.totals.wall_depth = max(team.totals.wall_depth, depth)
         # C order, as MujocoTeam's own copy: einsum's order of summation follows the layout
-        team._totals(np.ascontiguousarray(states[:, self._v]), ctrl, ncon)
+        team._totals(np.ascontiguousarray(states[:, self._dofs.ravel()]), ctrl, ncon)
         if team._frc is not None:
             team.totals.saturated_time += np.count_nonzero(
                 np.abs(sensed[:, self._frc]) >= team._limit) * h

@@ -23,7 +23,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
-from ..batch import Batch
+from ..batch import MAX_THREADS, Batch
 from ..config import ScenarioError
 from ..episode import CommandError, check_seeds, real
 from ..numerics import numerics
@@ -66,7 +66,7 @@ class CoverageVectorEnv(VectorEnv):
         first = CoverageEnv(**kwargs)
         self.p = first.p
         if threads is not None:
-            threads = check_int("threads", threads, 1, 256)
+            threads = check_int("threads", threads, 1, MAX_THREADS)
         self.batch = Batch(self.p, first._method, self.num_envs, threads)
         self.envs = [first.twin(self.batch.view(i)) for i in range(self.num_envs)]
         first.close()
