@@ -371,7 +371,7 @@ class Batch:
         if self.filtered:
             u = np.stack([self.filters[b].filter(self.x[b].copy(), u[i])
                           for i, b in enumerate(live)])
-            u = self._bounded(u, live, f"safety filter {self.p.scenario.safety.kind!r}")
+            u = self._bounded(u, live, f"safety filter {self.p.scenario.filter_kind!r}")
         self._move(live, u)
         self.j[live] += 1
         self._arrive(live)

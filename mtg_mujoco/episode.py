@@ -113,7 +113,7 @@ class Episode:
         self.n_ticks, self.every = p.n_ticks, p.every
         self._s2_max = (self.u_max * (1 + SPEED_TOL)) ** 2  # |u_i|^2 within u_max
         self._who = f"method {method!r}"  # who gave the commands, for a CommandError
-        self._filter = f"safety filter {p.scenario.safety.kind!r}"
+        self._filter = f"safety filter {p.scenario.filter_kind!r}"
         self.team = p.team(record_steps)
         self.observers: list = []
         self.j = -1  # no episode until reset

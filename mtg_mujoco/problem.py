@@ -179,13 +179,13 @@ class Problem:
         d = getattr(s.safety, "distance", None) if s.filtered else None
         distance = d if d is not None else 2 * (self.radius + self.lead) + 0.1
         if s.filtered:
-            cls = plugin(FILTERS, s.safety.kind, "safety.kind")
+            cls = plugin(FILTERS, s.filter_kind, "safety.kind")
             if not callable(getattr(cls, "filter", None)):
                 raise ConfigError("safety.kind", "a filter class (with filter(x, u): "
-                                  "core/safety.py)", s.safety.kind)
+                                  "core/safety.py)", s.filter_kind)
             check = getattr(cls, "check", None)
             if check is not None:
-                check(s.safety.own, self._filter_context(distance))
+                check(self._filter_settings(s), self._filter_context(distance))
         return distance
 
     def _starts(self, s: Scenario, full: Domain) -> None:
@@ -405,9 +405,19 @@ class Problem:
             return None
         return Exchanged(smc, lambda: model.others)
 
+    @staticmethod
+    def _filter_settings(s: Scenario):
+        """The filter's own settings: the scenario's, or its defaults where auto chose it."""
+        if s.safety.kind != "auto":
+            return s.safety.own
+        cfg = FILTERS.config(s.filter_kind)
+        return None if cfg is None else cfg()
+
     def _filter_context(self, distance: float) -> FilterContext:
+        # on a walled domain A's edges are walls: the read point's disc stays inside them
+        rim = self.radius + self.lead if self.walls else 0.0
         return FilterContext(self.n_robots, self.u_max, self.dt, self.size, distance,
-                             self.radius + self.lead, self.boxes)
+                             self.radius + self.lead, self.boxes, rim)
 
     def filter(self):
         """A new safety filter between the method's commands and the robots (its state is one
@@ -415,8 +425,8 @@ class Problem:
         s = self.scenario
         if not s.filtered:
             return None
-        return FILTERS.get(s.safety.kind)(self._filter_context(self.safe_distance),
-                                          s.safety.own)
+        return FILTERS.get(s.filter_kind)(self._filter_context(self.safe_distance),
+                                          self._filter_settings(s))
 
     def team(self, record_steps: bool = False):
         """The robots on the scenario's backend: the body's MJCF team, or its ideal twin."""

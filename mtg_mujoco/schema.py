@@ -298,9 +298,10 @@ class Safety(Tagged):
     """The filter between a method's commands and the robots; cbf's keys in core/safety.py."""
 
     TAG = ("kind", FILTERS)
-    kind: str = _f("none", Names(FILTERS, also=("none",)), "the filter between a method's "
-                   "commands and the robots: none | cbf (control barrier functions) | a "
-                   "registered filter")
+    kind: str = _f("auto", Names(FILTERS, also=("auto", "none")), "the filter between a "
+                   "method's commands and the robots: auto (the body's own choice: cbf for a "
+                   "body that cannot slide past a teammate or a wall, the unicycle; none for "
+                   "the others) | none | cbf (control barrier functions) | a registered filter")
     own: Any = OWN
 
 
@@ -387,9 +388,26 @@ class Scenario(Plugins):
     plugins: tuple[tuple[str, Any], ...] = _plugins()
 
     @property
+    def filter_kind(self) -> str:
+        """The filter that runs: `safety.kind`, with auto resolved by the body (its
+        `default_filter`; auto where the body cannot be had, as in a record not resolved)."""
+        kind = self.safety.kind
+        if kind != "auto":
+            return kind
+        try:
+            cls = BODIES.get(self.dynamics.robot)
+        except Exception:  # noqa: BLE001 - a record's plug-in: the Problem names it
+            return kind
+        choose = getattr(cls, "default_filter", None)
+        if choose is None:
+            return "none"
+        section = getattr(cls, "section", None) or self.dynamics.robot
+        return choose(self.dynamics.settings(section))
+
+    @property
     def filtered(self) -> bool:
         """Is there a safety filter between the methods' commands and the robots?"""
-        return self.safety.kind != "none"
+        return self.filter_kind not in ("none", "auto")
 
     @property
     def pooled(self) -> bool:

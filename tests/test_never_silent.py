@@ -120,9 +120,10 @@ def unresolved_polygon(tmp_path, capsys):
                                             ("mujoco", "quadrotor")])
 def test_3_every_backend_and_body_stops_at_the_backstop(backend, robot):
     """Driven out of A for 10 s at u_max, a robot's centre stops dynamics.wall_margin beyond
-    it (0.5 m, within MuJoCo's soft contact), and the run says so."""
+    it (0.5 m, within MuJoCo's soft contact), and the run says so (no filter: it would keep the
+    robot in A)."""
     s = short("static", **{"dynamics.backend": backend, "dynamics.robot": robot,
-                           "duration": 10.0, "team.n_robots": 1,
+                           "duration": 10.0, "team.n_robots": 1, "safety.kind": "none",
                            "team.initial_positions": [[3.0, 3.0]]})
     ep = Episode(Problem(s), "uniform").reset()
     while not ep.done:

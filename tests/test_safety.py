@@ -137,7 +137,7 @@ def test_every_run_reports_its_closest_approach():
 
 
 @pytest.mark.parametrize("key, value, expected", [
-    ("safety.kind", "qp", "one of 'none', 'cbf'"),
+    ("safety.kind", "qp", "one of 'auto', 'none', 'cbf'"),
     ("safety.gamma", 20.0, "at most 1 / rates.control_dt"),
     ("safety.gamma", 0.0, "a number in"),
     ("safety.distance", -1.0, "a number of metres"),
@@ -163,3 +163,79 @@ def test_a_team_of_64_starts_apart_and_the_filter_keeps_it_apart(backend):
         assert r.tracking["min_distance"] >= Problem(s).safe_distance
     colors = {tuple(np.round(robot_color(i), 3)) for i in range(64)}
     assert len(colors) == 64
+
+
+# -- the filter a body needs ------------------------------------------------------------------
+
+@pytest.mark.parametrize("changes, kind", [
+    ({"dynamics.robot": "unicycle"}, "cbf"),
+    ({"dynamics.robot": "unicycle", "dynamics.unicycle.reads": "centre"}, "none"),
+    ({"dynamics.robot": "unicycle", "safety.kind": "none"}, "none"),
+    ({"dynamics.robot": "point"}, "none"),
+    ({"dynamics.robot": "quadrotor"}, "none"),
+    ({"dynamics.robot": "point", "safety.kind": "cbf"}, "cbf"),
+])
+def test_auto_runs_the_filter_the_body_needs(changes, kind):
+    """safety.kind auto (the default): the barriers for a unicycle, which cannot slide past a
+    teammate or along a wall; nothing for the others; an explicit kind as written."""
+    s = scenario(**changes)
+    assert s.filter_kind == kind and s.filtered == (kind != "none")
+    ep_filter = Problem(s).filter()
+    assert (ep_filter is None) == (kind == "none")
+    if kind == "cbf":
+        assert ep_filter.gamma == CBF.Config().gamma  # its defaults, as auto chose it
+
+
+def test_auto_with_a_filters_key_is_refused_in_one_line():
+    """A key of the cbf filter needs its kind named: auto has no keys of its own."""
+    with pytest.raises(ScenarioError, match="safety.gamma"):
+        scenario(**{"dynamics.robot": "unicycle", "safety.gamma": 2.0})
+
+
+def test_on_a_walled_domain_the_disc_stays_inside_as_edges():
+    """Where A's edges are walls (a walled domain) the rim barrier keeps the read point's disc
+    in A, as the boxes keep it out of the obstacles; on the open rectangle only the centre."""
+    boxes = np.array([[9.0, 11.0, 9.0, 11.0]])
+    walled = CBF(FilterContext(1, 1.0, 0.1, (20.0, 20.0), 0.6, 0.35, boxes, rim=0.35))
+    open_ = CBF(FilterContext(1, 1.0, 0.1, (20.0, 20.0), 0.6, 0.35))
+    for f, edge in ((walled, 0.35), (open_, 0.0)):
+        x = np.array([[2.0, 5.0]])
+        for _ in range(200):  # 20 s driven into the edge x = 0, at 45 degrees
+            x = x + 0.1 * f.filter(x, np.array([[-0.8, -0.6]]))
+        assert edge - 1e-9 <= x[0, 0] < edge + 1e-3, x
+        assert edge <= x[0, 1] < 8.0  # it slides along the edge, as the point mass does
+
+
+@pytest.mark.parametrize("backend", ["ideal", "mujoco"])
+def test_a_unicycle_passes_a_door_of_one_and_a_half_footprints(backend):
+    """A wall across a 6 m square with a door 1.5 hull diameters wide (0.75 m); one unicycle
+    commanded straight at a point beyond it from below the door: the barriers slide its disc
+    along the wall and through, with no contact (without them it stays against the wall)."""
+    door = 1.5 * 2 * 0.25
+    lo, hi = 3.0 - door / 2, 3.0 + door / 2
+    s = scenario(**{
+        "domain.kind": "polygon", "domain.size": [6.0, 6.0],
+        "domain.outline": [[0, 0], [6, 0], [6, 6], [0, 6]],
+        "domain.holes": [[[2.8, 0], [3.2, 0], [3.2, lo], [2.8, lo]],
+                         [[2.8, hi], [3.2, hi], [3.2, 6], [2.8, 6]]],
+        "dynamics.robot": "unicycle", "dynamics.backend": backend, "team.n_robots": 1,
+        "team.initial_positions": [[1.0, 0.5]], "duration": 12.0, "methods": ["uniform"],
+        "field.bumps": [{"center": [4.5, 3.0], "sigma": 1.0, "amplitude": 1.0}]})
+    from mtg_mujoco.episode import Episode
+
+    def drive(s):
+        ep = Episode(Problem(s), "uniform").reset()
+        goal, through = np.array([5.0, 3.0]), None
+        while not ep.done:
+            d = goal - ep.x
+            ep.step(d / np.linalg.norm(d, axis=1, keepdims=True))
+            if through is None and ep.team.poses[0, 0] > 3.5:
+                through = ep.t
+        return through, ep.team.totals
+    through, totals = drive(s)
+    assert through is not None and through < 10.0, through
+    assert totals.wall_contact_time == 0.0
+    if backend == "mujoco":
+        from mtg_mujoco.scenario import replace
+        stuck, totals = drive(replace(s, **{"safety.kind": "none"}))
+        assert stuck is None and totals.wall_contact_time > 5.0

@@ -93,6 +93,12 @@ class Body:
         filter's corrections assume it (they are velocities of that point)."""
         return True
 
+    @staticmethod
+    def default_filter(cfg: Any) -> str:
+        """The safety filter a run gets with `safety.kind: auto` (none: the point mass slides
+        past a teammate or along a wall, and the quadrotor brakes near walls on its own)."""
+        return "none"
+
     @property
     def height(self) -> float:
         """How high above the ground it goes [m] (the walls are built that much taller)."""

@@ -67,6 +67,13 @@ class Unicycle(Body):
         c = self.cfg
         return c.projection if c.reads == "projected" else 0.0
 
+    @staticmethod
+    def default_filter(cfg: UnicycleConfig) -> str:
+        """cbf: a hull that cannot slide sideways stops where it meets a teammate or a wall,
+        so the barriers keep it off them; none where the read point is the axle's centre (a
+        filter's sideways corrections would not be realised)."""
+        return "cbf" if cfg.reads == "projected" else "none"
+
     @property
     def holonomic(self) -> bool:
         """The projected point is (a single integrator); the axle's centre cannot move sideways."""

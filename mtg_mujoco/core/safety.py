@@ -4,8 +4,9 @@ Each control tick, the team's commands u_nom (N, 2) are replaced by the closest 
 over the whole team) that keeps every barrier from falling faster than -gamma h:
 
     pairs  h_ij = |x_i - x_j|^2 - d^2:    2 (x_i - x_j)^T (u_i - u_j) >= -gamma h_ij
-    walls  h = x_a, L_a - x_a (the centre stays in A):
-           u_a >= -gamma x_a,  -u_a >= -gamma (L_a - x_a)
+    walls  h = x_a - e, L_a - e - x_a (the centre stays in A, and on a domain walled about A
+           its disc too: e the disc's radius there, 0 on the open rectangle, whose backstop is
+           beyond A): u_a >= -gamma (x_a - e),  -u_a >= -gamma (L_a - e - x_a)
     boxes  h = |x_i - q| - r, q the box's point nearest x_i (an obstacle of the domain, the
            disc of radius r stays out): n^T u_i >= -gamma h, n = (x_i - q) / |x_i - q|
     speed  |u_i| <= u_max: for a robot the barriers alone leave faster, the circumscribed
@@ -78,6 +79,8 @@ class FilterContext:
     distance: float  # the closest distance between the points the methods read [m]
     radius: float  # of the disc about the point a method reads that stays off walls [m]
     boxes: np.ndarray | None = None  # the walls as boxes (R, 4) [x0, x1, y0, y1] (None: none)
+    rim: float = 0.0  # how far inside A's edges the read point stays [m] (its disc's radius
+    #                   where A's edges are walls)
 
 
 @dataclass(frozen=True)
@@ -116,6 +119,7 @@ class CBF:
         boxes = ctx.boxes if cfg.walls else None
         self.boxes = np.empty((0, 4)) if boxes is None else np.asarray(boxes, float)
         self.radius = ctx.radius
+        self.rim = ctx.rim if cfg.walls else 0.0
         n_robots, u_max, gamma, distance = self.N, self.u_max, self.gamma, self.d
         k = np.arange(SIDES) * 2 * np.pi / SIDES
         self.normals = np.stack([np.cos(k), np.sin(k)], axis=1)  # (K, 2)
@@ -142,6 +146,8 @@ class CBF:
         r, n, wlow, key = np.empty(0, int), np.empty((0, 2)), np.empty(0), np.empty(0, int)
         if self.walls:
             gap = np.concatenate([x, self.size - x], axis=1)  # (N, 4): x, y, Lx - x, Ly - y
+            if self.rim:
+                gap = gap - self.rim
             r, c = np.nonzero(gap < self.wall_reach)
             sign = np.where(c < 2, 1.0, -1.0)
             n = np.zeros((len(r), 2))

@@ -93,7 +93,7 @@ def summary(s: Scenario, results: Sequence[Result], wall_time: float,
         "target_floor": s.target.floor,
         "robot": s.dynamics.robot,
         "backend": s.dynamics.backend,
-        "filter": s.safety.kind,
+        "filter": s.filter_kind,
         # robot-robot contact: a MuJoCo backend's setting (None where there is none)
         "contact": getattr(s.dynamics.own, "contact", None),
         "methods": methods,
