@@ -460,7 +460,8 @@ def test_a_record_of_a_filter_registered_elsewhere_replays_with_one_line(tmp_pat
     capsys.readouterr()
     assert replay_main([str(tmp_path / "r"), "--figures"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "safety.kind: expected one of 'auto', 'none', 'cbf'" in err, err
+    said = "safety.kind: expected one of 'auto', 'none', 'cbf'"
+    assert len(err.splitlines()) == 1 and said in err, err
 
 
 def test_flags_that_do_nothing_or_name_the_wrong_source_are_one_line(tmp_path, capsys):

@@ -175,3 +175,19 @@ def test_a_record_of_format_1_reads_with_todays_keys(tmp_path):
     np.savez_compressed(tmp_path / "old.npz", meta=np.array(json.dumps(meta)), **arrays)
     old = load(tmp_path / "old.npz")
     assert old.scenario == r.scenario and old.scenario.video.heatmap == "model"
+
+
+def test_the_store_reads_auto_as_the_filter_it_runs(tmp_path):
+    """A run stored with safety.kind none (before auto was the default) is the run auto makes
+    of a point mass, not of a unicycle (auto gives it the barriers)."""
+    from mtg_mujoco.scenario import replace
+
+    s = scenario("static", duration=2.0, **{"dynamics.backend": "ideal"})
+    store = Store(tmp_path)
+    store.put("a", simulate(replace(s, **{"safety.kind": "none"}), "uniform"))
+    assert s.safety.kind == "auto" and store.get("a", s, "uniform") is not None
+    u = replace(s, **{"dynamics.robot": "unicycle"})
+    store.put("u", simulate(replace(u, **{"safety.kind": "none"}), "uniform"))
+    assert store.get("u", u, "uniform") is None
+    store.put("c", simulate(replace(u, **{"safety.kind": "cbf"}), "uniform"))
+    assert store.get("c", u, "uniform") is not None

@@ -13,7 +13,16 @@ from pathlib import Path
 
 from ..record import RecordError, keep, load, save
 from ..result import Result
+from ..scenario import replace
 from ..schema import Scenario
+
+
+def settled(s: Scenario) -> Scenario:
+    """s with `safety.kind: auto` written as the filter it runs: a run stored before auto was
+    the default (safety.kind none) is the run auto makes of the same body."""
+    if s.safety.kind != "auto" or s.filter_kind == "auto":
+        return s
+    return replace(s, "a stored run", **{"safety.kind": s.filter_kind})
 
 
 class Store:
@@ -35,7 +44,8 @@ class Store:
             return None
         # the same configuration: the files it kept, and any list of methods beside its own (a
         # run of one method does not depend on which others a study runs)
-        same = dataclasses.replace(r.scenario, methods=s.methods) == keep(s, p.parent)
+        same = settled(dataclasses.replace(r.scenario, methods=s.methods)) == \
+            settled(keep(s, p.parent))
         if r.method != method or not same:
             print(f"warning: {p}: stored for another configuration; running it again",
                   file=sys.stderr)
