@@ -38,7 +38,7 @@ from .core.ergodic import SMC
 from .core.methods import Adaptive, Base, Ergodic, Uniform
 from .core.model import EnvModel, innovations
 from .core.sensor import Sample
-from .episode import SPEED_TOL, CommandError, check_seeds, problem_of, real
+from .episode import SPEED_TOL, CommandError, check_seeds, problem_of, real, sensing, unsensed
 from .numerics import ERRORS, active, numerics
 from .problem import Problem
 from .registry import METHODS
@@ -76,9 +76,19 @@ class WorldSMC(SMC):
     method reads (and the law of SMC computes) exactly what the world's own Episode would."""
 
     def __init__(self, smc: SMC, batch: Batch, b: int):
-        self.__dict__.update({k: v for k, v in smc.__dict__.items() if k != "t"})
+        self.__dict__.update({k: v for k, v in smc.__dict__.items()
+                              if k not in ("t", "robot_t")})
         self.C_k, self._mu_int = batch.C_k[b], batch._mu_int[b]
         self._batch, self._b = batch, b
+
+    @property
+    def robot_t(self) -> float | None:
+        rt = self._batch.robot_t[self._b]
+        return None if np.isnan(rt) else float(rt)
+
+    @robot_t.setter
+    def robot_t(self, value) -> None:  # the batch keeps it
+        pass
 
     @property
     def t(self) -> float:
@@ -218,6 +228,8 @@ class Batch:
         shape = (B, *self.basis.shape)
         self.C_k, self._f_prev = np.zeros(shape), np.zeros(shape)
         self._mu_int = np.zeros((B, M, *self.basis.shape))
+        self.robot_t = np.full(B, np.nan)  # SMC.robot_t: NaN while every robot senses
+        self._n = np.full(B, N)  # the robots that sensed at the last tick
         self.x = np.zeros((B, N, 2))
         self.velocities = np.zeros((B, N, 2))
         self.seeds: list = [None] * B
@@ -334,6 +346,7 @@ class Batch:
                     self.teams[b].velocities
         self.C_k[idx] = 0.0
         self._mu_int[idx] = 0.0
+        self.robot_t[idx], self._n[idx] = np.nan, self.N
         self.clipped[idx] = 0
         if self.pooled_model:
             self.Gamma[idx] = 0.0
@@ -406,7 +419,10 @@ class Batch:
         """SMC.owed for each live world (L, M, K, K), in its order of operations."""
         if self.smcs[live[0]].s_k == "integral":
             return self.N * self._mu_int[live]
-        return (self.N * self.t[live])[:, None, None, None] * mu_k
+        T, rt = self.N * self.t[live], self.robot_t[live]
+        if not np.isnan(rt).all():  # a world whose robot stopped sensing owes robot-time
+            T = np.where(np.isnan(rt), T, rt)
+        return T[:, None, None, None] * mu_k
 
     def _feedback(self, x: np.ndarray, W: np.ndarray) -> np.ndarray:
         """basis.feedback for each world's positions x (L, N, 2) and weights W (L, K, K)."""
@@ -476,6 +492,10 @@ class Batch:
         tt = self.t
         x, t = self.x[idx], tt[idx]
         f = self._values_sum(x)
+        lives = self._sensing(idx)
+        n = np.full(len(idx), self.N)
+        for i, live in lives.items():  # as SMC.accumulate sums those that sense
+            f[i], n[i] = self.basis.values_sum(x[i][live]), live.sum()
         first = self.j[idx] == 0
         # t - t_prev as SMC.accumulate takes it: j dt - (j - 1) dt, not dt itself
         dt = (t - np.maximum(self.j[idx] - 1, 0) * self.dt)[:, None, None]
@@ -484,11 +504,35 @@ class Batch:
         if len(grow):  # C_k += dt/2 (f_prev + f), as SMC.accumulate adds it
             g = idx[grow]
             self.C_k[g] += 0.5 * dt[grow] * (old[grow] + f[grow])
-            self._mu_int[g] = self._mu_int[g] + dt[grow][:, None] * self.mu_k[g]
-        self._f_prev[idx] = f
+            lost = ~np.isnan(self.robot_t[g]) | (np.minimum(n[grow], self._n[g]) < self.N)
+            if lost.any():
+                self._lost(g[lost], dt[grow][lost, 0, 0], n[grow][lost])
+            g, d = g[~lost], dt[grow][~lost]
+            self._mu_int[g] = self._mu_int[g] + d[:, None] * self.mu_k[g]
+        self._f_prev[idx], self._n[idx] = f, n
         at = idx[self.j[idx] % self.every == 0]
         if len(at):
-            self._sample(at)
+            self._sample(at, {int(idx[i]): live for i, live in lives.items()})
+
+    def _sensing(self, idx: np.ndarray) -> dict[int, np.ndarray]:
+        """{i: the robots of world idx[i] that sense} for the worlds where one does not."""
+        if self.teams is None or self.worlds is not None:  # these bodies always sense
+            return {}
+        out = {}
+        for i, b in enumerate(idx):
+            live = sensing(self.teams[b])
+            if live is not None:
+                out[i] = live
+        return out
+
+    def _lost(self, g: np.ndarray, dt: np.ndarray, n: np.ndarray) -> None:
+        """SMC.accumulate's robot-time for the worlds g where a robot stopped sensing."""
+        for b, d, nb in zip(g, dt, n, strict=True):
+            if np.isnan(self.robot_t[b]):
+                self.robot_t[b] = self.N * ((self.j[b] - 1) * self.dt)
+            share = 0.5 * (self._n[b] + nb)
+            self.robot_t[b] += d * share
+            self._mu_int[b] = self._mu_int[b] + d * (share / self.N) * self.mu_k[b]
 
     def _sel(self, idx: np.ndarray) -> np.ndarray | slice:
         """idx, or a slice where it is every world (a view: no copy of the batch's arrays)."""
@@ -500,7 +544,7 @@ class Batch:
             return np.stack([bs.values_sum(xi) for xi in x])
         return bs.values_sum(x)  # the cosine basis takes a leading axis
 
-    def _sample(self, at: np.ndarray) -> None:
+    def _sample(self, at: np.ndarray, lives: dict[int, np.ndarray]) -> None:
         x = self.x[at]
         adapt = at[self.j[at] > 0]
         if self.pooled_model:
@@ -513,6 +557,8 @@ class Batch:
         tt = self.t
         for i, b in enumerate(at):
             values, truth = self.sensors[b].measure(x[i], float(tt[b]))
+            if int(b) in lives:  # as the Episode: a robot that does not sense samples nothing
+                values, K[i] = unsensed(values, K[i], lives[int(b)])
             a_hat = self.a_hat[b] if self.pooled_model else self.models[b].a_hat
             owner = self.owner if self.pooled_model else self.models[b].owner
             r = innovations(self.rbf, a_hat, owner, x[i], values, K[i])

@@ -98,6 +98,19 @@ def problem_of(p: Problem | Scenario, method: str, who: str) -> Problem:
     return p
 
 
+def sensing(team) -> np.ndarray | None:
+    """Which robots of a team sense (N,) bools, or None while every one does (a team
+    without `sensing`: always)."""
+    return getattr(team, "sensing", None)
+
+
+def unsensed(values: np.ndarray, K: np.ndarray, live: np.ndarray) -> tuple[np.ndarray, ...]:
+    """A sample instant's values and features with the rows of the robots that do not sense
+    set to 0: they add nothing to Gamma or lambda, their innovation is 0 (no cell forgets by
+    them) and no method counts them."""
+    return np.where(live, values, 0.0), K * live[:, None]
+
+
 class Episode:
     """A run of `method` on problem `p`, one control tick per `step`.
 
@@ -215,14 +228,17 @@ class Episode:
         """The tick's coverage, and at a sampling instant: measure, adapt, retarget."""
         self.x = x = self.team.positions.copy()
         t = self.t
-        self.smc.accumulate(x, t, self.mu_k)
+        live = sensing(self.team)
+        self.smc.accumulate(x, t, self.mu_k, live)
         if self.exchange is not None:
-            self.exchange.accumulate(x, t)
+            self.exchange.accumulate(x, t, live)
         if self.j % self.every == 0:
             if self.j > 0:
                 self.model.adapt(self.dts)  # a_hat over (t - dts, t] with Gamma, lambda held
             values, truth = self.sensor.measure(x, t)
             K = self.p.rbf.features(x)  # once: the model, the method and the recorder share it
+            if live is not None:  # a robot that does not sense samples nothing
+                values, K = unsensed(values, K, live)
             r = innovations(self.p.rbf, self.model.a_hat, self.model.owner, x, values, K)
             self.sample = Sample(t, x, values, K, r, truth)
             if self.exchange is None:

@@ -237,6 +237,12 @@ class MujocoTeam:
         """The robots that crashed since reset (bodies.base.Crash), in order."""
         return list(self.driver.crashes)
 
+    @property
+    def sensing(self) -> np.ndarray | None:
+        """Which robots sense (N,) bools: not those that crashed; None while every one does."""
+        down = getattr(self.driver, "down", None)
+        return None if down is None or not down.any() else ~down
+
     def warnings(self) -> list[str]:
         return [f"{mujoco.mjtWarning(i).name}: {w.number}x"
                 for i, w in enumerate(self.data.warning) if w.number > 0] + \

@@ -131,6 +131,8 @@ class Recorder:
             result.tracking.update(p.body.measures(self.poses, dt))
         crashes = list(getattr(team, "crashes", ()))
         result.tracking["crashes"] = float(len(crashes))
+        # the share of the robot-time in which the robots sensed (a crashed one does not)
+        result.tracking["sensing"] = ep.smc.time / (ep.N * ep.smc.t) if ep.smc.t > 0 else 1.0
         if crashes:
             result.crashed = np.full(p.n_robots, np.inf)
             for c in crashes:

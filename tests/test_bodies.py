@@ -462,3 +462,44 @@ def test_a_quadrotor_is_refused_below_the_altitude_its_rotors_clear_the_floor_at
                                        "dynamics.backend": "mujoco",
                                        "dynamics.quadrotor.altitude": 0.2}), "uniform")
     assert r.tracking["crashes"] == 0 and r.crashed is None
+
+
+def thrown(team) -> None:
+    """Robot 0 of a quadrotor team thrown at the floor (6 m/s down)."""
+    _, v, _ = team.driver.views(team.data)
+    v[0, 2] = -6.0
+
+
+def test_a_crashed_robot_senses_nothing_and_owes_nothing():
+    """After a quadrotor hits the floor, its coverage stops (C_k grows by its teammate's
+    f_k alone), the team owes only the robot-time of those that sense (robot_t = 2 t_c +
+    (t - t_c)), its samples add nothing to the model, and a batch's world does the same
+    arithmetic bit for bit."""
+    from mtg_mujoco.batch import Batch
+    from mtg_mujoco.episode import Episode
+
+    s = scenario("static", **{"team.n_robots": 2, "duration": 3.0, **BODY["quadrotor"]})
+    p = Problem(s)
+    ep = Episode(p, "uniform").reset()
+    thrown(ep.team)
+    batch = Batch(p, "uniform", 2, threads=1)
+    batch.reset([s.seed, s.seed + 1])
+    thrown(batch.teams[0])
+    prev = None
+    while not ep.done:
+        ep.step()
+        batch.step()
+        live = ep.team.sensing
+        if prev is not None and live is not None:  # two ticks after the crash
+            f = p.basis.values_sum(ep.x[1:])
+            assert np.allclose(ep.smc.C_k - prev[0], 0.5 * ep.dt * (prev[1] + f), atol=1e-13)
+        prev = None if live is None else (ep.smc.C_k.copy(), p.basis.values_sum(ep.x[1:]))
+    assert [c.robot for c in ep.team.crashes] == [0] and list(ep.team.sensing) == [False, True]
+    t_c = ep.team.crashes[0].t
+    assert abs(ep.smc.robot_t - (2 * t_c + (ep.t - t_c))) <= 2 * ep.dt
+    assert np.all(ep.sample.K[0] == 0) and ep.sample.phi[0] == 0 and ep.sample.r[0] == 0
+    w = batch.world(0)
+    for k, want in (("C_k", ep.smc.C_k), ("a_hat", ep.model.a_hat), ("x", ep.x)):
+        assert np.array_equal(w[k], want), k
+    assert batch.robot_t[0] == ep.smc.robot_t and np.isnan(batch.robot_t[1])
+    assert batch.smcs[0].metric(ep.mu_k) == ep.smc.metric(ep.mu_k)

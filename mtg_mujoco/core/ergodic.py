@@ -29,23 +29,44 @@ class SMC:
         self.t = 0.0
         self._f_prev: np.ndarray | None = None  # sum_i f_k(x_i) at the last tick
         self._mu_int: np.ndarray | None = None  # int_0^t mu_k dtau, for s_k = "integral"
+        self.robot_t: float | None = None  # int_0^t n(tau) dtau once a robot stopped sensing
+        self._n = n_robots  # the robots that sensed at the last tick
 
-    def accumulate(self, x: np.ndarray, t: float, mu_k: np.ndarray) -> None:
-        """Advance C_k (and int mu_k) to time t with the robots at x (N, 2)."""
-        f = self.basis.values_sum(x)
+    def accumulate(self, x: np.ndarray, t: float, mu_k: np.ndarray,
+                   live: np.ndarray | None = None) -> None:
+        """Advance C_k (and int mu_k) to time t with the robots at x (N, 2); `live` (N,)
+        bools: the robots that sense (None: all). A robot that does not (a quadrotor on the
+        floor) covers nothing, and the team owes only the robot-time of those that do."""
+        f = self.basis.values_sum(x if live is None else x[live])
+        n = self.N if live is None else int(live.sum())
         if self._f_prev is None:
             self._mu_int = np.zeros_like(mu_k)
+            self.robot_t, self._n = None, n
         else:
             dt = t - self.t
             self.C_k += 0.5 * dt * (self._f_prev + f)
-            self._mu_int = self._mu_int + dt * mu_k  # mu_k is held over the tick
-        self._f_prev, self.t = f, t
+            if self.robot_t is None and min(n, self._n) < self.N:
+                self.robot_t = self.N * self.t  # the team's time until the first loss
+            if self.robot_t is None:
+                self._mu_int = self._mu_int + dt * mu_k  # mu_k is held over the tick
+            else:  # the trapezoid of the robots that sensed, as C_k's
+                share = 0.5 * (self._n + n)
+                self.robot_t += dt * share
+                self._mu_int = self._mu_int + dt * (share / self.N) * mu_k
+        self._f_prev, self.t, self._n = f, t, n
+
+    @property
+    def time(self) -> float:
+        """The robot-time covered so far: N t, or int n dtau once a robot stopped sensing."""
+        return self.N * self.t if self.robot_t is None else self.robot_t
 
     def owed(self, mu_k: np.ndarray) -> np.ndarray:
         """The coverage the team owes each target by now (M, K, K): N t mu_k (eq. cost_function),
         or N int_0^t mu_k dtau."""
         if self.s_k == "integral":
             return self.N * self._mu_int
+        if self.robot_t is not None:
+            return self.robot_t * mu_k
         return self.N * self.t * mu_k
 
     def S_k(self, mu_k: np.ndarray) -> np.ndarray:
@@ -85,7 +106,7 @@ class SMC:
 
         mu_k: (..., K, K) -> (...).
         """
-        c_k = self.C_k / (self.N * self.t)
+        c_k = self.C_k / self.time
         return (self.basis.Lambda_k * (c_k - mu_k) ** 2).sum(axis=(-2, -1))
 
 
@@ -102,8 +123,10 @@ class Exchanged:
         self.t = 0.0
         self._prev: np.ndarray | None = None
 
-    def accumulate(self, x: np.ndarray, t: float) -> None:
+    def accumulate(self, x: np.ndarray, t: float, live: np.ndarray | None = None) -> None:
         g = self.smc.basis.values(x)
+        if live is not None:  # a robot that does not sense covers nothing
+            g = g * live[:, None, None]
         if self._prev is not None:
             self.own += 0.5 * (t - self.t) * (self._prev + g)
         self._prev, self.t = g, t

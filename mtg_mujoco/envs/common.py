@@ -160,7 +160,7 @@ class Views:
     def c_k(self, ep: Episode) -> np.ndarray:
         smc = ep.smc
         if smc.t > 0:
-            return smc.C_k / (ep.N * smc.t)
+            return smc.C_k / smc.time
         return ep.p.basis.values_sum(ep.x) / ep.N
 
     def deficit(self, ep: Episode) -> np.ndarray:
