@@ -122,9 +122,11 @@ def test_a_quadrotor_s_trail_ends_where_its_body_is_drawn():
     try:
         pose = res.poses[-1].copy()  # (1, 7)
         k = s.n_ticks // s.ticks_per_sample
-        trail = Heatmap(p, res, "model").marks(s.n_ticks, k, r.project)[1][0]
+        (dots, _, _), (trail, _, _) = Heatmap(p, res, "model").marks(s.n_ticks, k, r.project)
         here = r.project(pose[:, :2], pose[:, 2])[0]  # the last tick, at its height
         assert np.linalg.norm(trail - here, axis=1).min() < 1e-9
+        # and so is the sample it took there (the last tick is a sample instant)
+        assert np.linalg.norm(dots - here, axis=1).min() < 1e-9
         pose[0, :2] = [2.0, 2.0]  # near a corner, where the perspective shows most
         away = pose + [100.0, 100.0, 0, 0, 0, 0, 0]  # the robot out of the picture
         blank, img = r.frame(away).astype(int), r.frame(pose).astype(int)
@@ -153,12 +155,14 @@ def test_headings_tilts_and_crashes_are_marked_where_the_bodies_are_too_small_to
     pose = np.array([[5.0, 5.0, 1.0, 1.0, 0.0, 0.0, 0.0],
                      [8.0, 5.0, 1.0, np.cos(a), 0.0, np.sin(a), 0.0]])
     marks = body_marks(quad, pose, centres, 5.0)
-    assert len(marks) == 1  # both aloft: no cross
-    stroke = marks[0][0].reshape(-1, 2, 2)
+    assert len(marks) == 2  # both aloft: their arms and tilts, no cross
+    arms = marks[0][0].reshape(6, 2, 4, 2) - centres[None, :, None]  # (S, N, arm, (col, row))
+    assert np.allclose(np.abs(arms[-1, 0]), 8.0 / np.sqrt(2))  # at yaw 0: the diagonals, 8 px
+    stroke = marks[1][0].reshape(-1, 2, 2)
     assert np.allclose(stroke[:, 0], centres[0])  # level: no lean
     assert stroke[-1, 1, 0] - 200.0 == pytest.approx(40 * np.sin(np.radians(35.0)))
-    assert len(body_marks(quad, pose, centres, 5.0, np.array([False, False]))) == 1
+    assert len(body_marks(quad, pose, centres, 5.0, np.array([False, False]))) == 2
     marks = body_marks(quad, pose, centres, 5.0, np.array([False, True]))  # robot 1 crashed
-    cross = marks[1][0]
-    assert len(marks) == 2 and np.abs(cross - centres[1]).max() == pytest.approx(6.0)
+    cross = marks[2][0]
+    assert len(marks) == 3 and np.abs(cross - centres[1]).max() == pytest.approx(7.5)
     assert body_marks(Problem(scenario("static")), pose[:, :2], centres, 5.0) == []

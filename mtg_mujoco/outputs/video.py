@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..colors import SAMPLE, robot_color
+from ..core import bodies
 from ..core.model import innovations, owners
 from ..core.sensor import Sample
 from ..problem import Problem
@@ -269,7 +270,11 @@ class Heatmap:
             ticks = project(r.positions.reshape(-1, 2), heights(self.p, r)).reshape(
                 r.positions.shape)
             mid = 0.5 * (ticks[1:] + ticks[:-1])  # midpoints keep fast paths continuous
-            self._px = (ticks, mid, project(r.samples.reshape(-1, 2)).reshape(r.samples.shape))
+            z = heights(self.p, r)  # a sample is taken where its body is, aloft or not
+            z = z if np.isscalar(z) else z.reshape(r.positions.shape[:2])[
+                ::s.ticks_per_sample][: len(r.samples)].ravel()
+            self._px = (ticks, mid, project(r.samples.reshape(-1, 2), z).reshape(
+                r.samples.shape))
         ticks, mid, samples = self._px
         trail = trail_length(s)
         k0 = max(0, k - round(trail * s.rates.sample_rate))
@@ -291,13 +296,16 @@ def heights(p: Problem, r: Result, j: int | None = None) -> np.ndarray | float:
 
 
 HEADING_RGB = np.array([255, 255, 255], np.uint8)
-CRASH_RGB = np.array([255, 255, 255], np.uint8)
+CRASH_RGB = np.array([255, 64, 64], np.uint8)
+ARM_RGB = np.array([220, 220, 220], np.uint8)
+ARM_PX = 8.0  # the least a quadrotor's arm is drawn [px]: its 0.2 m are 4-5 px at 640 x 480
 def body_marks(p: Problem, pose: np.ndarray, centres: np.ndarray, radius_px: float,
                down: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray, int]]:
     """What the rendered bodies are too small to show at a video's size, as white strokes from
     each body's centre: a unicycle's heading (at least 10 px long), a quadrotor's tilt (toward
-    where its thrust leans, 40 px at 90 degrees: 23 px at its 35 degree limit); and a cross
-    on each robot that has crashed (`down` (N,) bools: the run's record of its crashes)."""
+    where its thrust leans, 40 px at 90 degrees: 23 px at its 35 degree limit) and its four
+    arms (grey, at its yaw, at least ARM_PX long); and a red cross on each robot that has
+    crashed (`down` (N,) bools: the run's record of its crashes)."""
     names, out = p.body.pose, []
     if "theta" in names:
         angle = pose[:, names.index("theta")]
@@ -312,8 +320,16 @@ def body_marks(p: Problem, pose: np.ndarray, centres: np.ndarray, radius_px: flo
     d = np.stack([np.cos(angle), -np.sin(angle)], axis=1)  # (col, row): rows grow down
     stroke = (centres[None] + s * d[None]).reshape(-1, 2)
     out.append((stroke, np.broadcast_to(HEADING_RGB, stroke.shape[:1] + (3,)), 2))
+    if "qw" in names:
+        yaw = bodies.yaw(pose[:, names.index("qw"): names.index("qw") + 4])
+        arm = max(ARM_PX, 0.8 * radius_px)  # the arms reach 0.8 of the radius
+        s = np.linspace(0.25, 1.0, 6)[:, None, None, None] * arm  # (S, 1, 1, 1)
+        a = yaw[None, :, None] + np.pi / 4 + np.arange(4)[None, None, :] * np.pi / 2
+        d = np.stack([np.cos(a), -np.sin(a)], axis=-1)  # (1, N, 4, 2)
+        arms = (centres[None, :, None] + s * d).reshape(-1, 2)
+        out.insert(0, (arms, np.broadcast_to(ARM_RGB, arms.shape[:1] + (3,)), 1))
     if down is not None and down.any():
-        a = np.linspace(-1.0, 1.0, 9)[:, None] * 1.2 * max(radius_px, 5.0)
+        a = np.linspace(-1.0, 1.0, 9)[:, None] * 1.5 * max(radius_px, 5.0)
         arms = np.concatenate([np.c_[a, a], np.c_[a, -a]])  # (18, 2)
         cross = (centres[down][:, None, :] + arms[None]).reshape(-1, 2)
         out.append((cross, np.broadcast_to(CRASH_RGB, cross.shape[:1] + (3,)), 3))
