@@ -128,3 +128,25 @@ def test_the_best_covering_method_is_said_with_its_depth_into_the_walls():
     assert line(case(0.25, "ideal", inside=3)).endswith(
         ", 3 centres in walls, a disc 240.0 mm into a wall (beyond its 10 mm contact margin).")
     assert bm.walls_best({}) == []
+
+
+def test_a_body_variant_has_a_section_of_its_own_and_stays_out_of_the_ranking(tmp_path):
+    """A variant that changes dynamics.robot alone is a body, not a method: the report shows
+    it beside the point mass (per group, backend and method, with the filter auto ran) and
+    ranks the methods on the point mass alone."""
+    out = tmp_path / "b"
+    assert experiments_main(["methods", "--scenarios", "office", "--fields", "0", "--seeds", "2",
+                             "--duration", "10", "--backends", "ideal", "--methods",
+                             "uniform", "--variant", "uni:dynamics.robot=unicycle",
+                             "--report", "B", "--out", str(out)]) == 0
+    text = (out / "B.md").read_text()
+    bodies = text.split("## Bodies")[1].split("## Figures")[0]
+    rows = [r.split(" | ") for r in bodies.splitlines() if r.startswith("| office")]
+    assert [(r[2], r[3], r[4]) for r in rows] == [("point", "none", "uniform"),
+                                                 ("unicycle", "cbf", "uniform")]
+    assert all(r[-2] == "0" and r[-1] == "1.000 |" for r in rows)  # no crash, always sensing
+    assert "(" in rows[1][6]  # two seeds: a mean with their range
+    with open(out / "ranking.csv") as f:
+        assert {r["method"] for r in csv.DictReader(f)} == {"uniform"}
+    walls = text.split("## Walls")[1].split("## Bodies")[0]
+    assert "uniform+uni" not in walls

@@ -30,7 +30,7 @@ LAYERS = [
     "outputs.rerun",
     # what is made of runs
     "studies.__init__", "studies.jobs", "studies.store", "studies.figures", "studies.sweep",
-    "studies.experiments", "studies.benchmark", "studies.reports", "runner",
+    "studies.experiments", "studies.bodies", "studies.benchmark", "studies.reports", "runner",
     "envs.common", "envs.coverage", "envs.parallel", "envs.vector", "envs.policy", "envs.__init__",
     "progress", "cli", "run", "replay", "experiments", "__init__",
 ]

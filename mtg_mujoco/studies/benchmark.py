@@ -23,6 +23,7 @@ from ..problem import Problem
 from ..registry import METHODS
 from ..result import Result
 from ..scenario import resolve
+from .bodies import bodies_md
 from .experiments import PAPER, Plan, Run, fmt, value_at
 
 SCENARIOS = PAPER  # the methods are benchmarked on the paper's fields (and random ones)
@@ -475,8 +476,10 @@ def group_order(plan: Plan) -> list[str]:
 
 def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
                fig_names: list[str], img_prefix: str, wall: float, reused: int,
-               done: dict[Run, Result], title: str = "Methods: which one should a team run?"
-               ) -> str:
+               done: dict[Run, Result], title: str = "Methods: which one should a team run?",
+               everything: dict[Run, Result] | None = None) -> str:
+    """The report's text from the runs `done` (`everything`: with the bodies' runs, which
+    have their own section)."""
     v = versions()
     order = group_order(plan)
     n_runs = len(plan.runs())
@@ -513,6 +516,7 @@ def methods_md(cmd: str, plan: Plan, rows: list[dict], values: dict, table: str,
         lines += ["", "## `gaps` against uniform", ""] + [f"- {s}" for s in against]
     lines += filtered_md(plan, values, done)
     lines += walls_md(plan, values, done)
+    lines += bodies_md(plan, done if everything is None else everything, group)
     lines += unseen_md(plan, values)
     lines += unseen_why(plan, done)
     lines += ["", "## Figures", ""] + [f"![{n}]({img_prefix}{n})" for n in fig_names]

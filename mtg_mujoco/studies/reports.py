@@ -49,7 +49,11 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
     docs copy); returns its comparisons, a line each. `args`: the command's options (format,
     report, docs)."""
     from . import benchmark as bm
+    from .bodies import body_variants
 
+    # the methods are ranked on the point mass; the bodies have a section of their own
+    everything, bodies = done, body_variants(plan)
+    done = {r: v for r, v in done.items() if r.variant not in bodies}
     values = bm.collect(done)
     rows = bm.aggregate(values)
     order = bm.group_order(plan)
@@ -59,7 +63,8 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
     title = {} if args.report == "METHODS" else {
         "title": f"{args.report}: every method and variant across seeds"}
     (out / f"{args.report}.md").write_text(contents(bm.methods_md(
-        cmd, plan, rows, values, table, names, "", wall, reused, done, **title)))
+        cmd, plan, rows, values, table, names, "", wall, reused, done, everything=everything,
+        **title)))
     if args.docs is not None:
         from ..outputs.style import resolution
 
@@ -70,7 +75,7 @@ def methods_report(plan, done, out: Path, args, cmd: str, start: float, reused: 
             bm.figures(img, plan, done, rows, values, args.format)
         page = args.docs / f"{args.report}.md"
         text = bm.methods_md(cmd, plan, rows, values, table, names, f"{folder}/", wall, reused,
-                             done, **title)
+                             done, everything=everything, **title)
         methods = args.docs / "METHODS.md"
         unseen = bm.unseen_md(plan, values)
         unseen += bm.unseen_why(plan, done) if unseen else []
