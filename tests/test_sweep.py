@@ -175,3 +175,27 @@ def test_a_sweep_in_which_every_setting_fails_exits_1_and_stays_incomplete(tmp_p
     err = capsys.readouterr().err
     assert "2 of 2 settings failed" in err
     assert not out.exists() and (tmp_path / "out.incomplete" / "failures.log").exists()
+
+
+def test_a_file_a_setting_names_is_relative_to_the_sweep_file(tmp_path, monkeypatch):
+    """`domain.file: office.png` in a setting is found beside the sweep file, from any working
+    directory (as a scenario file's own files are)."""
+    import shutil
+
+    shutil.copy(SCENARIOS / "office.png", tmp_path / "office.png")
+    text = f"""
+study: walls
+base: {SCENARIOS / "static.yaml"}
+set: {{duration: 5.0, methods: [uniform]}}
+seeds: [0]
+axes:
+  - name: where
+    values:
+      - {{label: open, domain.kind: rectangle}}
+      - {{label: office, domain.kind: map, domain.file: office.png}}
+"""
+    path = write(tmp_path, text)
+    monkeypatch.chdir(tmp_path.parent)
+    sw = load_sweep(path)
+    office = next(s for s in sw.settings if s.name == "where=office").scenario
+    assert office.domain.kind == "map" and office.walls

@@ -8,8 +8,12 @@ base: static.yaml            # the base scenario (defaults: tau = 0.05 s, contro
 set:                         # dotted overrides applied to every setting
   methods: [adaptive]
   # Contact is an axis of its own: with it on, robots that crowd the bumps push each other and
-  # that swamps every other effect, so the other axes are measured without it.
+  # that swamps every other effect, so the other axes are measured without it; and without a
+  # safety filter, whose corrections are not the low level's (safety.kind auto would put one
+  # in front of a unicycle). The `defaults` and `office` bodies below are the bodies as a run
+  # gets them: contacts on, the filter auto chooses, and on a walled domain.
   dynamics.contact: false
+  safety.kind: none
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]   # each setting once per seed; the tables: mean ± std
 mode: one_at_a_time          # each axis varied alone around the base | grid: every combination
 compare_ideal: true          # ratios to the same setting on the ideal backend
@@ -42,5 +46,15 @@ axes:
          dynamics.quadrotor.attitude_bandwidth: 30.0}
       - {label: quadrotor_w10, dynamics.robot: quadrotor,
          dynamics.quadrotor.attitude_bandwidth: 10.0}
+      - {label: unicycle_defaults, dynamics.robot: unicycle, dynamics.contact: true,
+         safety.kind: auto}
+      - {label: quadrotor_defaults, dynamics.robot: quadrotor, dynamics.contact: true,
+         safety.kind: auto}
+      - {label: point_office, dynamics.robot: point, dynamics.contact: true, safety.kind: auto,
+         domain.kind: map, domain.file: office.png}
+      - {label: unicycle_office, dynamics.robot: unicycle, dynamics.contact: true,
+         safety.kind: auto, domain.kind: map, domain.file: office.png}
+      - {label: quadrotor_office, dynamics.robot: quadrotor, dynamics.contact: true,
+         safety.kind: auto, domain.kind: map, domain.file: office.png}
 # Velocity trace (commanded vs actual) of one robot at a fast and a slow servo.
 trace: {robot: 0, window: [100.0, 110.0], settings: [tau=0.01, tau=1]}

@@ -157,9 +157,16 @@ def load_sweep(path: str | Path, overrides: list[tuple[str, Any]] | None = None,
     seeds = (seed,) if seed is not None else f.seeds  # --seed runs the study for one seed
     common = f.set or {}
 
+    def here(pairs) -> list[tuple[str, Any]]:
+        """A relative file the sweep file names (a setting's domain.file) is relative to it."""
+        return [(k, str(path.parent / v) if k.endswith(".file") and isinstance(v, str)
+                 and not Path(v).is_absolute() and (path.parent / v).is_file() else v)
+                for k, v in pairs]
+
     def build(extra: list[tuple[str, Any]], where: str) -> Scenario:
         try:
-            pairs = [("name", f.study), *common.items(), *(overrides or []), *extra]
+            pairs = [("name", f.study), *here(common.items()), *(overrides or []),
+                     *here(extra)]
             return sc.load_scenario(base_path, pairs, seeds[0])
         except ScenarioError as e:
             raise ScenarioError(src, f"{where}: {e.key}", e.expected) from None
