@@ -452,11 +452,11 @@ def test_a_run_counts_its_crashes_on_both_backends():
 
 def test_a_quadrotor_is_refused_below_the_altitude_its_rotors_clear_the_floor_at():
     """At its tilt limit a rotor reaches (0.141 + 0.08) sin(tilt) below the centre (its drawing,
-    scaled to the safety disc): 0.19 m for the defaults; below, every robot crashed within
-    0.2 s."""
+    scaled to put its rotors' tips on the safety disc): 0.18 m for the defaults; below, every
+    robot crashed within 0.2 s."""
     for altitude in (0.06, 0.15):
         with pytest.raises(ScenarioError, match=r"dynamics.quadrotor.altitude: expected at "
-                                                r"least 0.192 m"):
+                                                r"least 0.177 m"):
             scenario("static", **{**BODY["quadrotor"], "dynamics.quadrotor.altitude": altitude})
     r = simulate(scenario("static", **{**BODY["quadrotor"], "duration": 3.0,
                                        "dynamics.backend": "mujoco",
@@ -503,3 +503,14 @@ def test_a_crashed_robot_senses_nothing_and_owes_nothing():
         assert np.array_equal(w[k], want), k
     assert batch.robot_t[0] == ep.smc.robot_t and np.isnan(batch.robot_t[1])
     assert batch.smcs[0].metric(ep.mu_k) == ep.smc.metric(ep.mu_k)
+
+
+@pytest.mark.parametrize("radius", [0.1, 0.25, 0.6])
+def test_a_quadrotors_arms_lie_within_its_safety_disc(radius):
+    """The rotors' tips reach the hull's radius and no further: what keeps the disc off a wall
+    or a teammate (contacts, barriers, the brake) keeps the arms off too."""
+    p = Problem(scenario("static", **{**BODY["quadrotor"], "dynamics.radius": radius}))
+    spec = p.body.spec()
+    reach = [np.hypot(*g.pos[:2]) + g.size[0] for g in spec.body("robot").geoms
+             if g.name.startswith("rotor")]
+    assert max(reach) == pytest.approx(radius, rel=1e-6)  # the scene sizes the hull to it

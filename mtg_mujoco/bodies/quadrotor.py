@@ -85,7 +85,7 @@ class Quadrotor(Body):
         body.pos = [0.0, 0.0, c.altitude]
         body.mass = c.mass
         body.inertia = [v * c.mass / MASS for v in body.inertia]
-        scale = r / 0.25  # the drawing, at the size of the safety disc
+        scale = r / SPAN  # the drawing, its rotors' tips on the safety disc
         for g in body.geoms:
             if g.name != "hull":
                 g.size = [v * scale for v in g.size]
@@ -103,11 +103,18 @@ class Quadrotor(Body):
         return flight(poses, self.cfg.altitude)
 
 
+# The drawing's arm span: a rotor's centre 0.2 m out (0.141 m on each axis) and its 0.08 m
+# radius. The drawing is scaled to put the tips on the safety disc (`hull`, dynamics.radius):
+# the barriers, the brake and the contacts that keep the disc off a wall or a teammate keep
+# the arms off too.
+SPAN = 0.141 * math.sqrt(2) + 0.08
+
+
 def clearance(radius: float, tilt: float) -> float:
     """The lowest altitude [m] a quadrotor of `radius` flies at: its frame's half height and a
     rotor's reach (its drawing, scaled to the safety disc) tilted to `tilt` [deg] above the
     floor, and 5 cm for the altitude loop's dips."""
-    s = radius / 0.25
+    s = radius / SPAN
     return s * (0.015 + (0.141 + 0.08) * math.sin(math.radians(tilt))) + 0.05
 
 
@@ -202,7 +209,7 @@ class QuadrotorDriver(FreeDriver):
         touch = [mj.mj_name2id(model, mj.mjtObj.mjOBJ_SENSOR, f"r{i}_touch") for i in range(n)]
         self.touch = model.sensor_adr[touch] if min(touch) >= 0 else None
         # a robot's geoms reach the floor from this altitude down (its rotors, tilted)
-        self.low = 0.3 * ctx.radius / 0.25 + 0.05
+        self.low = 0.3 * ctx.radius / SPAN + 0.05
         rng = model.actuator_ctrlrange[self.act]  # (N, 4, 2)
         self._top = np.where(rng[..., 1] > 0, rng[..., 1], -rng[..., 0]) * (1 - 1e-9)
         self.z_ref = c.altitude
