@@ -356,9 +356,11 @@ class Problem:
         e.g. `texels`); `seed`: the run's (the scenario's if None)."""
         s = self.scenario
         grid, rbf = on or (self.grid, self.rbf)
+        # the disc about the point the method reads and commands: a unicycle's lead ahead of
+        # its hull (the filter keeps that disc off the walls, so its lanes and routes do too)
         return Context(grid, rbf, self.n_robots, self.u_max, self.dt, self.dts,
                        s.target.floor, s.model.tau_forget, s.pooled, self.free_on(grid),
-                       self.radius, s.seed if seed is None else seed)
+                       self.radius + self.lead, s.seed if seed is None else seed)
 
     def _settings(self, name: str):
         cls = METHODS.get(name)

@@ -49,7 +49,8 @@ class Context:
     tau_forget: float  # the model's forgetting time [s]
     pooled: bool  # one model for the team (else one per robot)
     free: np.ndarray | None = None  # (G, G) the free space the team covers (None: all of A)
-    radius: float = 0.0  # the robots' radius [m]
+    radius: float = 0.0  # of the disc about the point the method reads: the robots' radius
+    #                      and, for a unicycle, its lead [m]
     seed: int = 0  # the run's seed, for a method that draws random numbers
 
 
