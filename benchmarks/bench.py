@@ -246,6 +246,8 @@ def batched(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
     print(f"batched episode ({method}, team-steps/s; one thread / {cores} threads):")
     print("  | backend | Episode | " + " | ".join(f"B = {B}" for B in counts) + " |")
     for label, kw in (("ideal", {"dynamics.backend": "ideal"}),
+                      ("ideal, backward Euler", {"dynamics.backend": "ideal",
+                                                 "model.integrator": "backward_euler"}),
                       ("mujoco", {"dynamics.backend": "mujoco"}),
                       ("unicycle, mujoco", {"dynamics.backend": "mujoco",
                                             "dynamics.robot": "unicycle"})):
@@ -270,6 +272,32 @@ def batched(s, counts: tuple[int, ...] = WORLDS, ticks: int = 3000) -> None:
                 b.close()
             cells.append(" / ".join(f"{r:.0f}" for r in rates))
         print(f"  | {label} | " + " | ".join(cells) + " |")
+    update(s)
+
+
+def update(s, B: int = 256, repeat: int = 5) -> None:
+    """The model's update per team and sample at B worlds, on one thread, for the exact
+    integrator (an eigh each) and backward Euler (a solve each), on the Gammas of B worlds
+    after 20 s of the scenario."""
+    from mtg_mujoco.batch import Batch
+    from mtg_mujoco.core.model import backward_euler_step, exact_step
+    from mtg_mujoco.numerics import numerics
+
+    p = Problem(replace(s, **{"dynamics.backend": "ideal"}))
+    b = Batch(p, s.methods[0], B, threads=1).reset()
+    with numerics():
+        for _ in range(round(20.0 / p.dt)):
+            b.step()
+        cells = []
+        for step in (exact_step, backward_euler_step):
+            times = []
+            for _ in range(repeat):
+                t = time.perf_counter()
+                step(b.a_hat, b.Gamma, b.lam, b.alpha, b.dts)
+                times.append(time.perf_counter() - t)
+            cells.append(f"{step.__name__} {1e3 * min(times) / B:.3f} ms")
+    b.close()
+    print(f"model update per team and sample at B = {B}, one thread: " + ", ".join(cells))
 
 
 def ppo(s, steps: int = 20000, B: int = 16) -> None:
