@@ -129,14 +129,7 @@ class Recorder:
                                            p.u_max, team.totals)
         if self.poses is not None:  # what the body's own pose adds
             result.tracking.update(p.body.measures(self.poses, dt))
-        crashes = list(getattr(team, "crashes", ()))
-        result.tracking["crashes"] = float(len(crashes))
-        # the share of the robot-time in which the robots sensed (a crashed one does not)
-        result.tracking["sensing"] = ep.smc.time / (ep.N * ep.smc.t) if ep.smc.t > 0 else 1.0
-        if crashes:
-            result.crashed = np.full(p.n_robots, np.inf)
-            for c in crashes:
-                result.crashed[c.robot] = c.t
+        crashed(result, team, ep)
         result.tracking.update(unreachable=lost / p.domain.area,
                                outside=float(np.mean(beyond > 0)),
                                outside_max=float(max(beyond.max(), 0.0)))
@@ -156,6 +149,18 @@ class Recorder:
             result.step_velocities = np.concatenate(team.steps)
         result.headings, result.poses = self.headings, self.poses
         return result
+
+
+def crashed(result: Result, team, ep: Episode) -> None:
+    """The run's crashes: their count, when each robot crashed (`crashed`, inf for none), and
+    the share of the robot-time in which the robots sensed (a crashed one does not)."""
+    crashes = list(getattr(team, "crashes", ()))
+    result.tracking["crashes"] = float(len(crashes))
+    result.tracking["sensing"] = ep.smc.time / (ep.N * ep.smc.t) if ep.smc.t > 0 else 1.0
+    if crashes:
+        result.crashed = np.full(ep.N, np.inf)
+        for c in crashes:
+            result.crashed[c.robot] = c.t
 
 
 class Progress:

@@ -86,7 +86,7 @@ KEYS = {
                                               "exits", "zero_late", "huge", "tiny")]),
         st.just("nosuch:phi"), ODD),
     "field.moving": mostly(st.booleans(), ODD),
-    "safety.kind": mostly(st.sampled_from(["none", "cbf"]), st.just("qp"), ODD),
+    "safety.kind": mostly(st.sampled_from(["auto", "none", "cbf"]), st.just("qp"), ODD),
     "safety.distance": mostly(st.one_of(st.none(), st.floats(0.1, 5)), NUMBER),
     "safety.gamma": mostly(st.floats(0.1, 10), NUMBER),
     "team.comm.kind": mostly(st.sampled_from(["all", "none", "disk"]), st.just("mesh"), ODD),

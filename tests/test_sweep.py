@@ -153,8 +153,11 @@ def test_every_run_of_the_tracking_study_and_its_ideal_twin_is_a_valid_scenario(
     bodies = {st.scenario.dynamics.robot for st, *_ in plan}
     assert bodies == {"point", "unicycle", "quadrotor"}
     assert all(tks is not None and set(ks) | set(tks) <= set(runs) for _, _, ks, tks in plan)
-    # the low-level settings share their twin: one per control period and seed
-    assert len(twins) == len({s.rates.control_dt for s in twins}) * len(sw.seeds) == 50
+    # the low-level settings share their twin: one per control period and seed, and one per
+    # seed for each of the bodies as a run gets them whose high level differs (the unicycle's
+    # filter, the office: with and without it)
+    assert {s.filter_kind for s in twins} == {"none", "cbf"}
+    assert len(twins) == (len({s.rates.control_dt for s in twins}) + 3) * len(sw.seeds) == 80
 
 
 def test_a_trace_past_the_end_of_a_shorter_run_is_drawn(tmp_path):

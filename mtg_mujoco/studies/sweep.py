@@ -212,6 +212,8 @@ def ideal_twin(s: Scenario, base: Scenario) -> Scenario:
     for sec, _ in s.dynamics.bodies:  # a body's own section: the point body reads none
         data["dynamics"].pop(sec, None)
     data["dynamics"]["robot"] = "point"
+    if s.safety.kind == "auto":  # the filter the body ran (a high-level setting), not the point's
+        data["safety"] = {"kind": s.filter_kind}
     return sc.replace(sc.from_dict(data, "<the ideal twin>"), "<the ideal twin>",
                       **{"dynamics.backend": "ideal"})
 
