@@ -26,7 +26,7 @@ from mtg_mujoco.studies.sweep import is_sweep, load_sweep
 
 DURATION = 20.0
 NEW = ("wall_contact", "coverage_1m", "stuck_time", "block_tv", "wall_depth",  # added since
-       "unreachable", "outside", "outside_max", "crashes")
+       "unreachable", "outside", "outside_max", "crashes", "sensing")
 BODIES = {  # the bodies with controllers of their own, and the unicycle's other controller
     "unicycle": {"dynamics.robot": "unicycle"},
     "unicycle-heading": {"dynamics.robot": "unicycle", "dynamics.unicycle.control": "heading"},
