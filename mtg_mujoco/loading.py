@@ -351,8 +351,11 @@ def _build_tagged(cls: type, data: dict, prefix: str, source: str, resolve: bool
                 continue
             owners = [n for n in reg.names() if key in (kind_keys(reg, n, resolve) or [])]
             if owners:
+                chosen = " (auto runs a filter with its defaults: name the kind to set its " \
+                    "keys)" if kind == "auto" else ""
                 raise ScenarioError(source, _where(prefix, key), f"to be left out unless "
-                                    f"{prefix}.{tag} is " + " or ".join(owners), data[key])
+                                    f"{prefix}.{tag} is " + " or ".join(owners) + chosen,
+                                    data[key])
             raise ScenarioError(source, _where(prefix, key), "one of the keys "
                                 + ", ".join([*common, *keys, *plugins]))
         try:

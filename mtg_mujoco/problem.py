@@ -88,8 +88,13 @@ class Problem:
         self.lead = self.body.lead
         plugin(BACKENDS, s.dynamics.backend, "dynamics.backend")
         self._methods(s)
+        self._chosen(s)
         self.safe_distance = self._safety(s)
         if s.filtered and not self.body.holonomic:  # its corrections would not be realised
+            if s.safety.kind == "auto":
+                raise ConfigError("dynamics.robot", "a body whose default_filter is none when "
+                                  "the point it reads cannot move sideways (it chose "
+                                  f"{s.filter_kind!r})", s.dynamics.robot)
             sec = getattr(type(self.body), "section", None) or s.dynamics.robot
             hint = f"; dynamics.{sec}.reads: projected reads one that can" \
                 if hasattr(self.body.cfg, "reads") else ""
@@ -172,6 +177,17 @@ class Problem:
             check = getattr(cls, "check", None)
             if check is not None:
                 check(self._settings(name), self.context())
+
+    @staticmethod
+    def _chosen(s: Scenario) -> None:
+        """With safety.kind auto, the body's choice names a filter (or none)."""
+        if s.safety.kind != "auto":
+            return
+        kind = s.filter_kind
+        if not (isinstance(kind, str) and kind != "auto" and (kind == "none" or kind in FILTERS)):
+            raise ConfigError("dynamics.robot", "a body whose default_filter(cfg) names 'none' "
+                              "or a registered filter (safety.kind auto asks it), not "
+                              f"{kind!r}", s.dynamics.robot)
 
     def _safety(self, s: Scenario) -> float:
         """The safety filter's own checks; the closest distance it allows (the starts', and the

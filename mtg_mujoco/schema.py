@@ -402,7 +402,7 @@ class Scenario(Plugins):
         if choose is None:
             return "none"
         section = getattr(cls, "section", None) or self.dynamics.robot
-        return choose(self.dynamics.settings(section))
+        return choose(self.dynamics.settings(section))  # the Problem checks what it names
 
     @property
     def filtered(self) -> bool:

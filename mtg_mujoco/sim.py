@@ -142,6 +142,8 @@ class Recorder:
                                                   * dt)
         if ep.safety is not None and hasattr(ep.safety, "summary"):
             result.tracking.update(ep.safety.summary())
+        if ep.safety is not None:
+            result.warnings += unheld(result.tracking, p.safe_distance)
         if isinstance(ep.model, Network):
             result.tracking.update(comm_messages=float(ep.model.messages),
                                    comm_lost=float(ep.model.lost))
@@ -149,6 +151,22 @@ class Recorder:
             result.step_velocities = np.concatenate(team.steps)
         result.headings, result.poses = self.headings, self.poses
         return result
+
+
+def unheld(tracking: dict, distance: float) -> list[str]:
+    """What a safety filter did not keep off: hulls that touched each other or a wall while it
+    ran (the barriers hold for x_dot = u; a body that lags its commands overshoots them)."""
+    touched = [f"{tracking['contacts_per_min']:.3g} robot contacts a minute"] \
+        if tracking.get("contacts_per_min", 0.0) > 0 else []
+    if tracking.get("wall_contact", 0.0) > 0:
+        touched.append(f"a hull on a wall {tracking['wall_contact']:.2%} of the time")
+    if not touched:
+        return []
+    closest = tracking.get("min_distance")
+    below = f"; the closest pair {closest:.3g} m apart against its {distance:.3g} m" \
+        if closest is not None and closest < distance else ""
+    return ["safety filter: " + " and ".join(touched) + below + " (the body lags its "
+            "commands and overshoots the barriers)"]
 
 
 def crashed(result: Result, team, ep: Episode) -> None:

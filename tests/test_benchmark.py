@@ -150,3 +150,17 @@ def test_a_body_variant_has_a_section_of_its_own_and_stays_out_of_the_ranking(tm
         assert {r["method"] for r in csv.DictReader(f)} == {"uniform"}
     walls = text.split("## Walls")[1].split("## Bodies")[0]
     assert "uniform+uni" not in walls
+
+
+def test_body_variants_are_named_by_their_body_and_kept_apart():
+    """A variant that sets the body with other keys, or a second variant of the same body, is
+    a row of its own, named by its body and its variant."""
+    from mtg_mujoco.studies.bodies import body_variants
+    from mtg_mujoco.studies.experiments import Plan
+
+    plan = Plan({}, ("ideal",), 1, variants={
+        "uni": {"dynamics.robot": "unicycle"}, "uni2": {"dynamics.robot": "unicycle"},
+        "odd": {"dynamics.robot": "unicycle", "team.u_max": 2.0},
+        "pt": {"dynamics.robot": "point"}, "cos": {"ergodic.basis": "cosine"}})
+    assert body_variants(plan) == {"uni": "unicycle", "uni2": "unicycle (uni2)",
+                                   "odd": "unicycle (odd)", "pt": "point (pt)"}

@@ -188,7 +188,9 @@ def test_auto_runs_the_filter_the_body_needs(changes, kind):
 
 def test_auto_with_a_filters_key_is_refused_in_one_line():
     """A key of the cbf filter needs its kind named: auto has no keys of its own."""
-    with pytest.raises(ScenarioError, match="safety.gamma"):
+    with pytest.raises(ScenarioError, match="safety.gamma: expected to be left out unless "
+                       r"safety.kind is cbf \(auto runs a filter with its defaults: name the "
+                       r"kind to set its keys\)"):
         scenario(**{"dynamics.robot": "unicycle", "safety.gamma": 2.0})
 
 
@@ -239,3 +241,46 @@ def test_a_unicycle_passes_a_door_of_one_and_a_half_footprints(backend):
         from mtg_mujoco.scenario import replace
         stuck, totals = drive(replace(s, **{"safety.kind": "none"}))
         assert stuck is None and totals.wall_contact_time > 5.0
+
+
+def test_a_run_says_what_its_filter_did_not_keep_off():
+    """The barriers hold for x_dot = u; a body that lags its commands overshoots them, and a
+    run whose hulls touched a teammate or a wall behind the filter says so, with the closest
+    pair against the filter's distance; one that touched nothing says nothing."""
+    from mtg_mujoco.sim import unheld
+
+    said = unheld({"contacts_per_min": 2.5, "wall_contact": 0.0123, "min_distance": 0.61}, 0.8)
+    assert said == ["safety filter: 2.5 robot contacts a minute and a hull on a wall 1.23% of "
+                    "the time; the closest pair 0.61 m apart against its 0.8 m (the body lags "
+                    "its commands and overshoots the barriers)"]
+    assert unheld({"contacts_per_min": 0.0, "wall_contact": 0.0, "min_distance": 0.7}, 0.8) == []
+    r = simulate(scenario(**{"duration": 20.0, "safety.kind": "cbf"}), "adaptive")
+    assert r.tracking["contacts_per_min"] == 0.0
+    assert not [w for w in r.warnings if w.startswith("safety filter:")]
+
+
+@pytest.mark.parametrize("choice, holonomic, says", [
+    (None, True, "names 'none' or a registered filter (safety.kind auto asks it), not None"),
+    ("auto", True, "not 'auto'"),
+    ("bogus", True, "not 'bogus'"),
+    ("cbf", False, "a body whose default_filter is none when the point it reads cannot move "
+                   "sideways (it chose 'cbf')"),
+])
+def test_a_bodys_choice_of_filter_is_checked(registered, choice, holonomic, says):
+    """A body of one's own that answers auto with something that is not a filter, or with a
+    filter its read point cannot follow, is refused naming dynamics.robot, the body's key."""
+    from mtg_mujoco.registry import BODIES
+
+    from .omni import Omni
+
+    class Chooser(Omni):
+        @staticmethod
+        def default_filter(cfg):
+            return choice
+
+        holonomic = property(lambda self: holonomic)
+
+    registered(BODIES, "chooser", Chooser)
+    with pytest.raises(ScenarioError, match="dynamics.robot") as e:
+        Problem(scenario(**{"dynamics.robot": "chooser", "dynamics.backend": "ideal"}))
+    assert says in str(e.value)

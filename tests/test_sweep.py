@@ -181,11 +181,11 @@ def test_a_sweep_in_which_every_setting_fails_exits_1_and_stays_incomplete(tmp_p
 
 
 def test_a_file_a_setting_names_is_relative_to_the_sweep_file(tmp_path, monkeypatch):
-    """`domain.file: office.png` in a setting is found beside the sweep file, from any working
+    """`domain.file: rooms.png` in a setting is found beside the sweep file, from any working
     directory (as a scenario file's own files are)."""
     import shutil
 
-    shutil.copy(SCENARIOS / "office.png", tmp_path / "office.png")
+    shutil.copy(SCENARIOS / "office.png", tmp_path / "rooms.png")
     text = f"""
 study: walls
 base: {SCENARIOS / "static.yaml"}
@@ -195,10 +195,16 @@ axes:
   - name: where
     values:
       - {{label: open, domain.kind: rectangle}}
-      - {{label: office, domain.kind: map, domain.file: office.png}}
+      - {{label: office, domain.kind: map, domain.file: rooms.png}}
 """
     path = write(tmp_path, text)
     monkeypatch.chdir(tmp_path.parent)
     sw = load_sweep(path)
     office = next(s for s in sw.settings if s.name == "where=office").scenario
     assert office.domain.kind == "map" and office.walls
+    # beside the base scenario when not beside the sweep file; never the working directory's
+    maze = write(tmp_path, text.replace("rooms.png", "maze.png"), "maze.yaml")
+    assert next(s for s in load_sweep(maze).settings if s.name == "where=office").scenario.walls
+    (tmp_path / "rooms.png").rename(tmp_path.parent / "rooms.png")
+    with pytest.raises(ScenarioError, match="domain.file: expected an existing file"):
+        load_sweep(path)

@@ -25,22 +25,32 @@ COLUMNS = (("coverage_1m", f"coverage_{REACH:g}m", "mean"),
            ("sensing", "sensing", "min"))
 
 
-def body_variants(plan: Plan) -> dict[str, str]:
-    """variant -> the body it runs, for the variants that change dynamics.robot alone."""
-    return {v: c["dynamics.robot"] for v, c in plan.variants.items()
-            if set(c) == {"dynamics.robot"}}
+def body_variants(plan: Plan, taken: set[str] | frozenset = frozenset(("point",))
+                  ) -> dict[str, str]:
+    """variant -> how the Bodies section names it, for the variants that set dynamics.robot:
+    the body, or the body and the variant's name where it changes more than the body or
+    another variant, or the runs without one (`taken`: their bodies), runs the same body."""
+    bodies = {v: c["dynamics.robot"] for v, c in plan.variants.items() if "dynamics.robot" in c}
+    seen = set(taken)
+    out = {}
+    for v, body in bodies.items():
+        alone = set(plan.variants[v]) == {"dynamics.robot"} and body not in seen
+        out[v] = body if alone else f"{body} ({v})"
+        seen.add(body)
+    return out
 
 
 def rows(plan: Plan, done: dict[Run, Result], group: Callable[[str], str]
          ) -> dict[tuple, dict[str, list[float]]]:
     """(scenario group, backend, body, method) -> {column key: the seeds' values}; the point
     mass's from the runs without a variant; `group`: a scenario's group."""
-    bodies = body_variants(plan)
+    bodies = body_variants(plan, {r.scenario.dynamics.robot for run, r in done.items()
+                                  if not run.variant})
     out: dict[tuple, dict[str, list[float]]] = {}
     for run, r in done.items():
         if run.variant and run.variant not in bodies:
             continue
-        body = bodies.get(run.variant, r.scenario.dynamics.robot)
+        body = bodies.get(run.variant, r.scenario.dynamics.robot)  # the base's own body
         key = (group(run.scenario), run.backend, body, run.method)
         cell = out.setdefault(key, {})
         for k, _, _ in COLUMNS:

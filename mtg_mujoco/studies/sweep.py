@@ -158,10 +158,16 @@ def load_sweep(path: str | Path, overrides: list[tuple[str, Any]] | None = None,
     common = f.set or {}
 
     def here(pairs) -> list[tuple[str, Any]]:
-        """A relative file the sweep file names (a setting's domain.file) is relative to it."""
-        return [(k, str(path.parent / v) if k.endswith(".file") and isinstance(v, str)
-                 and not Path(v).is_absolute() and (path.parent / v).is_file() else v)
-                for k, v in pairs]
+        """A relative file the sweep file names (a setting's domain.file) is beside it, or else
+        beside the base scenario; never the working directory's (the same sweep file runs
+        the same from anywhere). A file in neither place is refused naming the first."""
+        out = []
+        for k, v in pairs:
+            if k.endswith(".file") and isinstance(v, str) and not Path(v).is_absolute():
+                near = [d / v for d in (path.parent, base_path.parent) if (d / v).is_file()]
+                v = str(near[0] if near else path.parent / v)
+            out.append((k, v))
+        return out
 
     def build(extra: list[tuple[str, Any]], where: str) -> Scenario:
         try:
