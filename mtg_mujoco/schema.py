@@ -299,9 +299,10 @@ class Safety(Tagged):
 
     TAG = ("kind", FILTERS)
     kind: str = _f("auto", Names(FILTERS, also=("auto", "none")), "the filter between a "
-                   "method's commands and the robots: auto (the body's own choice: cbf for a "
-                   "body that cannot slide past a teammate or a wall, the unicycle; none for "
-                   "the others) | none | cbf (control barrier functions) | a registered filter")
+                   "method's commands and the robots: auto (the body's own choice: cbf for the "
+                   "unicycle, which cannot slide past a teammate or a wall, and the "
+                   "quadrotor, for which a touch in flight is a crash; none for the point "
+                   "mass) | none | cbf (control barrier functions) | a registered filter")
     own: Any = OWN
 
 

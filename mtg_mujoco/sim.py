@@ -154,19 +154,16 @@ class Recorder:
 
 
 def unheld(tracking: dict, distance: float) -> list[str]:
-    """What a safety filter did not keep off: hulls that touched each other or a wall while it
-    ran (the barriers hold for x_dot = u; a body that lags its commands overshoots them)."""
-    touched = [f"{tracking['contacts_per_min']:.3g} robot contacts a minute"] \
-        if tracking.get("contacts_per_min", 0.0) > 0 else []
-    if tracking.get("wall_contact", 0.0) > 0:
-        touched.append(f"a hull on a wall {tracking['wall_contact']:.2%} of the time")
-    if not touched:
+    """Hulls that touched each other while a safety filter ran: its distance keeps the discs
+    0.1 m apart for x_dot = u, and a body that lags its commands overshoots it. (A disc may rest
+    on a wall behind the filter: its barrier lets it reach the wall, inside the contact margin.)"""
+    if tracking.get("contacts_per_min", 0.0) <= 0:
         return []
     closest = tracking.get("min_distance")
     below = f"; the closest pair {closest:.3g} m apart against its {distance:.3g} m" \
         if closest is not None and closest < distance else ""
-    return ["safety filter: " + " and ".join(touched) + below + " (the body lags its "
-            "commands and overshoots the barriers)"]
+    return [f"safety filter: {tracking['contacts_per_min']:.3g} robot contacts a minute"
+            + below + " (the body lags its commands and overshoots the barriers)"]
 
 
 def crashed(result: Result, team, ep: Episode) -> None:

@@ -172,12 +172,14 @@ def test_a_team_of_64_starts_apart_and_the_filter_keeps_it_apart(backend):
     ({"dynamics.robot": "unicycle", "dynamics.unicycle.reads": "centre"}, "none"),
     ({"dynamics.robot": "unicycle", "safety.kind": "none"}, "none"),
     ({"dynamics.robot": "point"}, "none"),
-    ({"dynamics.robot": "quadrotor"}, "none"),
+    ({"dynamics.robot": "quadrotor"}, "cbf"),
+    ({"dynamics.robot": "quadrotor", "safety.kind": "none"}, "none"),
     ({"dynamics.robot": "point", "safety.kind": "cbf"}, "cbf"),
 ])
 def test_auto_runs_the_filter_the_body_needs(changes, kind):
     """safety.kind auto (the default): the barriers for a unicycle, which cannot slide past a
-    teammate or along a wall; nothing for the others; an explicit kind as written."""
+    teammate or along a wall, and a quadrotor, for which a touch is a crash; nothing for the
+    point mass; an explicit kind as written."""
     s = scenario(**changes)
     assert s.filter_kind == kind and s.filtered == (kind != "none")
     ep_filter = Problem(s).filter()
@@ -245,15 +247,14 @@ def test_a_unicycle_passes_a_door_of_one_and_a_half_footprints(backend):
 
 def test_a_run_says_what_its_filter_did_not_keep_off():
     """The barriers hold for x_dot = u; a body that lags its commands overshoots them, and a
-    run whose hulls touched a teammate or a wall behind the filter says so, with the closest
-    pair against the filter's distance; one that touched nothing says nothing."""
+    run whose hulls touched each other behind the filter says so, with the closest pair against
+    the filter's distance; one whose hulls did not touch says nothing."""
     from mtg_mujoco.sim import unheld
 
     said = unheld({"contacts_per_min": 2.5, "wall_contact": 0.0123, "min_distance": 0.61}, 0.8)
-    assert said == ["safety filter: 2.5 robot contacts a minute and a hull on a wall 1.23% of "
-                    "the time; the closest pair 0.61 m apart against its 0.8 m (the body lags "
-                    "its commands and overshoots the barriers)"]
-    assert unheld({"contacts_per_min": 0.0, "wall_contact": 0.0, "min_distance": 0.7}, 0.8) == []
+    assert said == ["safety filter: 2.5 robot contacts a minute; the closest pair 0.61 m apart "
+                    "against its 0.8 m (the body lags its commands and overshoots the barriers)"]
+    assert unheld({"contacts_per_min": 0.0, "wall_contact": 0.1, "min_distance": 0.7}, 0.8) == []
     r = simulate(scenario(**{"duration": 20.0, "safety.kind": "cbf"}), "adaptive")
     assert r.tracking["contacts_per_min"] == 0.0
     assert not [w for w in r.warnings if w.startswith("safety filter:")]

@@ -95,8 +95,8 @@ class Body:
 
     @staticmethod
     def default_filter(cfg: Any) -> str:
-        """The safety filter a run gets with `safety.kind: auto` (none: the point mass slides
-        past a teammate or along a wall, and the quadrotor brakes near walls on its own)."""
+        """The safety filter a run gets with `safety.kind: auto` (none: the point mass, a disc
+        that slides past a teammate and along a wall)."""
         return "none"
 
     @property

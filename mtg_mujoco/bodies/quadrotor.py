@@ -75,6 +75,12 @@ class Quadrotor(Body):
         return ("dynamics.quadrotor.attitude_bandwidth against its rate, velocity_tau, "
                 "altitude_bandwidth or thrust_to_weight")
 
+    @staticmethod
+    def default_filter(cfg: QuadrotorConfig) -> str:
+        """cbf: a real quadrotor that touches a teammate in flight crashes (without the filter,
+        a team on `static`'s adaptive target touched 124 times a minute, with it 1.5)."""
+        return "cbf"
+
     @property
     def height(self) -> float:
         return self.cfg.altitude
