@@ -228,13 +228,20 @@ class Problem:
                 raise ConfigError(f"team.initial_positions[{i}]", "a point in the free space at "
                                   f"least dynamics.radius = {self.radius:g} m from any wall "
                                   f"({where})", list(pos[i]))
-        if s.filtered and len(pos) > 1:
+        if len(pos) > 1:
             d = np.sqrt(((x[:, None] - x[None]) ** 2).sum(-1)) + np.diag(np.full(len(x), np.inf))
             i, k = np.unravel_index(np.argmin(d), d.shape)
-            if d[i, k] < self.safe_distance:
+            if not s.filtered and d[i, k] < 2 * self.radius:  # hulls that start inside each other
+                raise ConfigError("team.initial_positions", "starts whose discs do not overlap, "
+                                  f"at least 2 dynamics.radius = {2 * self.radius:g} m apart "
+                                  f"(robots {i} and {k} are {d[i, k]:.3g} m apart)",
+                                  [list(pos[i]), list(pos[k])])
+            if s.filtered and d[i, k] < self.safe_distance:
+                auto = "; safety.kind auto runs the filter for this body, none turns it off" \
+                    if s.safety.kind == "auto" else ""
                 raise ConfigError("team.initial_positions", "starts at least the safety "
                                   f"filter's distance {self.safe_distance:g} m apart (robots {i} "
-                                  f"and {k} are {d[i, k]:.3g} m apart)",
+                                  f"and {k} are {d[i, k]:.3g} m apart{auto})",
                                   [list(pos[i]), list(pos[k])])
 
     def _placement(self, s: Scenario) -> None:

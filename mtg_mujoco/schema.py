@@ -301,8 +301,9 @@ class Safety(Tagged):
     kind: str = _f("auto", Names(FILTERS, also=("auto", "none")), "the filter between a "
                    "method's commands and the robots: auto (the body's own choice: cbf for the "
                    "unicycle, which cannot slide past a teammate or a wall, and the "
-                   "quadrotor, for which a touch in flight is a crash; none for the point "
-                   "mass) | none | cbf (control barrier functions) | a registered filter")
+                   "quadrotor, since a real one that touches a teammate in flight crashes; none "
+                   "for the point mass) | none | cbf (control barrier functions) | a "
+                   "registered filter")
     own: Any = OWN
 
 

@@ -162,7 +162,7 @@ def unheld(tracking: dict, distance: float) -> list[str]:
     closest = tracking.get("min_distance")
     below = f"; the closest pair {closest:.3g} m apart against its {distance:.3g} m" \
         if closest is not None and closest < distance else ""
-    return [f"safety filter: {tracking['contacts_per_min']:.3g} robot contacts a minute"
+    return [f"safety filter: hulls touched {tracking['contacts_per_min']:.3g} times a minute"
             + below + " (the body lags its commands and overshoots the barriers)"]
 
 

@@ -252,8 +252,9 @@ def test_a_run_says_what_its_filter_did_not_keep_off():
     from mtg_mujoco.sim import unheld
 
     said = unheld({"contacts_per_min": 2.5, "wall_contact": 0.0123, "min_distance": 0.61}, 0.8)
-    assert said == ["safety filter: 2.5 robot contacts a minute; the closest pair 0.61 m apart "
-                    "against its 0.8 m (the body lags its commands and overshoots the barriers)"]
+    assert said == ["safety filter: hulls touched 2.5 times a minute; the closest pair 0.61 m "
+                    "apart against its 0.8 m (the body lags its commands and overshoots the "
+                    "barriers)"]
     assert unheld({"contacts_per_min": 0.0, "wall_contact": 0.1, "min_distance": 0.7}, 0.8) == []
     r = simulate(scenario(**{"duration": 20.0, "safety.kind": "cbf"}), "adaptive")
     assert r.tracking["contacts_per_min"] == 0.0
@@ -285,3 +286,15 @@ def test_a_bodys_choice_of_filter_is_checked(registered, choice, holonomic, says
     with pytest.raises(ScenarioError, match="dynamics.robot") as e:
         Problem(scenario(**{"dynamics.robot": "chooser", "dynamics.backend": "ideal"}))
     assert says in str(e.value)
+
+
+def test_starts_inside_each_other_are_refused_and_the_filters_distance_names_auto():
+    with pytest.raises(ScenarioError, match=r"team.initial_positions: expected starts whose "
+                       r"discs do not overlap, at least 2 dynamics.radius = 0.5 m apart \(robots "
+                       r"0 and 1 are 0.1 m apart\)"):
+        scenario(**{"safety.kind": "none", "team.n_robots": 2,
+                    "team.initial_positions": [[5.0, 5.0], [5.1, 5.0]]})
+    with pytest.raises(ScenarioError, match="safety.kind auto runs the filter for this body, "
+                       "none turns it off"):
+        scenario(**{"dynamics.robot": "quadrotor", "team.n_robots": 2,
+                    "team.initial_positions": [[5.0, 5.0], [5.4, 5.0]]})
