@@ -36,7 +36,7 @@ from ..core.metrics import WINDOW
 from ..result import Result
 from ..scenario import Scenario, ScenarioError
 from .jobs import Failure, run_jobs, simulate_job
-from .store import Store
+from .store import Store, settled
 
 TEXT = (lambda v: bool(v), "a non-empty string")
 SOME = (lambda v: len(v) > 0, "a non-empty list")
@@ -214,12 +214,10 @@ def ideal_twin(s: Scenario, base: Scenario) -> Scenario:
     """The same high-level settings on the ideal integrator x_dot = u (the ideal backend of the
     point body: what the method assumes of any body; it has no low-level keys, so the twins of
     settings that differ only in those are one run)."""
-    data = s.data()
+    data = settled(s).data()  # the filter the body ran (a high-level setting), not the point's
     for sec, _ in s.dynamics.bodies:  # a body's own section: the point body reads none
         data["dynamics"].pop(sec, None)
     data["dynamics"]["robot"] = "point"
-    if s.safety.kind == "auto":  # the filter the body ran (a high-level setting), not the point's
-        data["safety"] = {"kind": s.filter_kind}
     return sc.replace(sc.from_dict(data, "<the ideal twin>"), "<the ideal twin>",
                       **{"dynamics.backend": "ideal"})
 
