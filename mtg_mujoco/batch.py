@@ -353,6 +353,10 @@ class Batch:
             self.lam[idx] = 0.0
             self.a_hat[idx] = 0.0
         self._retarget(idx)
+        for b in idx:  # a method that observes its world (a learned policy)
+            bind = getattr(self.methods[b], "bind", None)
+            if bind is not None:
+                bind(World(self, b))
         self.j[idx] = 0
         self._arrive(idx)
 

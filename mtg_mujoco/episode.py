@@ -183,6 +183,9 @@ class Episode:
         self.mu = self.method.density(self.phi_hat)
         self.mu_k = p.basis.project(self.mu)
         self.team.reset(p.initial_positions(self.seed))
+        bind = getattr(self.method, "bind", None)
+        if bind is not None:  # a method that observes the episode (a learned policy)
+            bind(self)
         self.j = 0
         try:
             self._tell("on_reset")

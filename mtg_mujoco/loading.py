@@ -122,16 +122,18 @@ def read_yaml(path: Path) -> dict:
     return data
 
 
-FILES = ("field", "domain")  # the sections whose `file` is a path
+# the keys whose value is a path: (section, key); a run folder keeps a copy of each file
+FILES = (("field", "file"), ("domain", "file"), ("learned", "policy"))
+FILE_KEYS = tuple(f"{sec}.{key}" for sec, key in FILES)
 
 
 def absolute_files(data: dict, base: Path) -> None:
-    """Make a relative `field.file` or `domain.file` absolute, from `base` (a resolved scenario
-    re-runs anywhere)."""
-    for section in FILES:
+    """Make a relative path of FILES (`field.file`, `domain.file`, `learned.policy`)
+    absolute, from `base` (a resolved scenario re-runs anywhere)."""
+    for section, key in FILES:
         f = data.get(section)
-        if isinstance(f, dict) and isinstance(f.get("file"), str) and f["file"]:
-            f["file"] = str((base / Path(f["file"]).expanduser()).resolve())
+        if isinstance(f, dict) and isinstance(f.get(key), str) and f[key]:
+            f[key] = str((base / Path(f[key]).expanduser()).resolve())
 
 
 # --- coercion --------------------------------------------------------------------------------

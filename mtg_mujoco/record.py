@@ -64,8 +64,9 @@ def digest(path: Path) -> str:
 
 
 def files_of(s: Scenario) -> dict[str, str]:
-    """The files a scenario reads: "field.file" and "domain.file" -> path."""
-    return {f"{sec}.file": f for sec in FILES if (f := getattr(getattr(s, sec), "file", None))}
+    """The files a scenario reads: "field.file", "domain.file", "learned.policy" -> path."""
+    return {f"{sec}.{key}": f for sec, key in FILES
+            if (f := getattr(getattr(s, sec, None), key, None))}
 
 
 def keep(s: Scenario, folder: Path) -> Scenario:
@@ -86,7 +87,8 @@ def keep(s: Scenario, folder: Path) -> Scenario:
         return s
     data = s.data()  # the same settings, on the copies (same contents: nothing to check again)
     for key, path in changes.items():
-        data[key.split(".")[0]]["file"] = path
+        sec, name = key.split(".")
+        data[sec][name] = path
     return build(data, "keep")
 
 
@@ -94,10 +96,10 @@ def portable(s: Scenario, folder: Path) -> dict:
     """`s` as data, files inside `folder` named relative to it (the folder re-runs and replays
     wherever it is moved)."""
     data = s.to_dict()
-    for sec in FILES:
+    for sec, key in FILES:
         f = data.get(sec, {})
-        if f.get("file") and Path(f["file"]).parent == Path(folder).resolve():
-            f["file"] = Path(f["file"]).name
+        if f.get(key) and Path(f[key]).parent == Path(folder).resolve():
+            f[key] = Path(f[key]).name
     return data
 
 
@@ -175,13 +177,13 @@ def _upgrade(data: dict, format: int) -> None:
 def _check_files(path: Path, data: dict, files: dict) -> None:
     """The files the record ran on, beside it and unchanged (a relative name is relative to the
     record's folder)."""
-    for sec in FILES:
+    for sec, key in FILES:
         f = data.get(sec)
-        if not isinstance(f, dict) or not isinstance(f.get("file"), str) or not f["file"]:
+        if not isinstance(f, dict) or not isinstance(f.get(key), str) or not f[key]:
             continue
-        file = path.parent / f["file"]  # an absolute name stays itself
-        f["file"] = str(file.resolve())
-        want = files.get(f"{sec}.file") if isinstance(files, dict) else None
+        file = path.parent / f[key]  # an absolute name stays itself
+        f[key] = str(file.resolve())
+        want = files.get(f"{sec}.{key}") if isinstance(files, dict) else None
         if want is None:
             continue  # a record from before files were kept
         if not file.is_file():

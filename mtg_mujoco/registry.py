@@ -65,9 +65,13 @@ class Registry:
     needs no registration: it is its own entry point."""
 
     def __init__(self, kind: str, entries: dict[str, str],
-                 configs: dict[str, str | None] | None = None):
+                 configs: dict[str, str | None] | None = None,
+                 on_request: dict[str, str] | None = None):
+        """`on_request`: entries used only where named (not among `names()`, "every
+        registered one"): a method that runs nothing without a file of its own."""
         self.kind = kind
         self._entries: dict[str, Any] = dict(entries)
+        self._asked: dict[str, str] = dict(on_request or {})
         self._builtin = (dict(entries), dict(configs or {}))
         self._added: set[str] = set()  # registered by user code (built-in names included)
         self._loaded: dict[str, Any] = {}
@@ -115,15 +119,15 @@ class Registry:
 
     def known(self, name: object) -> bool:
         """Is `name` a registered name or of the entry-point form (nothing is imported)?"""
-        return isinstance(name, str) and (name in self._entries or ENTRY.fullmatch(name)
-                                          is not None)
+        return isinstance(name, str) and (name in self._entries or name in self._asked
+                                          or ENTRY.fullmatch(name) is not None)
 
     def trusted(self, name: str) -> bool:
         """Does using `name` run the package's code alone (an entry in mtg_mujoco, or an object
         already loaded), so that it may be imported to read data that names it?"""
         if name in self._loaded:
             return True
-        entry = self._entries.get(name, name)
+        entry = self._entries.get(name, self._asked.get(name, name))
         return not isinstance(entry, str) or entry.startswith(PACKAGE + ".")
 
     def added(self) -> dict[str, Any]:
@@ -144,7 +148,7 @@ class Registry:
         return True
 
     def choices(self) -> str:
-        return ("one of " + ", ".join(repr(n) for n in self._entries)
+        return ("one of " + ", ".join(repr(n) for n in (*self._entries, *self._asked))
                 + ", or an importable 'package.module:Class'")
 
     def why(self, name: str) -> str:
@@ -165,7 +169,7 @@ class Registry:
     def get(self, name: str) -> Any:
         if name in self._loaded:
             return self._loaded[name]
-        entry = self._entries.get(name)
+        entry = self._entries.get(name, self._asked.get(name))
         if entry is None and not (isinstance(name, str) and ENTRY.fullmatch(name)):
             raise RegistryError(f"unknown {self.kind} {name!r}; expected {self.choices()}")
         if entry is None or isinstance(entry, str):
@@ -222,7 +226,7 @@ METHODS = Registry("method", {
     "voronoi": "mtg_mujoco.core.methods:Voronoi",
     "hedac": "mtg_mujoco.core.hedac:Hedac",
     "sweepgaps": "mtg_mujoco.core.methods:SweepGaps",
-})
+}, on_request={"learned": "mtg_mujoco.learned:Learned"})  # runs a policy file: named only
 
 # What a robot is: its MJCF, its own controller from u to its actuators, its ideal twin, its
 # pose and measures (mtg_mujoco/bodies/).

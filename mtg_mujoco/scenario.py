@@ -85,6 +85,6 @@ def replace(scenario: Scenario, source: str = "<replace>", /, **changes: Any) ->
             set_key(data, key, value)
         except ScenarioError as e:
             raise ScenarioError(source, e.key, e.expected) from None
-    if any(f"{sec}.file" in changes for sec in FILES):
+    if any(f"{sec}.{key}" in changes for sec, key in FILES):
         absolute_files(data, Path.cwd())
     return from_dict(data, source)

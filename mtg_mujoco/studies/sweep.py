@@ -163,7 +163,7 @@ def load_sweep(path: str | Path, overrides: list[tuple[str, Any]] | None = None,
         the same from anywhere). A file in neither place is refused naming the first."""
         out = []
         for k, v in pairs:
-            if k.endswith(".file") and isinstance(v, str) and not Path(v).is_absolute():
+            if k in loading.FILE_KEYS and isinstance(v, str) and not Path(v).is_absolute():
                 near = [d / v for d in (path.parent, base_path.parent) if (d / v).is_file()]
                 v = str(near[0] if near else path.parent / v)
             out.append((k, v))

@@ -1,0 +1,180 @@
+"""A trained policy as a coverage method: `methods: [learned]` with `learned.policy: FILE`.
+
+A policy file (.npz) holds a multilayer perceptron's weights and what it was trained on: the
+environment's settings (layout, coarse grid, egocentric window, ticks a step, the method whose
+target the team covered), the team's size, A's size and the observation's shape. Run as a
+method, the policy sees exactly what the environment showed it in training: the observation is
+made by the environment's own code (`CoverageEnv._obs`) over the run's episode, so nothing is
+re-implemented; it acts every `ticks` control ticks and its action is held in between, as in
+training; the team covers the target of the method it was trained with. Inference is numpy
+alone: a run needs no learning library.
+
+The network: x -> tanh(W_1 x + b_1) -> ... -> W_L h + b_L, the mean action (the policy's
+deterministic part), clipped to [-1, 1] and then, per robot, to the unit disc (velocities over
+u_max). Layout `flat`: one network for the team, (obs) -> (N, 2); `egocentric`: one network
+shared by the robots, each row of the observation to its own (2,).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .config import ConfigError, option
+from .core.methods import Context
+from .core.sensor import Sample
+
+FORMAT = 1
+LAYOUTS = ("flat", "egocentric")
+TARGETS = ("adaptive", "uniform")  # targets without settings of their own
+
+
+@dataclass
+class Policy:
+    """A trained multilayer perceptron and what it was trained on (see the module's doc)."""
+
+    weights: list[np.ndarray]  # W_1 (in, h_1), ..., W_L (h_{L-1}, out)
+    biases: list[np.ndarray]
+    env: dict  # layout, grid, window, ticks, method, reward
+    team: int
+    size: tuple[float, float]
+    observation: tuple[int, ...]
+    trained: dict = field(default_factory=dict)  # how: library, steps, seeds, wall time
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """The mean action of observations (..., in) -> (..., out), in [-1, 1]."""
+        h = np.asarray(obs, np.float32)
+        for i, (W, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            h = h @ W + b
+            if i < len(self.weights) - 1:
+                h = np.tanh(h)
+        return np.clip(h, -1.0, 1.0)
+
+    def save(self, path: str | Path) -> None:
+        meta = {"format": FORMAT, "env": self.env, "team": self.team, "size": list(self.size),
+                "observation": list(self.observation), "trained": self.trained,
+                "layers": len(self.weights)}
+        arrays = {f"W{i}": W for i, W in enumerate(self.weights)}
+        arrays.update({f"b{i}": b for i, b in enumerate(self.biases)})
+        path = Path(path)
+        tmp = path.with_name(f".{path.stem}.part.npz")
+        np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
+        tmp.replace(path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Policy:
+        """The policy in `path`, or ConfigError naming `learned.policy` and what is wrong."""
+        key = "learned.policy"
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                n = int(meta["layers"])
+                weights = [z[f"W{i}"].astype(np.float32) for i in range(n)]
+                biases = [z[f"b{i}"].astype(np.float32) for i in range(n)]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ConfigError(key, "a policy file written by `experiments learn` "
+                              f"({type(e).__name__}: {e})", str(path)) from None
+        if meta.get("format") != FORMAT:
+            raise ConfigError(key, f"a policy file of format {FORMAT}", meta.get("format"))
+        p = cls(weights, biases, meta["env"], int(meta["team"]), tuple(meta["size"]),
+                tuple(meta["observation"]), meta.get("trained", {}))
+        p._check(key)
+        return p
+
+    def _check(self, key: str) -> None:
+        shapes = [(W.shape, b.shape) for W, b in zip(self.weights, self.biases, strict=True)]
+        chained = all(W.ndim == 2 and b.shape == (W.shape[1],) for W, b in
+                      zip(self.weights, self.biases, strict=True)) and all(
+            a.shape[1] == b.shape[0] for a, b in zip(self.weights, self.weights[1:]))
+        finite = all(np.isfinite(a).all() for a in (*self.weights, *self.biases))
+        if not self.weights or not chained or not finite:
+            raise ConfigError(key, "a network of finite weights whose layers chain", shapes)
+        layout = self.env.get("layout")
+        if layout not in LAYOUTS or self.env.get("method") not in TARGETS:
+            raise ConfigError(key, f"a policy trained with layout in {LAYOUTS} and the target "
+                              f"of one of {TARGETS}", self.env)
+        out = self.weights[-1].shape[1]
+        want = 2 if layout == "egocentric" else 2 * self.team
+        inputs = self.observation[-1] if self.observation else -1
+        if out != want or self.weights[0].shape[0] != inputs:
+            raise ConfigError(key, f"a network from its observation ({inputs}) to "
+                              f"{want} actions", [W.shape for W in self.weights])
+
+
+class Learned:
+    """A trained policy's commands (see the module's doc)."""
+
+    section = "learned"
+
+    @dataclass(frozen=True)
+    class Config:
+        policy: str | None = option(None, None, "the policy file (.npz) `experiments learn` "
+                                    "wrote, relative to the scenario file")
+
+    @staticmethod
+    def check(cfg: Config, ctx: Context) -> None:
+        Learned.trained(cfg, ctx)
+
+    @staticmethod
+    def trained(cfg: Config, ctx: Context) -> Policy:
+        """The policy, refused in one line naming what differs from this scenario."""
+        if cfg is None or cfg.policy is None:
+            raise ConfigError("learned.policy", "the policy file to run (methods: [learned])")
+        pol = Policy.load(cfg.policy)
+        size = (ctx.grid.Lx, ctx.grid.Ly)
+        if pol.team != ctx.n_robots:
+            raise ConfigError("learned.policy", f"a policy for {ctx.n_robots} robots "
+                              f"(team.n_robots; it was trained for {pol.team})", cfg.policy)
+        if not np.allclose(pol.size, size):
+            raise ConfigError("learned.policy", f"a policy for A of {size[0]:g} x {size[1]:g} "
+                              f"m (domain.size; it was trained on {pol.size[0]:g} x "
+                              f"{pol.size[1]:g} m)", cfg.policy)
+        return pol
+
+    def __init__(self, ctx: Context, cfg: Config):
+        from .registry import METHODS
+
+        self.policy = self.trained(cfg, ctx)
+        self.target = METHODS.get(self.policy.env["method"])(ctx, None)
+        self.adaptive = self.target.adaptive
+        self.ticks = int(self.policy.env.get("ticks", 1))
+        self.u_max, self.view, self.j, self.u = ctx.u_max, None, 0, None
+
+    def bind(self, ep) -> None:
+        """See the run's episode (an Episode, or a batch's World) as the environment did."""
+        from .envs.coverage import CoverageEnv
+
+        e = self.policy.env
+        env = CoverageEnv.__new__(CoverageEnv)
+        env._setup(ep.p, e["method"], e.get("reward", "ergodic"), "initial", e["grid"],
+                   self.ticks, e["layout"], e.get("window", 5), None, episode=ep)
+        shape = env.observation_space.shape
+        if tuple(shape) != tuple(self.policy.observation):
+            raise ConfigError("learned.policy", f"a policy for observations of shape {shape} "
+                              f"(it was trained on {tuple(self.policy.observation)})")
+        self.view, self.j = env, 0
+
+    def density(self, phi_hat: np.ndarray) -> np.ndarray:
+        return self.target.density(phi_hat)
+
+    def measure(self, sample: Sample) -> None:
+        self.target.measure(sample)
+
+    def command(self, x: np.ndarray, mu: np.ndarray, mu_k: np.ndarray, smc,
+                owner: np.ndarray) -> np.ndarray:
+        if self.view is None:
+            raise RuntimeError("learned: bind(episode) first (the Episode does it)")
+        if self.j % self.ticks == 0:
+            env = self.view
+            if self.j == 0:  # the deficit's scale, as the environment's reset sets it
+                env._deficit = 1.0
+                env._deficit = float(np.abs(env.views.deficit(env.episode)).max()) or 1.0
+            a = self.policy.act(env._obs()).reshape(len(x), 2)
+            from .envs.common import velocities
+
+            self.u = velocities(a.astype(np.float64), self.u_max)
+        self.j += 1
+        return self.u
