@@ -106,8 +106,8 @@ def test_a_learned_policy_in_a_batch_of_worlds_is_each_world_own_episode(tmp_pat
     env = gymnasium.make("mtg_mujoco/Coverage-v0", scenario="moving", layout="egocentric",
                          grid=6, window=3, **SHORT)
     policy(env, "egocentric", 2, 6).save(tmp_path / "p.npz")
-    p = Problem(scenario("moving", **SHORT, **{"duration": 4.0, "methods": ["learned"],
-                                               "learned.policy": str(tmp_path / "p.npz")}))
+    p = Problem(scenario("moving", **{**SHORT, "duration": 4.0, "methods": ["learned"],
+                                      "learned.policy": str(tmp_path / "p.npz")}))
     b = Batch(p, "learned", 3).reset(0)
     while not b.done.all():
         b.step()
