@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	@echo "setup 2/3: a virtual environment in $(VENV)"
 	@$(PYTHON) -m venv $(VENV)
 	@$(BIN)/python -m pip install -q --upgrade pip
-	@echo "setup 3/3: mtg_mujoco and what it needs (MuJoCo, numpy, scipy, matplotlib, imageio, gymnasium, pettingzoo, ...) and its tests' tools (pytest, ruff, hypothesis, rerun-sdk): about 1-2 min"
+	@echo "setup 3/3: mtg_mujoco and what it needs (MuJoCo, numpy, scipy, matplotlib, imageio, gymnasium, pettingzoo, ...) and its tests' tools (pytest, ruff, hypothesis, rerun-sdk, skrl on JAX): about 2-3 min"
 	@$(BIN)/python -m pip install -q -e '.[test]'
 	@touch $@
 	@echo "setup done: $(VENV)"

@@ -405,7 +405,35 @@ def experiments_parser() -> argparse.ArgumentParser:
                    "(repeatable)")
     q.add_argument("--field-seeds", type=int, default=None, help="seeds of each random or "
                    "family field (default: --seeds)")
+    _learn_parser(sub)
     return p
+
+
+def _learn_parser(sub) -> None:
+    from .studies.learn import Settings
+
+    d = Settings()
+    q = sub.add_parser("learn", help="train PPO on the vector environment over training seeds: "
+                       "policies, learning curves, checkpoints (the learn extra)")
+    q.add_argument("--scenario", default="moving", help="scenario file or packaged name")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key (repeatable)")
+    q.add_argument("--seeds", type=positive_int, default=3, help="training seeds 0..N-1")
+    q.add_argument("--steps", type=positive_int, default=d.steps, help="env-steps per seed")
+    q.add_argument("--worlds", type=positive_int, default=d.worlds, help="worlds B")
+    q.add_argument("--ticks", type=positive_int, default=d.ticks, help="control ticks a step")
+    q.add_argument("--reward", default=d.reward, help="coverage | ergodic | nrmse | information")
+    q.add_argument("--target", default=d.target, help="adaptive | uniform: the target covered")
+    q.add_argument("--grid", type=positive_int, default=d.grid, help="coarse views' cells/axis")
+    q.add_argument("--layers", default=",".join(map(str, d.layers)),
+                   help="hidden layers' widths, e.g. 128,128")
+    q.add_argument("--rollouts", type=positive_int, default=d.rollouts,
+                   help="steps per world per update")
+    q.add_argument("--every", type=positive_int, default=d.every,
+                   help="env-steps between checkpoints")
+    q.add_argument("--out", type=Path, default=Path("results/learn"), help="results folder")
+    q.add_argument("--resume", action="store_true", help="go on from OUT's checkpoints")
+    q.add_argument("--quiet", action="store_true", help="no progress")
 
 
 def _report_name(text: str) -> str:
@@ -538,6 +566,8 @@ def experiments_main(argv: list[str] | None = None) -> int:
 
     args = experiments_parser().parse_args(argv)
     _on_sigterm()
+    if args.command == "learn":
+        return _learn(args, argv)
     try:
         plan = _plan(args)
         for r in {(r.scenario, r.backend, r.variant): r for r in plan.runs()}.values():
@@ -587,3 +617,57 @@ def experiments_main(argv: list[str] | None = None) -> int:
             print(f"{claim}: {measured}")
     print(f"results folder: {out}")
     return EXIT_FAILED if failed else 0
+
+
+def _learn(args, argv) -> int:
+    from .loading import parse_overrides
+    from .studies import learn
+
+    try:
+        layers = tuple(int(x) for x in args.layers.split(","))
+        if not layers or min(layers) < 1 or max(layers) > 4096:
+            raise ValueError
+    except ValueError:
+        return _error(f"--layers: expected widths in [1, 4096], e.g. 128,128, got "
+                      f"{args.layers!r}", EXIT_INPUT)
+    st = learn.Settings(steps=args.steps, worlds=args.worlds, ticks=args.ticks,
+                        reward=args.reward, target=args.target, grid=args.grid, layers=layers,
+                        rollouts=args.rollouts, every=args.every)
+    try:
+        s = load_scenario(args.scenario, parse_overrides(args.set))
+        learn.check(st, s)
+    except ScenarioError as e:
+        return _error(str(e), EXIT_INPUT)
+    out = args.out
+    if out.exists() and (not out.is_dir() or (not args.resume and any(out.iterdir()))):
+        return _error(f"--out: expected a new folder (or --resume), got '{out}'", EXIT_INPUT)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        return _error(f"--out: cannot create '{out}' ({e.strerror or e})", EXIT_INPUT)
+    cmd = "python -m mtg_mujoco.experiments " + shlex.join(
+        a for a in (argv if argv is not None else sys.argv[1:]) if a != "--resume")
+    differs = learn.differs(out, st, s) if args.resume else None
+    if differs:
+        return _error(f"--resume: expected the settings {out} was trained with ({differs})",
+                      EXIT_INPUT)
+    learn.write_config(out, st, s, args.seeds, cmd)
+    progress = Progress([f"learn {args.seeds} seeds"], quiet=args.quiet)
+    states: list = []
+
+    def body() -> int:
+        for k in range(args.seeds):
+            states.append(learn.train(st, s, k, out / f"seed{k}", args.resume,
+                                      lambda f, k=k: progress([(k + f) / args.seeds])))
+        return 0
+
+    code = guarded(body, f"{{how}}; the checkpoints are kept in {out} (--resume goes on "
+                   "from them)")
+    progress.end()
+    if code:
+        return code
+    for done in states:
+        k = done["seed"]
+        print(f"seed {k}: {done['steps']} env-steps in {done['wall_s']:.0f} s, policy "
+              f"{out / f'seed{k}' / 'policy.npz'}")
+    return 0

@@ -32,7 +32,7 @@ LAYERS = [
     "studies.__init__", "studies.jobs", "studies.store", "studies.figures", "studies.sweep",
     "studies.experiments", "studies.bodies", "studies.benchmark", "studies.reports", "runner",
     "envs.common", "envs.coverage", "envs.parallel", "envs.vector", "envs.policy", "envs.__init__",
-    "learned",
+    "learned", "studies.learn",
     "progress", "cli", "run", "replay", "experiments", "__init__",
 ]
 
