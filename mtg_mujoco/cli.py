@@ -405,6 +405,9 @@ def experiments_parser() -> argparse.ArgumentParser:
                    "(repeatable)")
     q.add_argument("--field-seeds", type=int, default=None, help="seeds of each random or "
                    "family field (default: --seeds)")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key in every run, e.g. learned.policy=FILE with "
+                   "--methods learned,... (repeatable)")
     _learn_parser(sub)
     return p
 
@@ -555,8 +558,11 @@ def _plan(args):
         raise ScenarioError("--field-seeds", "", "to be left out with --fields 0 (no random or "
                             "family fields to seed)", args.field_seeds)
     variants, only = _variants(args.variant, methods)
+    from .loading import parse_overrides
+
     return make_plan(names, fields, backends, args.seeds, args.duration, tuple(methods),
-                     args.random, variants, args.family, only, args.field_seeds)
+                     args.random, variants, args.family, only, args.field_seeds,
+                     dict(parse_overrides(args.set)))
 
 
 @command

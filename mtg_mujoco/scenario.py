@@ -58,7 +58,7 @@ def load_scenario(
     data.setdefault("name", path.stem)
     registry.search(path.parent, Path.cwd())  # where its fields' and methods' modules live
     absolute_files(data, path.parent)  # the file's paths are relative to the file
-    for key, value in overrides or []:
+    for key, value in first_methods(overrides or []):
         set_key(data, key, value)
     absolute_files(data, Path.cwd())  # and those given with --set to the working directory
     if seed is not None:
@@ -74,13 +74,19 @@ def load_scenario(
         raise
 
 
+def first_methods(changes) -> list[tuple[str, Any]]:
+    """(key, value) pairs with `methods` first: a method's own section is a key once the
+    method is named, whatever order the keys were given in."""
+    return sorted(changes, key=lambda kv: kv[0] != "methods")
+
+
 def replace(scenario: Scenario, source: str = "<replace>", /, **changes: Any) -> Scenario:
     """A copy with nested changes, e.g. replace(s, **{"dynamics.backend": "ideal"}); validated,
     with errors naming `source` (where the changes came from). A relative `field.file` is
     relative to the working directory, as with --set (the copy's scenario.yaml re-runs from
     anywhere)."""
     data = scenario.data()
-    for key, value in changes.items():
+    for key, value in first_methods(changes.items()):
         try:
             set_key(data, key, value)
         except ScenarioError as e:

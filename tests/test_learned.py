@@ -116,3 +116,19 @@ def test_a_learned_policy_in_a_batch_of_worlds_is_each_world_own_episode(tmp_pat
         while not ep.done:
             ep.step()
         assert np.array_equal(b.x[w], ep.x)
+
+
+def test_a_learned_policy_runs_in_the_methods_study_given_with_set(tmp_path):
+    from mtg_mujoco.cli import experiments_main
+
+    env = gymnasium.make("mtg_mujoco/Coverage-v0", scenario="moving", layout="flat", grid=6,
+                         **SHORT)
+    policy(env, "flat", 1, 6).save(tmp_path / "p.npz")
+    out = tmp_path / "study"
+    # --set in any order: the policy's key is given before the method is named
+    assert experiments_main(["methods", "--scenarios", "moving", "--fields", "0", "--seeds",
+                             "1", "--backends", "ideal", "--duration", "3", "--set",
+                             f"learned.policy={tmp_path / 'p.npz'}", "--methods",
+                             "uniform,learned", "--out", str(out), "--quiet"]) == 0
+    ranked = (out / "ranking.csv").read_text()
+    assert "learned" in ranked and "uniform" in ranked

@@ -51,10 +51,11 @@ def make_plan(scenarios: list[str], fields: int, backends: list[str], seeds: int
               duration: float | None, methods: tuple[str, ...],
               random_file: str = RANDOM, variants: dict[str, dict] | None = None,
               family: str | None = None, only: dict[str, tuple[str, ...]] | None = None,
-              field_seeds: int | None = None) -> Plan:
+              field_seeds: int | None = None, common: dict | None = None) -> Plan:
     """The scenarios, then `fields` fields: random ones (field seeds 0..fields-1 of
     `random_file`), or with `family` its members 0..fields-1 on `random_file`'s settings; the
-    fields run `field_seeds` seeds each (None: `seeds`), variants only of their `only` methods."""
+    fields run `field_seeds` seeds each (None: `seeds`), variants only of their `only` methods;
+    `common`: changes of every run (--set)."""
     sources = {resolve(n).stem: resolve(n) for n in scenarios}
     changes = {}
     for k in range(fields):
@@ -64,7 +65,7 @@ def make_plan(scenarios: list[str], fields: int, backends: list[str], seeds: int
             {"field.kind": "family", "field.family": family, "field.index": k}
     seeds_of = {n: field_seeds for n in changes} if field_seeds is not None else {}
     return Plan(sources, backends, seeds, duration, methods, changes, variants or {}, only or {},
-                seeds_of)
+                seeds_of, common or {})
 
 
 FIELD_GROUPS = ("random", "train", "test")  # fields that rank together, by the name's stem

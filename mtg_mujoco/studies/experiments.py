@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -61,13 +62,14 @@ class Plan:
     variants: dict[str, dict] = field(default_factory=dict)  # name -> changes, for every method
     only: dict[str, tuple[str, ...]] = field(default_factory=dict)  # variant -> its methods
     seeds_of: dict[str, int] = field(default_factory=dict)  # name -> its seeds (else `seeds`)
+    common: dict[str, Any] = field(default_factory=dict)  # changes of every run (--set)
     base: dict[str, Scenario] = field(init=False)  # the scenario of each source, read once
     _moving: dict[str, bool] = field(init=False, default_factory=dict)
 
     def __post_init__(self):
         self.base = {}
         for n, p in self.sources.items():
-            changes = dict(self.changes.get(n, {}))
+            changes = {**self.common, **self.changes.get(n, {})}
             if self.methods is not None:
                 changes["methods"] = list(self.methods)
             s = load_scenario(p)
