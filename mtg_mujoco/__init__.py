@@ -23,6 +23,8 @@ from .version import __version__  # noqa: E402
 
 _register(id="mtg_mujoco/Coverage-v0", entry_point="mtg_mujoco.envs.coverage:CoverageEnv",
           vector_entry_point="mtg_mujoco.envs.vector:CoverageVectorEnv")
+_register(id="mtg_mujoco/CoverageFamily-v0",
+          entry_point="mtg_mujoco.envs.family:CoverageFamilyEnv")
 
 __all__ = ["BACKENDS", "FIELDS", "FILTERS", "METHODS", "Problem", "Result", "Scenario",
            "ScenarioError", "load_run", "load_scenario", "simulate", "__version__"]

@@ -434,6 +434,10 @@ def _learn_parser(sub) -> None:
                    help="steps per world per update")
     q.add_argument("--every", type=positive_int, default=d.every,
                    help="env-steps between checkpoints")
+    q.add_argument("--family", default=None, help="train | test: each episode on a member "
+                   "of the family (on --scenario's settings, e.g. random)")
+    q.add_argument("--members", type=positive_int, default=d.members,
+                   help="with --family: its members 0..N-1")
     q.add_argument("--out", type=Path, default=Path("results/learn"), help="results folder")
     q.add_argument("--resume", action="store_true", help="go on from OUT's checkpoints")
     q.add_argument("--quiet", action="store_true", help="no progress")
@@ -638,7 +642,8 @@ def _learn(args, argv) -> int:
                       f"{args.layers!r}", EXIT_INPUT)
     st = learn.Settings(steps=args.steps, worlds=args.worlds, ticks=args.ticks,
                         reward=args.reward, target=args.target, grid=args.grid, layers=layers,
-                        rollouts=args.rollouts, every=args.every)
+                        rollouts=args.rollouts, every=args.every, family=args.family,
+                        members=args.members)
     try:
         s = load_scenario(args.scenario, parse_overrides(args.set))
         learn.check(st, s)

@@ -31,7 +31,8 @@ LAYERS = [
     # what is made of runs
     "studies.__init__", "studies.jobs", "studies.store", "studies.figures", "studies.sweep",
     "studies.experiments", "studies.bodies", "studies.benchmark", "studies.reports", "runner",
-    "envs.common", "envs.coverage", "envs.parallel", "envs.vector", "envs.policy", "envs.__init__",
+    "envs.common", "envs.coverage", "envs.parallel", "envs.vector", "envs.policy", "envs.family",
+    "envs.__init__",
     "learned", "studies.learn",
     "progress", "cli", "run", "replay", "experiments", "__init__",
 ]

@@ -112,3 +112,14 @@ def test_resume_with_other_settings_and_no_learner_are_refused(tmp_path, capsys,
                         lambda name, *a: None if name == "skrl" else real(name, *a))
     assert experiments_main([*TINY, "--out", str(tmp_path / "other")]) == 2
     assert "pip install -e '.[learn]'" in capsys.readouterr().err
+
+
+def test_a_study_on_a_family_trains_across_its_members(tmp_path):
+    out = tmp_path / "fam"
+    args = [a for a in TINY if a not in ("--quiet",)] + ["--quiet"]
+    assert experiments_main([*args, "--scenario", "random", "--family", "train", "--members",
+                             "3", "--worlds", "4", "--steps", "256", "--out", str(out)]) == 0
+    pol = Policy.load(out / "seed0" / "policy.npz")
+    assert pol.trained["family"] == "train" and pol.trained["members"] == 3
+    assert int(rows(out / "seed0" / "curve.csv")[-1]["steps"]) == 256
+    assert experiments_main([*args, "--family", "other", "--out", str(tmp_path / "x")]) == 2

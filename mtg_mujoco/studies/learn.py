@@ -61,10 +61,30 @@ class Settings:
     lr: float = 3e-4
     gamma: float = 0.99
     every: int = 20_000  # env-steps between checkpoints
+    family: str | None = None  # train on a family's members (an episode each), or None
+    members: int = 60
 
     def env(self, s: Scenario) -> dict[str, Any]:
-        return {"scenario": s, "method": self.target, "reward": self.reward, "layout": "flat",
-                "grid": self.grid, "ticks": self.ticks}
+        kw = {"scenario": s, "method": self.target, "reward": self.reward, "layout": "flat",
+              "grid": self.grid, "ticks": self.ticks}
+        if self.family is not None:
+            kw.update(family=self.family, members=self.members)
+        return kw
+
+    def vector(self, s: Scenario):
+        """The B worlds: the native vector environment, or on a family a SyncVectorEnv of its
+        environments (each episode on a member), autoreset in the same step."""
+        import gymnasium
+        from gymnasium.vector import AutoresetMode
+
+        if self.family is None:
+            return gymnasium.make_vec("mtg_mujoco/Coverage-v0", num_envs=self.worlds,
+                                      vectorization_mode="vector_entry_point",
+                                      autoreset_mode="same_step", **self.env(s))
+        return gymnasium.make_vec("mtg_mujoco/CoverageFamily-v0", num_envs=self.worlds,
+                                  vectorization_mode="sync",
+                                  vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP},
+                                  **self.env(s))
 
 
 def check(st: Settings, s: Scenario) -> None:
@@ -80,8 +100,10 @@ def check(st: Settings, s: Scenario) -> None:
         raise ScenarioError("experiments learn", "--steps", f"at least --worlds x --rollouts "
                             f"= {st.worlds * st.rollouts} (one update)", st.steps)
     from ..envs.coverage import CoverageEnv
+    from ..envs.family import CoverageFamilyEnv
 
-    CoverageEnv(**st.env(s)).close()  # the environment's own checks: reward, grid, ticks
+    env = CoverageEnv if st.family is None else CoverageFamilyEnv
+    env(**st.env(s)).close()  # the environment's own checks: reward, grid, ticks, family
 
 
 def _versions() -> dict[str, str]:
@@ -198,7 +220,6 @@ def _final_nrmse(infos: dict, B: int) -> np.ndarray:
 def train(st: Settings, s: Scenario, seed: int, folder: Path, resume: bool,
           progress=None) -> dict:
     """One training seed into `folder`; returns its state (steps, wall seconds, finished)."""
-    import gymnasium
     import jax.numpy as jnp
     from skrl import config
     from skrl.envs.wrappers.jax import wrap_env
@@ -213,9 +234,7 @@ def train(st: Settings, s: Scenario, seed: int, folder: Path, resume: bool,
             return state
     config.jax.device = "cpu"
     set_seed(seed + 1000 * state["timestep"])  # a resumed run draws anew, reproducibly
-    envs = gymnasium.make_vec("mtg_mujoco/Coverage-v0", num_envs=st.worlds,
-                              vectorization_mode="vector_entry_point",
-                              autoreset_mode="same_step", **st.env(s))
+    envs = st.vector(s)
     obs_shape = envs.single_observation_space.shape
     envs.reset(seed=1_000_000 * (seed + 1) + state["timestep"])  # later resets draw from it
     env = wrap_env(envs, wrapper="gymnasium")
@@ -259,7 +278,8 @@ def _checkpoint(agent, st: Settings, s: Scenario, obs_shape, folder: Path, state
     the other two are there)."""
     trained = {"library": "skrl PPO (JAX, CPU)", "steps": state["steps"],
                "wall_s": round(state["wall_s"], 1), "seed": state["seed"],
-               "worlds": st.worlds, "scenario": s.name, "reward": st.reward}
+               "worlds": st.worlds, "scenario": s.name, "reward": st.reward,
+               "family": st.family, "members": st.members if st.family else None}
     export(agent, st, s, obs_shape, trained).save(folder / "policy.npz")
     tmp = folder / ".agent.part.pkl"
     agent.save(str(tmp))
