@@ -123,3 +123,37 @@ def test_a_study_on_a_family_trains_across_its_members(tmp_path):
     assert pol.trained["family"] == "train" and pol.trained["members"] == 3
     assert int(rows(out / "seed0" / "curve.csv")[-1]["steps"]) == 256
     assert experiments_main([*args, "--family", "other", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_a_few_thousand_steps_of_training_beat_random_on_the_reward_trained_for(tmp_path):
+    # One robot on the static field, 20 s, the coverage reward (the ergodic metric's decrease
+    # against the truth's density): 8192 env-steps (about a minute here), then the policy's
+    # mean action and uniform random actions from the same 8 seeds training never drew.
+    # Measured when written: returns 0.615 against -0.026, higher in 8 of 8 seeds.
+    import gymnasium
+
+    from mtg_mujoco.studies import learn
+
+    s = scenario("static", **{"duration": 20.0, "dynamics.backend": "ideal",
+                              "team.n_robots": 1})
+    st = learn.Settings(steps=8192, worlds=8, rollouts=32, every=8192, grid=6,
+                        layers=(32, 32), ticks=5, reward="coverage")
+    learn.train(st, s, 0, tmp_path / "seed0", False)
+    pol = Policy.load(tmp_path / "seed0" / "policy.npz")
+    rng = np.random.default_rng(0)
+
+    def episode(act, seed: int) -> float:
+        env = gymnasium.make("mtg_mujoco/Coverage-v0", **st.env(s))
+        obs, _ = env.reset(seed=seed)
+        total, done = 0.0, False
+        while not done:
+            obs, r, terminated, truncated, _ = env.step(act(obs))
+            total, done = total + r, terminated or truncated
+        return total
+
+    trained = np.array([episode(lambda o: pol.act(o).reshape(1, 2), 10_000 + k)
+                        for k in range(8)])
+    random = np.array([episode(lambda o: rng.uniform(-1, 1, (1, 2)), 10_000 + k)
+                       for k in range(8)])
+    assert trained.mean() > random.mean() + 0.2 and (trained > random).sum() >= 6, \
+        (trained, random)
