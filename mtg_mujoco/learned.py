@@ -26,6 +26,8 @@ import numpy as np
 from .config import ConfigError, option
 from .core.methods import Context
 from .core.sensor import Sample
+from .envs.common import velocities
+from .envs.coverage import CoverageEnv
 
 FORMAT = 1
 LAYOUTS = ("flat", "egocentric")
@@ -145,8 +147,6 @@ class Learned:
 
     def bind(self, ep) -> None:
         """See the run's episode (an Episode, or a batch's World) as the environment did."""
-        from .envs.coverage import CoverageEnv
-
         e = self.policy.env
         env = CoverageEnv.__new__(CoverageEnv)
         env._setup(ep.p, e["method"], e.get("reward", "ergodic"), "initial", e["grid"],
@@ -168,13 +168,9 @@ class Learned:
         if self.view is None:
             raise RuntimeError("learned: bind(episode) first (the Episode does it)")
         if self.j % self.ticks == 0:
-            env = self.view
             if self.j == 0:  # the deficit's scale, as the environment's reset sets it
-                env._deficit = 1.0
-                env._deficit = float(np.abs(env.views.deficit(env.episode)).max()) or 1.0
-            a = self.policy.act(env._obs()).reshape(len(x), 2)
-            from .envs.common import velocities
-
+                self.view.scale_deficit()
+            a = self.policy.act(self.view._obs()).reshape(len(x), 2)
             self.u = velocities(a.astype(np.float64), self.u_max)
         self.j += 1
         return self.u

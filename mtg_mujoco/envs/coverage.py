@@ -179,6 +179,11 @@ class CoverageEnv(Renders, gym.Env):
         lo, hi = self.observation_space.low, self.observation_space.high
         return np.minimum(np.maximum(rows.astype(np.float32), lo), hi)
 
+    def scale_deficit(self) -> None:
+        """The deficit's scale: its largest magnitude now (an episode's start)."""
+        self._deficit = 1.0
+        self._deficit = float(np.abs(self.views.deficit(self.episode)).max()) or 1.0
+
     def _info(self) -> dict[str, float]:
         """t, the episode's seed, the model's NRMSE against the truth at the latest sample
         instant (as the metrics of a run: the model changes only there) and the robots that
@@ -204,8 +209,7 @@ class CoverageEnv(Renders, gym.Env):
         with numerics():
             self.episode.reset(seed)
             self.reward.reset(self.episode)
-            self._deficit = 1.0
-            self._deficit = float(np.abs(self.views.deficit(self.episode)).max()) or 1.0
+            self.scale_deficit()
             self._nrmse = (-1, np.nan)
             return self._obs(), self._info()
 
