@@ -12,7 +12,10 @@ alone: a run needs no learning library.
 The network: x -> tanh(W_1 x + b_1) -> ... -> W_L h + b_L, the mean action (the policy's
 deterministic part), clipped to [-1, 1] and then, per robot, to the unit disc (velocities over
 u_max). Layout `flat`: one network for the team, (obs) -> (N, 2); `egocentric`: one network
-shared by the robots, each row of the observation to its own (2,).
+shared by the robots, each row of the observation to its own (2,); `parallel`: one network
+shared by the agents of the PettingZoo environment, each agent's own observation (flattened in
+Gymnasium's order) to its (2,), what a robot sees of the others being what team.comm lets it
+hear.
 """
 
 from __future__ import annotations
@@ -22,15 +25,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from gymnasium import spaces
 
 from .config import ConfigError, option
 from .core.methods import Context
 from .core.sensor import Sample
 from .envs.common import velocities
 from .envs.coverage import CoverageEnv
+from .envs.parallel import ParallelCoverageEnv
 
 FORMAT = 1
-LAYOUTS = ("flat", "egocentric")
+LAYOUTS = ("flat", "egocentric", "parallel")  # parallel: PettingZoo's, an agent per robot
 TARGETS = ("adaptive", "uniform")  # targets without settings of their own
 
 
@@ -99,7 +104,7 @@ class Policy:
             raise ConfigError(key, f"a policy trained with layout in {LAYOUTS} and the target "
                               f"of one of {TARGETS}", self.env)
         out = self.weights[-1].shape[1]
-        want = 2 if layout == "egocentric" else 2 * self.team
+        want = 2 * self.team if layout == "flat" else 2
         inputs = self.observation[-1] if self.observation else -1
         if out != want or self.weights[0].shape[0] != inputs:
             raise ConfigError(key, f"a network from its observation ({inputs}) to "
@@ -148,10 +153,23 @@ class Learned:
     def bind(self, ep) -> None:
         """See the run's episode (an Episode, or a batch's World) as the environment did."""
         e = self.policy.env
-        env = CoverageEnv.__new__(CoverageEnv)
-        env._setup(ep.p, e["method"], e.get("reward", "ergodic"), "initial", e["grid"],
-                   self.ticks, e["layout"], e.get("window", 5), None, episode=ep)
-        shape = env.observation_space.shape
+        if e["layout"] == "parallel":
+            if not hasattr(ep, "observers"):
+                raise ConfigError("learned.policy", "a flat or egocentric policy in a batch "
+                                  "of worlds (a parallel one's robots observe their own "
+                                  "samples, which a world of a batch does not keep)")
+            env = ParallelCoverageEnv.over(ep, e["method"], e.get("reward", "ergodic"),
+                                           e["grid"], e.get("history", 8), self.ticks)
+            space = env._obs_space
+            shape = spaces.flatten_space(space).shape
+            self.observe = lambda: np.stack([spaces.flatten(space, o)
+                                             for o in env._observations().values()])
+        else:
+            env = CoverageEnv.__new__(CoverageEnv)
+            env._setup(ep.p, e["method"], e.get("reward", "ergodic"), "initial", e["grid"],
+                       self.ticks, e["layout"], e.get("window", 5), None, episode=ep)
+            shape = env.observation_space.shape
+            self.observe = env._obs
         if tuple(shape) != tuple(self.policy.observation):
             raise ConfigError("learned.policy", f"a policy for observations of shape {shape} "
                               f"(it was trained on {tuple(self.policy.observation)})")
@@ -168,9 +186,9 @@ class Learned:
         if self.view is None:
             raise RuntimeError("learned: bind(episode) first (the Episode does it)")
         if self.j % self.ticks == 0:
-            if self.j == 0:  # the deficit's scale, as the environment's reset sets it
+            if self.j == 0 and isinstance(self.view, CoverageEnv):  # as its reset does
                 self.view.scale_deficit()
-            a = self.policy.act(self.view._obs()).reshape(len(x), 2)
+            a = self.policy.act(self.observe()).reshape(len(x), 2)
             self.u = velocities(a.astype(np.float64), self.u_max)
         self.j += 1
         return self.u

@@ -132,3 +132,39 @@ def test_a_learned_policy_runs_in_the_methods_study_given_with_set(tmp_path):
                              "uniform,learned", "--out", str(out), "--quiet"]) == 0
     ranked = (out / "ranking.csv").read_text()
     assert "learned" in ranked and "uniform" in ranked
+
+
+def test_a_per_robot_policy_of_the_pettingzoo_environment_runs_as_it_stepped_it(tmp_path):
+    # one network shared by the agents, each its own observation (what team.comm lets it hear)
+    from gymnasium import spaces
+
+    from mtg_mujoco.envs import parallel_env
+
+    kw = {"duration": 12.0, "dynamics.backend": "ideal", "team.comm.kind": "disk",
+          "team.comm.radius": 6.0}
+    env = parallel_env(scenario="moving", method="adaptive", grid=6, history=4, ticks=2, **kw)
+    space = env.observation_space("robot_0")
+    d = spaces.flatten_space(space).shape[0]
+    rng = np.random.default_rng(1)
+    pol = Policy([rng.normal(0, 0.3, (d, 16)).astype(np.float32),
+                  rng.normal(0, 0.3, (16, 2)).astype(np.float32)],
+                 [np.zeros(16, np.float32), np.full(2, 0.1, np.float32)],
+                 {"layout": "parallel", "grid": 6, "history": 4, "ticks": 2,
+                  "method": "adaptive", "reward": "ergodic"}, 4, (20.0, 20.0), (d,))
+    pol.save(tmp_path / "p.npz")
+    obs, _ = env.reset()
+    xs = [env.episode.x.copy()]
+    while env.agents:  # the agents' rows through the network at once, as the method does
+        acts = pol.act(np.stack([spaces.flatten(space, obs[a]) for a in env.agents]))
+        obs, *_ = env.step(dict(zip(env.agents, acts)))
+        xs.append(env.episode.x.copy())
+    s = scenario("moving", **kw, **{"methods": ["learned"],
+                                    "learned.policy": str(tmp_path / "p.npz")})
+    r = simulate(s, "learned")
+    assert np.array_equal(r.positions[::2], np.array(xs))
+    from mtg_mujoco.batch import Batch
+    from mtg_mujoco.config import ConfigError
+    from mtg_mujoco.problem import Problem
+
+    with pytest.raises(ConfigError, match="a flat or egocentric policy in a batch"):
+        Batch(Problem(s), "learned", 2).reset(0)

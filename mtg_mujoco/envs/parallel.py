@@ -96,13 +96,32 @@ class ParallelCoverageEnv(Renders, ParallelEnv):
                                 f"{reward} (the metric is the team's)", share)
         check_int("grid", grid, 1, 256)
         check_int("history", history, 1, 1000)
-        self.ticks = check_int("ticks", ticks, 1, s.n_ticks)
-        self.p = Problem(s)
+        check_int("ticks", ticks, 1, s.n_ticks)
         if method is not None and method not in s.methods and method not in METHODS:
             raise ScenarioError("environment keyword arguments", "method", "a registered "
                                 "method (null: the scenario's first, " + repr(s.methods[0])
                                 + ")", method)
-        self.episode = Episode(self.p, s.methods[0] if method is None else method)
+        self._setup(Problem(s), method, reward, scale, share, grid, history, ticks, render_mode)
+
+    @classmethod
+    def over(cls, episode: Episode, method: str | None, reward: str, grid: int,
+             history: int, ticks: int) -> ParallelCoverageEnv:
+        """The environment as it sees `episode`, a run's own (a learned policy's eyes): its
+        agents all in, its samples observed from the episode's next reset on (an earlier
+        view's observer of them dropped)."""
+        env = cls.__new__(cls)
+        episode.observers[:] = [o for o in episode.observers if not isinstance(o, Samples)]
+        env._setup(episode.p, method, reward, "initial", "team", grid, history, ticks, None,
+                   episode)
+        env.agents = list(env.possible_agents)
+        return env
+
+    def _setup(self, p: Problem, method: str | None, reward: str, scale: str, share: str,
+               grid: int, history: int, ticks: int, render_mode: str | None,
+               episode: Episode | None = None) -> None:
+        s = p.scenario
+        self.p, self.ticks = p, ticks
+        self.episode = episode or Episode(self.p, s.methods[0] if method is None else method)
         self.samples = Samples(s.team.n_robots, history)
         self.episode.observers.append(self.samples)
         self.views = Views(self.p, grid)
