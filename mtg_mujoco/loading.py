@@ -262,12 +262,21 @@ def _where(prefix: str, key: Any) -> str:
     return f"{prefix}.{key}" if prefix else str(key)
 
 
+def _unknown(key: str, prefix: str, names) -> str:
+    """What a key that is not in the schema was expected to be."""
+    from .registry import METHODS
+
+    if not prefix and key in METHODS.on_request():  # a method's section, the method unnamed
+        return f"to be left out unless methods names {key} (the method it sets)"
+    return "one of the keys " + ", ".join(names)
+
+
 def _build_keys(cls, fields, data, prefix, source, resolve, extra) -> dict:
     """The section's own keys from `data` (the keys in `extra`, its plug-ins', left out)."""
     for key in data:
         if key not in fields and key not in extra:
             raise ScenarioError(source, _where(prefix, key),
-                                "one of the keys " + ", ".join([*fields, *extra]))
+                                _unknown(key, prefix, [*fields, *extra]))
     for name, f in fields.items():
         if name not in data and f.default is dataclasses.MISSING \
                 and f.default_factory is dataclasses.MISSING:
@@ -418,7 +427,8 @@ def set_key(data: dict, dotted: str, value: Any) -> None:
         tagged = isinstance(cls, type) and issubclass(cls, Tagged)
         if part not in names:
             raise ScenarioError("--set", ".".join(parts[: i + 1]),
-                                "one of the keys " + ", ".join(names) if names else "no sub-key")
+                                _unknown(part, ".".join(parts[:i]), names) if names else
+                                "no sub-key")
         if i == len(parts) - 1:
             if tagged and part == cls.TAG[0] and node.get(part) != value:  # its keys go
                 _, reg = cls.TAG

@@ -117,6 +117,10 @@ class Registry:
     def names(self) -> tuple[str, ...]:
         return tuple(self._entries)
 
+    def on_request(self) -> tuple[str, ...]:
+        """The entries used only where named (see __init__)."""
+        return tuple(self._asked)
+
     def known(self, name: object) -> bool:
         """Is `name` a registered name or of the entry-point form (nothing is imported)?"""
         return isinstance(name, str) and (name in self._entries or name in self._asked

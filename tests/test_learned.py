@@ -67,6 +67,13 @@ def test_a_policy_for_another_team_or_domain_or_observation_is_refused_in_one_li
             continue
         assert rc != 0 and len(err) == 1 and "learned.policy" in err[0] and said in err[0], err
         assert not (tmp_path / "run").exists()
+    # the method's section without the method
+    args = [a for a in base if a != "methods=[learned]"]
+    del args[args.index("--set", args.index("duration=2"))]
+    assert run_main(args) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "learned: expected to be left out unless methods names learned" \
+        in err[0], err
     for bad, said in (("nothing.npz", "a policy file written by"), (None, "the policy file")):
         args = [a for a in base]
         i = args.index(f"learned.policy={tmp_path / 'p.npz'}")
