@@ -90,7 +90,7 @@ def rollout(make_policy, seed: int, args, method: str | None = None) -> tuple[fl
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "))
     ap.add_argument("--scenario", default="moving")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--backend", default="ideal", choices=("ideal", "mujoco"))

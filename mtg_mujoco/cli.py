@@ -422,20 +422,23 @@ def _learn_parser(sub) -> None:
     q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key (repeatable)")
     q.add_argument("--seeds", type=positive_int, default=3, help="training seeds 0..N-1")
-    q.add_argument("--steps", type=positive_int, default=d.steps, help="env-steps per seed")
+    q.add_argument("--steps", type=positive_int, default=d.steps,
+                   help="env-steps per seed (rounded up to whole steps of the worlds)")
     q.add_argument("--worlds", type=positive_int, default=d.worlds, help="worlds B")
     q.add_argument("--ticks", type=positive_int, default=d.ticks, help="control ticks a step")
     q.add_argument("--reward", default=d.reward, help="coverage | ergodic | nrmse | information")
     q.add_argument("--target", default=d.target, help="adaptive | uniform: the target covered")
-    q.add_argument("--grid", type=positive_int, default=d.grid, help="coarse views' cells/axis")
+    q.add_argument("--grid", type=positive_int, default=d.grid,
+                   help="coarse views' cells per axis, 1-256")
     q.add_argument("--layers", default=",".join(map(str, d.layers)),
                    help="hidden layers' widths, e.g. 128,128")
     q.add_argument("--rollouts", type=positive_int, default=d.rollouts,
                    help="steps per world per update")
     q.add_argument("--every", type=positive_int, default=d.every,
-                   help="env-steps between checkpoints")
+                   help="env-steps between checkpoints (rounded to whole updates)")
     q.add_argument("--family", default=None, help="train | test: each episode on a member "
-                   "of the family (on --scenario's settings, e.g. random)")
+                   "of the family, its field replacing --scenario's (use random, the "
+                   "families' own settings, for the documented study)")
     q.add_argument("--members", type=positive_int, default=d.members,
                    help="with --family: its members 0..N-1")
     q.add_argument("--out", type=Path, default=Path("results/learn"), help="results folder")
@@ -650,6 +653,8 @@ def _learn(args, argv) -> int:
     except ScenarioError as e:
         return _error(str(e), EXIT_INPUT)
     out = args.out
+    if args.members != learn.Settings.members and args.family is None:
+        return _error("--members: expected to be left out without --family", EXIT_INPUT)
     if out.exists() and (not out.is_dir() or (not args.resume and any(out.iterdir()))):
         return _error(f"--out: expected a new folder (or --resume), got '{out}'", EXIT_INPUT)
     try:
@@ -658,6 +663,9 @@ def _learn(args, argv) -> int:
         return _error(f"--out: cannot create '{out}' ({e.strerror or e})", EXIT_INPUT)
     cmd = "python -m mtg_mujoco.experiments " + shlex.join(
         a for a in (argv if argv is not None else sys.argv[1:]) if a != "--resume")
+    why = learn.unresumable(out, args.seeds) if args.resume else None
+    if why:
+        return _error(f"--resume: expected {why}", EXIT_INPUT)
     differs = learn.differs(out, st, s) if args.resume else None
     if differs:
         return _error(f"--resume: expected the settings {out} was trained with ({differs})",
@@ -672,8 +680,8 @@ def _learn(args, argv) -> int:
                                       lambda f, k=k: progress([(k + f) / args.seeds])))
         return 0
 
-    code = guarded(body, f"{{how}}; the checkpoints are kept in {out} (--resume goes on "
-                   "from them)")
+    code = guarded(body, f"{{how}}; what was checkpointed is kept in {out} (--resume goes on "
+                   "from there)")
     progress.end()
     if code:
         return code

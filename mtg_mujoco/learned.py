@@ -30,7 +30,7 @@ from gymnasium import spaces
 from .config import ConfigError, option
 from .core.methods import Context
 from .core.sensor import Sample
-from .envs.common import velocities
+from .envs.common import REWARDS, velocities
 from .envs.coverage import CoverageEnv
 from .envs.parallel import ParallelCoverageEnv
 
@@ -78,16 +78,22 @@ class Policy:
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
-                n = int(meta["layers"])
-                weights = [z[f"W{i}"].astype(np.float32) for i in range(n)]
-                biases = [z[f"b{i}"].astype(np.float32) for i in range(n)]
-        except (OSError, ValueError, KeyError, TypeError) as e:
+                n = int(meta["layers"]) if isinstance(meta, dict) else 0
+                arrays = [z[f"{k}{i}"] for i in range(n) for k in "Wb"]
+        except Exception as e:  # noqa: BLE001 - a broken file fails in many ways (zip, json)
+            why = str(e).splitlines()[0][:80] if str(e) else ""
             raise ConfigError(key, "a policy file written by `experiments learn` "
-                              f"({type(e).__name__}: {e})", str(path)) from None
-        if meta.get("format") != FORMAT:
-            raise ConfigError(key, f"a policy file of format {FORMAT}", meta.get("format"))
-        p = cls(weights, biases, meta["env"], int(meta["team"]), tuple(meta["size"]),
-                tuple(meta["observation"]), meta.get("trained", {}))
+                              f"({type(e).__name__}: {why})", str(path)) from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            raise ConfigError(key, f"a policy file of format {FORMAT}",
+                              meta.get("format") if isinstance(meta, dict) else meta)
+        if any(a.dtype.kind not in "fiu" for a in arrays):  # no complex, no objects
+            raise ConfigError(key, "a network of real weights", [str(a.dtype) for a in arrays])
+        described(meta, key)
+        p = cls([a.astype(np.float32) for a in arrays[0::2]],
+                [a.astype(np.float32) for a in arrays[1::2]], meta["env"], meta["team"],
+                tuple(float(v) for v in meta["size"]), tuple(meta["observation"]),
+                meta.get("trained") or {})
         p._check(key)
         return p
 
@@ -99,16 +105,50 @@ class Policy:
         finite = all(np.isfinite(a).all() for a in (*self.weights, *self.biases))
         if not self.weights or not chained or not finite:
             raise ConfigError(key, "a network of finite weights whose layers chain", shapes)
-        layout = self.env.get("layout")
-        if layout not in LAYOUTS or self.env.get("method") not in TARGETS:
-            raise ConfigError(key, f"a policy trained with layout in {LAYOUTS} and the target "
-                              f"of one of {TARGETS}", self.env)
+        layout = self.env["layout"]
         out = self.weights[-1].shape[1]
         want = 2 * self.team if layout == "flat" else 2
         inputs = self.observation[-1] if self.observation else -1
         if out != want or self.weights[0].shape[0] != inputs:
             raise ConfigError(key, f"a network from its observation ({inputs}) to "
                               f"{want} actions", [W.shape for W in self.weights])
+
+
+def _int(lo: int, hi: int):
+    return lambda v: isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
+
+
+# what a policy file must say it was trained on: key -> (check, what it must be)
+ENV_KEYS = {
+    "layout": (lambda v: v in LAYOUTS, f"one of {', '.join(LAYOUTS)}"),
+    "grid": (_int(1, 256), "an integer in [1, 256]"),
+    "ticks": (_int(1, 10**9), "a positive integer"),
+    "method": (lambda v: v in TARGETS, f"one of {', '.join(TARGETS)}"),
+}
+ENV_OPTIONAL = {
+    "window": (lambda v: _int(1, 255)(v) and v % 2 == 1, "an odd integer in [1, 255]"),
+    "history": (_int(1, 1000), "an integer in [1, 1000]"),
+    "reward": (lambda v: v in REWARDS, f"one of {', '.join(REWARDS)}"),
+}
+
+
+def described(meta: dict, key: str) -> None:
+    """The metadata's keys and their types (ConfigError naming `key` and the first wrong)."""
+    env = meta.get("env")
+    if not isinstance(env, dict):
+        raise ConfigError(key, "a policy file whose env says how it was trained", env)
+    for name, (ok, what) in (*ENV_KEYS.items(), *ENV_OPTIONAL.items()):
+        if (name in ENV_KEYS or name in env) and not ok(env.get(name)):
+            raise ConfigError(key, f"a policy file whose env.{name} is {what}", env.get(name))
+    size, obs = meta.get("size"), meta.get("observation")
+    if not _int(1, 10**6)(meta.get("team")):
+        raise ConfigError(key, "a policy file whose team is a positive integer",
+                          meta.get("team"))
+    if not (isinstance(size, list) and len(size) == 2 and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and v > 0 for v in size)):
+        raise ConfigError(key, "a policy file whose size is [Lx, Ly] in m", size)
+    if not (isinstance(obs, list) and obs and all(_int(1, 10**7)(v) for v in obs)):
+        raise ConfigError(key, "a policy file whose observation is a shape", obs)
 
 
 class Learned:

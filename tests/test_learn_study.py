@@ -82,7 +82,9 @@ def test_a_study_killed_midway_resumes_and_its_policy_runs_as_a_method(tmp_path,
     (["--steps", "8"], "--steps: expected at least --worlds x --rollouts"),
     (["--target", "gaps"], "--target: expected one of adaptive, uniform"),
     (["--layers", "16,x"], "--layers: expected widths"),
-    (["--reward", "fun"], "reward"),
+    (["--reward", "fun"], "--reward: expected one of"),
+    (["--grid", "300"], "--grid: expected an integer in [1, 256]"),
+    (["--members", "3"], "--members: expected to be left out without --family"),
     (["--set", "team.n_robots=0"], "team.n_robots"),
 ])
 def test_a_study_that_cannot_run_is_refused_in_one_line(tmp_path, capsys, args, said):
@@ -157,3 +159,23 @@ def test_a_few_thousand_steps_of_training_beat_random_on_the_reward_trained_for(
                        for k in range(8)])
     assert trained.mean() > random.mean() + 0.2 and (trained > random).sum() >= 6, \
         (trained, random)
+
+
+def test_resume_refuses_a_folder_that_is_not_a_study_or_a_checkpoint_that_is_gone(tmp_path,
+                                                                                  capsys):
+    from mtg_mujoco.studies import learn
+
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("not a study")
+    assert experiments_main([*TINY, "--out", str(other), "--resume"]) == 2
+    assert "--resume: expected a study's folder" in capsys.readouterr().err
+    out = tmp_path / "learn"
+    (out / "seed0").mkdir(parents=True)
+    s = scenario("moving", **{"duration": 10.0, "dynamics.backend": "ideal"})
+    st = learn.Settings(steps=512, worlds=8, rollouts=16, every=128, grid=6, layers=(16, 16))
+    learn.write_config(out, st, s, 1, "a study")
+    (out / "seed0" / "state.json").write_text(json.dumps({"timestep": 16, "steps": 128}))
+    assert experiments_main([*TINY, "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "agent.pkl" in err[0] and "policy.npz" in err[0], err

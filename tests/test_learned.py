@@ -175,3 +175,44 @@ def test_a_per_robot_policy_of_the_pettingzoo_environment_runs_as_it_stepped_it(
 
     with pytest.raises(ConfigError, match="a flat or egocentric policy in a batch"):
         Batch(Problem(s), "learned", 2).reset(0)
+
+
+def test_a_broken_or_mislabelled_policy_file_is_refused_before_anything_runs(tmp_path, capsys):
+    import json
+
+    env = gymnasium.make("mtg_mujoco/Coverage-v0", scenario="moving", layout="flat", grid=6,
+                         **SHORT)
+    good = tmp_path / "good.npz"
+    policy(env, "flat", 1, 6).save(good)
+    z = dict(np.load(good))
+    meta = json.loads(str(z["meta"]))
+
+    def variant(name, change=None, arrays=None):
+        m = json.loads(json.dumps(meta))
+        if change:
+            change(m)
+        np.savez(tmp_path / name, **{**z, **(arrays or {}), "meta": np.array(json.dumps(m))})
+        return tmp_path / name
+
+    (tmp_path / "trunc.npz").write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    cases = {
+        tmp_path / "trunc.npz": "a policy file written by",
+        variant("noenv.npz", lambda m: m.pop("env")): "whose env says how",
+        variant("envstr.npz", lambda m: m.update(env="x")): "whose env says how",
+        variant("team.npz", lambda m: m.update(team="abc")): "whose team is",
+        variant("ticks.npz", lambda m: m["env"].update(ticks=0)): "env.ticks is",
+        variant("grid.npz", lambda m: m["env"].update(grid=-1)): "env.grid is",
+        variant("nogrid.npz", lambda m: m["env"].pop("grid")): "env.grid is",
+        variant("size.npz", lambda m: m.update(size=[20.0])): "whose size is",
+        variant("reward.npz", lambda m: m["env"].update(reward="foo")): "env.reward is",
+        variant("complex.npz", arrays={"W0": z["W0"].astype(np.complex64)}): "real weights",
+    }
+    for path, said in cases.items():
+        out = tmp_path / f"run_{path.stem}"
+        rc = run_main(["moving", "--no-video", "--quiet", "--set", "duration=2", "--set",
+                       "methods=[learned]", "--set", f"learned.policy={path}", "--out",
+                       str(out)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and "learned.policy" in err[0] and said in err[0], \
+            (path.name, err)
+        assert not out.exists() and not out.with_name(out.name + ".incomplete").exists()

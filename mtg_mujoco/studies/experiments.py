@@ -73,7 +73,9 @@ class Plan:
             if self.methods is not None:
                 changes["methods"] = list(self.methods)
             s = load_scenario(p)
-            self.base[n] = replace(s, **changes) if changes else s
+            given = [f for f, on in (("--methods", self.methods), ("--set", self.common)) if on]
+            source = f"{p} with {' and '.join(given)}" if given else str(p)
+            self.base[n] = replace(s, source, **changes) if changes else s
 
     def moving(self, name: str) -> bool:
         """Does the field of scenario `name` move?"""

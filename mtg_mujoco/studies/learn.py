@@ -99,6 +99,17 @@ def check(st: Settings, s: Scenario) -> None:
     if st.steps < st.worlds * st.rollouts:
         raise ScenarioError("experiments learn", "--steps", f"at least --worlds x --rollouts "
                             f"= {st.worlds * st.rollouts} (one update)", st.steps)
+    from ..core.families import FAMILY_SIZE, STREAMS
+    from ..envs.common import REWARDS
+
+    flags = (("--reward", st.reward in REWARDS, f"one of {', '.join(REWARDS)}", st.reward),
+             ("--grid", 1 <= st.grid <= 256, "an integer in [1, 256]", st.grid),
+             ("--family", st.family in (None, *STREAMS), "train or test", st.family),
+             ("--members", 1 <= st.members <= FAMILY_SIZE, f"an integer in [1, {FAMILY_SIZE}]",
+              st.members))
+    for flag, ok, what, got in flags:
+        if not ok:
+            raise ScenarioError("experiments learn", flag, what, got)
     from ..envs.coverage import CoverageEnv
     from ..envs.family import CoverageFamilyEnv
 
@@ -116,6 +127,25 @@ def _versions() -> dict[str, str]:
         except Exception:  # noqa: BLE001 - a library not installed has no version
             out[lib] = "-"
     return out
+
+
+def unresumable(out: Path, seeds: int) -> str | None:
+    """Why `out` is not a study to go on with (None: it is, or it is new or empty)."""
+    if not out.is_dir() or not any(out.iterdir()):
+        return None
+    if not (out / "config.yaml").is_file():
+        return f"a study's folder (with its config.yaml), got '{out}'"
+    for k in range(seeds):
+        f = out / f"seed{k}"
+        if (f / "state.json").is_file():
+            try:
+                state = json.loads((f / "state.json").read_text())
+            except ValueError:
+                return f"a readable {f / 'state.json'}"
+            lost = [n for n in ("agent.pkl", "policy.npz") if not (f / n).is_file()]
+            if state.get("timestep") and lost:
+                return f"the checkpoint {f / 'state.json'} names, with its {', '.join(lost)}"
+    return None
 
 
 def differs(out: Path, st: Settings, s: Scenario) -> str | None:
@@ -136,9 +166,19 @@ def differs(out: Path, st: Settings, s: Scenario) -> str | None:
 
 
 def write_config(out: Path, st: Settings, s: Scenario, seeds: int, command: str) -> None:
+    """config.yaml: the settings, the scenario, the versions and the command; a resumed study
+    keeps its first command and adds each resume's to `resumed`."""
+    path = out / "config.yaml"
+    old = yaml.safe_load(path.read_text()) if path.is_file() else None
     data = {"command": command, "seeds": seeds, "settings": dataclasses.asdict(st),
             "scenario": s.to_dict(), "versions": _versions()}
-    (out / "config.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    if isinstance(old, dict) and old.get("command"):
+        data["resumed"] = [*old.get("resumed", []), command]
+        data["command"] = old["command"]
+        data["seeds"] = max(seeds, int(old.get("seeds", 0)))
+    tmp = out / ".config.part.yaml"
+    tmp.write_text(yaml.safe_dump(data, sort_keys=False))
+    tmp.replace(path)
 
 
 def _agent(env, st: Settings, folder: Path):
