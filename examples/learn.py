@@ -31,6 +31,7 @@ EVAL_SEEDS = 10_000  # evaluation seeds start here; training draws its own
 def train(args):
     """The trained agent, and the training's env-steps per second."""
     from skrl import config
+    from skrl.agents.jax.base import ExperimentCfg
     from skrl.agents.jax.ppo import PPO, PPO_CFG
     from skrl.envs.wrappers.jax import wrap_env
     from skrl.memories.jax import RandomMemory
@@ -55,8 +56,10 @@ def train(args):
     }
     for role, m in models.items():
         m.init_state_dict(role=role)
+    quiet = ExperimentCfg(write_interval=0, checkpoint_interval=0)  # nothing written to disk
     cfg = PPO_CFG(rollouts=args.rollouts, learning_epochs=4, mini_batches=4,
-                  learning_rate=3e-4, discount_factor=0.99, entropy_loss_scale=0.0)
+                  learning_rate=3e-4, discount_factor=0.99, entropy_loss_scale=0.0,
+                  experiment=quiet)
     memory = RandomMemory(memory_size=args.rollouts, num_envs=env.num_envs, device=env.device)
     agent = PPO(models=models, memory=memory, observation_space=env.observation_space,
                 action_space=env.action_space, device=env.device, cfg=cfg)
