@@ -31,38 +31,20 @@ EVAL_SEEDS = 10_000  # evaluation seeds start here; training draws its own
 def train(args):
     """The trained agent, and the training's env-steps per second."""
     from skrl import config
-    from skrl.agents.jax.base import ExperimentCfg
-    from skrl.agents.jax.ppo import PPO, PPO_CFG
     from skrl.envs.wrappers.jax import wrap_env
-    from skrl.memories.jax import RandomMemory
     from skrl.trainers.jax import SequentialTrainer
     from skrl.utils import set_seed
-    from skrl.utils.model_instantiators.jax import deterministic_model, gaussian_model
+
+    from mtg_mujoco.studies.learn import Settings
+    from mtg_mujoco.studies.learn import agent as ppo
 
     config.jax.device = "cpu"
     set_seed(args.seed)
     envs = gymnasium.make_vec("mtg_mujoco/Coverage-v0", num_envs=args.worlds,
                               vectorization_mode="vector_entry_point", **env_kwargs(args))
     env = wrap_env(envs, wrapper="gymnasium")
-    net = [{"name": "net", "input": "OBSERVATIONS", "layers": [128, 128],
-            "activations": "tanh"}]
-    models = {
-        "policy": gaussian_model(observation_space=env.observation_space,
-                                 action_space=env.action_space, device=env.device,
-                                 network=net, output="ACTIONS", initial_log_std=-0.5),
-        "value": deterministic_model(observation_space=env.observation_space,
-                                     action_space=env.action_space, device=env.device,
-                                     network=net, output="ONE"),
-    }
-    for role, m in models.items():
-        m.init_state_dict(role=role)
-    quiet = ExperimentCfg(write_interval=0, checkpoint_interval=0)  # nothing written to disk
-    cfg = PPO_CFG(rollouts=args.rollouts, learning_epochs=4, mini_batches=4,
-                  learning_rate=3e-4, discount_factor=0.99, entropy_loss_scale=0.0,
-                  experiment=quiet)
-    memory = RandomMemory(memory_size=args.rollouts, num_envs=env.num_envs, device=env.device)
-    agent = PPO(models=models, memory=memory, observation_space=env.observation_space,
-                action_space=env.action_space, device=env.device, cfg=cfg)
+    # the study's PPO (its networks and settings: 128, 128 tanh, 4 epochs of 4 minibatches)
+    agent = ppo(env, Settings(rollouts=args.rollouts))
     trainer = SequentialTrainer(env=env, agents=agent, cfg={
         "timesteps": args.steps // args.worlds, "headless": True,
         "disable_progressbar": not args.progress})

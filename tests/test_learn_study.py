@@ -61,7 +61,7 @@ def test_a_study_killed_midway_resumes_and_its_policy_runs_as_a_method(tmp_path,
     envs = gymnasium.make_vec("mtg_mujoco/Coverage-v0", num_envs=8,
                               vectorization_mode="vector_entry_point", **st.env(s))
     env = wrap_env(envs, wrapper="gymnasium")
-    agent = learn._agent(env, st, tmp_path / "skrl")
+    agent = learn.agent(env, st, tmp_path / "skrl")
     agent.init()
     agent.load(str(out / "seed0" / "agent.pkl"))
     obs, _ = envs.reset(seed=3)

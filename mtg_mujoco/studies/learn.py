@@ -181,7 +181,9 @@ def write_config(out: Path, st: Settings, s: Scenario, seeds: int, command: str)
     tmp.replace(path)
 
 
-def _agent(env, st: Settings, folder: Path):
+def agent(env, st: Settings, folder: Path | None = None):
+    """skrl's PPO for `env` (skrl-wrapped) with the study's networks and settings; it writes
+    nothing of its own (no TensorBoard, no checkpoints: the study writes its own in `folder`)."""
     from skrl.agents.jax.base import ExperimentCfg
     from skrl.agents.jax.ppo import PPO, PPO_CFG
     from skrl.memories.jax import RandomMemory
@@ -199,9 +201,8 @@ def _agent(env, st: Settings, folder: Path):
     }
     for role, m in models.items():
         m.init_state_dict(role=role)
-    # no TensorBoard and no checkpoints of skrl's own (this study writes its own, in `folder`)
-    quiet = ExperimentCfg(directory=str(folder), experiment_name="skrl", write_interval=0,
-                          checkpoint_interval=0)
+    quiet = ExperimentCfg(directory=str(folder or ""), experiment_name="skrl",
+                          write_interval=0, checkpoint_interval=0)
     cfg = PPO_CFG(rollouts=st.rollouts, learning_epochs=st.epochs, mini_batches=st.minibatches,
                   learning_rate=st.lr, discount_factor=st.gamma, entropy_loss_scale=0.0,
                   experiment=quiet)
@@ -278,25 +279,25 @@ def train(st: Settings, s: Scenario, seed: int, folder: Path, resume: bool,
     obs_shape = envs.single_observation_space.shape
     envs.reset(seed=1_000_000 * (seed + 1) + state["timestep"])  # later resets draw from it
     env = wrap_env(envs, wrapper="gymnasium")
-    agent = _agent(env, st, folder)
-    agent.init()
+    ppo = agent(env, st, folder)
+    ppo.init()
     if state["timestep"] and (folder / "agent.pkl").is_file():
-        agent.load(str(folder / "agent.pkl"))
+        ppo.load(str(folder / "agent.pkl"))
     curve = Curve(folder / "curve.csv", st.worlds, state["steps"])
     T = math.ceil(st.steps / st.worlds)
     every = max(1, round(st.every / (st.worlds * st.rollouts))) * st.rollouts
-    agent.enable_training_mode(True)
+    ppo.enable_training_mode(True)
     obs, infos = env.reset()
     t0, wall0 = time.perf_counter(), state["wall_s"]
     for t in range(state["timestep"], T):
-        agent.pre_interaction(timestep=t, timesteps=T)
-        actions, _ = agent.act(obs, None, timestep=t, timesteps=T)
+        ppo.pre_interaction(timestep=t, timesteps=T)
+        actions, _ = ppo.act(obs, None, timestep=t, timesteps=T)
         nxt, rewards, terminated, truncated, infos = env.step(actions)
-        agent.record_transition(observations=obs, states=None, actions=actions,
+        ppo.record_transition(observations=obs, states=None, actions=actions,
                                 rewards=rewards, next_observations=nxt, next_states=None,
                                 terminated=terminated, truncated=truncated, infos=infos,
                                 timestep=t, timesteps=T)
-        agent.post_interaction(timestep=t, timesteps=T)
+        ppo.post_interaction(timestep=t, timesteps=T)
         done = np.asarray(jnp.logical_or(terminated, truncated)).reshape(-1)
         curve.add(np.asarray(rewards).reshape(-1), done, _final_nrmse(infos, st.worlds))
         obs = nxt
@@ -306,7 +307,7 @@ def train(st: Settings, s: Scenario, seed: int, folder: Path, resume: bool,
             if (t + 1) % every == 0 or t + 1 == T:
                 state = {"timestep": t + 1, "steps": (t + 1) * st.worlds, "wall_s": wall,
                          "finished": t + 1 == T, "seed": seed}
-                _checkpoint(agent, st, s, obs_shape, folder, state)
+                _checkpoint(ppo, st, s, obs_shape, folder, state)
             if progress is not None:
                 progress((t + 1) / T)
     env.close()
